@@ -1,0 +1,11 @@
+"""cbh_exu: curved-beam hopper simulation and optimization on Exudyn.
+
+The physics modules (``geometry``, ``beams``, ``contact``, ``robot``, ``simulation``, ``metrics``)
+take typed parameters from :mod:`cbh_exu.params`; configs are converted at the edge (``config``).
+"""
+
+from .params import HopperParams, ParameterError
+from .simulation import Result, simulate
+
+__all__ = ["HopperParams", "ParameterError", "Result", "simulate"]
+__version__ = "0.1.0"

@@ -1,0 +1,104 @@
+"""The report's ground-contact law (section 2.1.5, appendix C.2), as small pure functions.
+
+One contact point at height z (ground at z = 0) and forward position x, with velocities vx, vz:
+
+- **stance** if ``z < 0``, or ``z < stickynessVal`` while the point was already in stance
+  (hysteresis that avoids chattering at lift-off);
+- **normal force** (stance only) ``F_z = max(0, -k_z·z - d_z·vz)``: a spring-damper that only
+  pushes;
+- **stick**: a tangential spring-damper to an anchor point,
+  ``F_x = -k_xy·(x - x_anchor) - d_xy·vx``; it switches to *slide* when ``|F_x| > μ_stick·F_z``;
+- **slide**: Coulomb friction against the sliding velocity, ``F_x = -μ_slide·F_z·sign(vx)``;
+  it switches back to *stick*, re-anchored where the point is, when ``μ_slide·F_z > d_xy·|vx|``.
+
+The discrete state (stance flag, stick/slide mode, anchor) advances once per accepted time step in
+:func:`update_state`; the force law :func:`force` is a smooth-in-time function of the kinematics
+and that frozen state, so Newton iterations see one consistent law inside a step. Decisions where
+the report is silent:
+
+- While airborne the anchor follows the point (it is set at every step end), so the touchdown step
+  sticks to where the point was at the last airborne step end, and a new stance always starts in
+  stick. Lift-off resets the mode (the report's isGC block resets the x-y block).
+- In the plane the report's 2D magnitude/angle projection reduces to the component form above.
+- At most one stick/slide transition per step, checked on the state at the step's end.
+- The sliding direction sign(vx) is part of the discrete state: taken at each step end and held
+  during the next step. A sliding point whose velocity reverses inside a step passes |vx| below
+  μ_slide·F_z/d_xy on the way and sticks at the next step end; freezing the sign keeps Coulomb's
+  discontinuity out of the Newton iterations (where it stalls convergence).
+
+Forces are per foot corner; a contact point that carries ``n`` corners multiplies them by ``n``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .params import Contact
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """Discrete state of one contact point, held constant during a time step."""
+
+    stance: bool = False
+    sliding: bool = False
+    anchor_x: float = 0.0  # stick spring's anchor (forward position) [m]
+    slide_dir: float = 0.0  # sign of the sliding velocity, frozen for the step (+1, -1 or 0)
+
+    @property
+    def code(self) -> int:
+        """0 = air, 1 = stick, 2 = slide (for trajectories and FMU outputs)."""
+        return 0 if not self.stance else (2 if self.sliding else 1)
+
+
+def in_stance(z: float, state: ContactState, p: Contact) -> bool:
+    """The report's stance condition with the stickiness hysteresis."""
+    return z < 0.0 or (state.stance and z < p.stickyness)
+
+
+def normal_force(z: float, vz: float, p: Contact) -> float:
+    """F_z = -k_z·z - d_z·vz, limited to pushing (>= 0) [N, per corner]."""
+    fz = -p.k_z * z - p.d_z * vz
+    return fz if fz > 0.0 else 0.0
+
+
+def force(x: float, z: float, vx: float, vz: float, state: ContactState,
+          p: Contact) -> tuple[float, float]:
+    """Tangential and normal force (F_x, F_z) [N, per corner] for the frozen state of this step."""
+    if not in_stance(z, state, p):
+        return 0.0, 0.0
+    fz = normal_force(z, vz, p)
+    if state.sliding:
+        return -p.mu_slide * fz * state.slide_dir, fz
+    return -p.k_xy * (x - state.anchor_x) - p.d_xy * vx, fz
+
+
+def update_state(x: float, z: float, vx: float, vz: float, state: ContactState,
+                 p: Contact) -> ContactState:
+    """Advance the state machine once, at the end of an accepted step."""
+    if not in_stance(z, state, p):
+        return ContactState(stance=False, sliding=False, anchor_x=x)
+    fz = normal_force(z, vz, p)
+    if not state.sliding:
+        ft = -p.k_xy * (x - state.anchor_x) - p.d_xy * vx
+        if abs(ft) > p.mu_stick * fz:
+            return ContactState(True, True, state.anchor_x, _sign(vx))
+        return ContactState(True, False, state.anchor_x)
+    if p.mu_slide * fz > p.d_xy * abs(vx):
+        return ContactState(True, False, x)
+    return ContactState(True, True, state.anchor_x, _sign(vx))
+
+
+def _sign(v: float) -> float:
+    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+
+
+def stick_force_limit(fz: float, p: Contact) -> float:
+    """|F_t| above which a sticking point starts to slide: μ_stick·F_z [N]."""
+    return p.mu_stick * fz
+
+
+def slide_release_speed(fz: float, p: Contact) -> float:
+    """Speed below which a sliding point sticks again: μ_slide·F_z/d_xy [m/s]."""
+    return math.inf if p.d_xy == 0.0 else p.mu_slide * fz / p.d_xy

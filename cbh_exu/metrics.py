@@ -1,0 +1,106 @@
+"""Performance figures of one run, computed from its trajectory.
+
+=====================  ======  ==========================================================
+key                    unit    meaning
+=====================  ======  ==========================================================
+speed                  m/s     the report's criterion: forward (+x) distance of the foot's
+                               middle over the last ``sim.speed_window`` s (8 s of a 10 s
+                               run) divided by that window; for a fallen run, up to the fall
+success                bool    ran to the end and did not fall
+fallen                 bool    the head touched the ground: either end of the top element
+                               (the head's extent) reached z <= 0
+t_fall                 s       first time the head touched the ground (NaN if never)
+ok / reason            --      solver status (False + reason when the run failed)
+hop_height_mean/max    m       mean / max apex height of a contact point (foot edge) over
+                               its airborne phases (the CBH often rocks: one edge lifts)
+hop_frequency          Hz      lift-offs per second of the edge that lifts most often
+duty_factor            --      stance fraction, averaged over the contact points
+omega_error_rms        rad/s   RMS of rotor speed minus command, in the window
+omega_error_max        rad/s   max |rotor speed − command| in the window
+motor_power_mean       W       mean mechanical motor power T·ω_rel, in the window
+cost_of_transport      --      motor energy / (m·g·distance) in the window (|distance|)
+distance               m       forward distance in the window
+=====================  ======  ==========================================================
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .simulation import Result
+
+
+def window_start(t_end: float, window: float) -> float:
+    """Start of the speed window: t_end − window, or t_end/5 for runs shorter than the window."""
+    return t_end - window if t_end > window else 0.2 * t_end
+
+
+def compute_metrics(res: Result) -> dict[str, Any]:
+    """All metrics of the table above (NaN where undefined)."""
+    p = res.params
+    out: dict[str, Any] = {"ok": bool(res.ok), "reason": res.reason, "success": False,
+                           "speed": math.nan, "fallen": False, "t_fall": math.nan,
+                           "wall_time": float(res.wall_time), "steps": int(res.steps),
+                           "newton_iterations": int(res.newton_iterations)}
+    tr, robot = res.trajectory, res.robot
+    if tr is None or robot is None or len(tr.t) < 2:
+        return out
+    t, q, qt = tr.t, tr.q, tr.qt
+    kin = robot.kinematics(q, qt)
+    top_z = np.minimum(kin["nodes"][:, -1, 1], kin["nodes"][:, -2, 1])
+    fallen_idx = np.flatnonzero(top_z <= 0.0)
+    fallen = fallen_idx.size > 0
+    t_end_reached = t[-1]
+    t0 = window_start(p.sim.t_end, p.sim.speed_window)
+    i0 = min(int(np.searchsorted(t, t0)), len(t) - 1)
+    i1 = int(fallen_idx[0]) if fallen else len(t) - 1
+    x = kin["foot"][:, 0]
+    window = p.sim.t_end - t0
+    distance = float(x[i1] - x[i0]) if i1 > i0 else 0.0
+    out.update(fallen=bool(fallen), t_fall=float(t[fallen_idx[0]]) if fallen else math.nan,
+               speed=distance / window, distance=distance,
+               success=bool(res.ok and not fallen
+                            and t_end_reached >= p.sim.t_end - 0.5 * p.sim.dt))
+
+    sl = slice(i0, i1 + 1)
+    dur = t[i1] - t[i0]
+    stance = tr.contact_state[sl] > 0  # (T, points)
+    out["duty_factor"] = float(np.mean(stance)) if stance.size else math.nan
+    # lift-offs and apexes per contact point: height of the point over its airborne phases
+    foot = kin["foot"][sl]
+    apexes: list[float] = []
+    lift_counts = []
+    for j, pt in enumerate(robot.points):
+        z_pt = foot[:, 1] + pt.local_x * np.sin(foot[:, 2])
+        air = ~stance[:, j]
+        edges = np.diff(air.astype(np.int8))
+        starts = list(np.flatnonzero(edges == 1) + 1)
+        ends = list(np.flatnonzero(edges == -1) + 1)
+        if air.size and air[0]:
+            starts.insert(0, 0)
+        lift_counts.append(int(np.sum(edges == 1)))
+        for k0 in starts:
+            k1 = next((e for e in ends if e > k0), len(air))
+            apexes.append(float(np.max(z_pt[k0:k1])))
+    out["hop_frequency"] = float(max(lift_counts) / dur) if dur > 0 and lift_counts else math.nan
+    out["hop_height_mean"] = float(np.mean(apexes)) if apexes else 0.0
+    out["hop_height_max"] = float(np.max(apexes)) if apexes else 0.0
+
+    w_rel = kin["rotor_rel_omega"][sl]
+    cmd = p.head.direction * p.design.omega
+    err = w_rel - cmd
+    out["omega_error_rms"] = float(np.sqrt(np.mean(err**2)))
+    out["omega_error_max"] = float(np.max(np.abs(err)))
+    torque = p.head.gain_k_ctrl * (cmd - w_rel)
+    power = torque * w_rel
+    out["motor_power_mean"] = float(np.mean(power))
+    energy = float(np.trapezoid(power, t[sl])) if dur > 0 else math.nan
+    weight = robot.total_mass() * p.sim.gravity_g
+    out["cost_of_transport"] = (energy / (weight * abs(distance))
+                                if abs(distance) > 1e-12 else math.inf)
+    out["total_mass"] = robot.total_mass()
+    return out

@@ -1,0 +1,352 @@
+"""Typed, validated parameters of a curved-beam hopper simulation.
+
+Every number here is in SI units. The report's symbol stands next to each field so that a reader can
+map the code to ``cbh-report.txt`` (chapter 2, Tables 2.1-2.5, Table 4.1). Configs (Hydra, FMU
+parameters, notebooks) are turned into these objects at the edge; the physics modules only ever
+see them.
+
+Validation follows fmpy's style: :func:`problems` returns a list of human-readable problems (empty
+when the parameters are fine) and :func:`validate` raises :class:`ParameterError` with all of them.
+
+Report ambiguities decided here
+-------------------------------
+- ``design.depth`` is the report's "depth of the beam shape a/2": the ellipse's horizontal
+  semi-axis. ``design.height`` is the report's "height b": the full height of the beam shape, i.e.
+  twice the ellipse's vertical semi-axis. Table 4.1 (depth 0.15 m, height 0.3 m) is a semicircle.
+- Table 2.5 prints k_z, d_z, k_xy, d_xy with rotational units ([Nm/rad], [Nm/(rad/s)]); they act on
+  displacements, so they are read as N/m and N·s/m, per foot corner.
+- The head mass M_top is distributed uniformly on the top beam element, in addition to that
+  element's own beam mass (Table 2.4 gives it the inertia M_top·l_elem²/12 of that element).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+SHAPES = ("ellipse", "circle", "ellipse_trim", "triangle", "polyline")
+BEAM_KINDS = ("rigid_chain", "hencky_chain", "ancf")
+CONTACT_BACKENDS = ("python", "symbolic")
+
+
+class ParameterError(ValueError):
+    """Raised for invalid parameters; the message lists every problem, one per line."""
+
+
+@dataclass(frozen=True)
+class Material:
+    """Beam material: Young's modulus E [Pa] and density ρ [kg/m³]."""
+
+    name: str
+    youngs_modulus_E: float
+    density_rho: float
+
+
+#: The report's materials (appendix D.5.1): aluminium is the default (section 2.1.4).
+MATERIALS: dict[str, Material] = {
+    "aluminium": Material("aluminium", 69e9, 2.7e3),
+    "steel": Material("steel", 200e9, 7.8e3),
+}
+
+
+@dataclass(frozen=True)
+class Design:
+    """The optimized design parameters (Table 4.1) and the beam's shape and material.
+
+    ========================  =================  ===========  ===============================
+    field                     report symbol      unit         note
+    ========================  =================  ===========  ===============================
+    shape                     params.shape       --           ellipse, circle, ellipse_trim, ...
+    depth                     a/2                m            horizontal semi-axis (ellipse)
+    height                    b                  m            full height of the beam shape
+    thickness                 t                  m            beam thickness (bending)
+    width                     w                  m            beam width (out of plane)
+    omega                     ω_rot              rad/s        commanded rotor speed ω_des
+    offset_angle              Alpha_offs         rad          beam angle at the foot, + = CCW
+    material                  material           --           aluminium or steel, or custom
+    youngs_modulus            E                  Pa           overrides the material's E
+    density                   ρ                  kg/m³        overrides the material's ρ
+    radius                    R                  m            circle only
+    total_length              N·l_elem           m            ellipse_trim / triangle
+    end_x, end_z              x_trim, y_trim     m            ellipse_trim / triangle end point
+    points                    --                 m            polyline: [[x, z], ...]
+    ========================  =================  ===========  ===============================
+    """
+
+    shape: str = "ellipse"
+    depth: float = 0.15
+    height: float = 0.30
+    thickness: float = 1.1e-3
+    width: float = 30e-3
+    omega: float = 19.45
+    offset_angle: float = 0.0
+    material: str = "aluminium"
+    youngs_modulus: float | None = None
+    density: float | None = None
+    radius: float = 0.15
+    total_length: float = 0.5
+    end_x: float = 0.0
+    end_z: float = 0.30
+    points: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def E(self) -> float:
+        """Young's modulus [Pa] (custom value or the material's)."""
+        if self.youngs_modulus is not None:
+            return float(self.youngs_modulus)
+        return MATERIALS[self.material].youngs_modulus_E
+
+    @property
+    def rho(self) -> float:
+        """Density [kg/m³] (custom value or the material's)."""
+        if self.density is not None:
+            return float(self.density)
+        return MATERIALS[self.material].density_rho
+
+    @property
+    def second_moment_I(self) -> float:
+        """Area moment of inertia of the cross-section w·t³/12 [m⁴]."""
+        return self.width * self.thickness**3 / 12.0
+
+    def curve_params(self) -> dict[str, Any]:
+        """The keyword arguments of :func:`cbh_exu.geometry.make_curve` for this shape."""
+        if self.shape == "ellipse":
+            return {"depth": self.depth, "height": self.height}
+        if self.shape == "circle":
+            return {"radius": self.radius}
+        if self.shape in ("ellipse_trim", "triangle"):
+            return {"total_length": self.total_length, "end_x": self.end_x, "end_z": self.end_z}
+        return {"points": self.points}
+
+
+@dataclass(frozen=True)
+class Foot:
+    """The foot plate (Table 2.2); the beam is clamped at its middle."""
+
+    length_L: float = 0.275  # L_foot [m], along x (running direction)
+    width_W: float = 0.248  # W_foot [m], along y (out of plane)
+    mass_M: float = 0.073  # M_foot [kg]
+
+    @property
+    def pitch_inertia(self) -> float:
+        """I_foot about the lateral axis, M·L²/12 [kg·m²] (Table 2.2, middle entry)."""
+        return self.mass_M * self.length_L**2 / 12.0
+
+
+@dataclass(frozen=True)
+class Head:
+    """Head (top mass) and the eccentric rotor with its speed controller (Table 2.4, 2.1.4).
+
+    The rotor turns about the lateral axis through the middle of the top element, driven by
+    T = k_ctrl·(ω_des − ω) where ω is its speed relative to the head (what a motor encoder
+    measures). ``direction`` = +1 spins it counter-clockwise in the (x right, z up) view.
+    """
+
+    mass_top_M: float = 0.088  # M_top [kg]
+    rotor_mass_m: float = 0.0334  # M_rot [kg], point mass at r_rot
+    link_mass_m: float = 0.008  # M_link [kg], uniform rod from the axis to r_rot
+    rotor_radius_r: float = 0.035  # r_rot [m]
+    gain_k_ctrl: float = 0.1  # k_ctrl [N·m·s/rad]
+    direction: int = -1  # sense of rotation: +1 CCW, -1 CW (see docs: CW hops forward, +x)
+    initial_speed: float = 0.0  # rotor speed at t = 0 relative to the head [rad/s]
+    initial_angle: float = 0.0  # rotor angle at t = 0, from the top element's axis [rad]
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Ground contact law (section 2.1.5, Table 2.5); values are per foot corner.
+
+    ``points`` = 2 models the four corners as two contact points (front, back) carrying two corners
+    each, which is exact in the plane; ``points`` = 4 models every corner separately.
+    """
+
+    mu_slide: float = 0.4  # μ_slide [-]
+    mu_stick: float = 0.5  # μ_stick [-]
+    k_z: float = 140.0  # k_z [N/m]
+    d_z: float = 15.0  # d_z [N·s/m]
+    k_xy: float = 20.0  # k_xy [N/m]
+    d_xy: float = 8.0  # d_xy [N·s/m]
+    stickyness: float = 1e-4  # stickynessVal [m]
+    points: int = 2
+    backend: str = "python"  # python: Python user function; symbolic: C++ evaluated
+
+
+@dataclass(frozen=True)
+class BeamModel:
+    """How the curved beam is discretized (section 2.1.3)."""
+
+    kind: str = "rigid_chain"
+    n_elements: int = 16  # N
+    joint_damping_d: float = 0.003  # d_elem [N·m·s/rad]
+
+
+@dataclass(frozen=True)
+class Sim:
+    """Time integration (implicit generalized-α at a fixed step, see simulation.py)."""
+
+    t_end: float = 10.0  # [s]
+    dt: float = 1e-3  # fixed step [s]
+    spectral_radius: float = 0.8  # ρ_∞ of generalized-α (numerical damping of high modes)
+    newton_rel_tol: float = 1e-8  # relative Newton tolerance
+    newton_abs_tol: float = 1e-7  # absolute residual tolerance, |r|/n_coords [N] (~4e-8 weights)
+    newton_max_iter: int = 25
+    gravity_g: float = 9.81  # [m/s²]
+    speed_window: float = 8.0  # speed = distance over the last `speed_window` seconds [s]
+    record_every: int = 1  # trajectory sample every n steps
+
+
+@dataclass(frozen=True)
+class HopperParams:
+    """Everything a single simulation needs."""
+
+    design: Design = field(default_factory=Design)
+    foot: Foot = field(default_factory=Foot)
+    head: Head = field(default_factory=Head)
+    contact: Contact = field(default_factory=Contact)
+    beam: BeamModel = field(default_factory=BeamModel)
+    sim: Sim = field(default_factory=Sim)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (YAML/JSON friendly)."""
+        d = asdict(self)
+        d["design"]["points"] = [list(p) for p in self.design.points]
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> HopperParams:
+        """Build from a nested dict; unknown keys raise :class:`ParameterError` naming them."""
+        groups = {f.name: f.type for f in fields(cls)}
+        kwargs: dict[str, Any] = {}
+        problems_: list[str] = []
+        sub_classes = {"design": Design, "foot": Foot, "head": Head, "contact": Contact,
+                       "beam": BeamModel, "sim": Sim}
+        for key, value in (data or {}).items():
+            if key not in groups:
+                problems_.append(f"unknown group '{key}' (allowed: {', '.join(groups)})")
+                continue
+            sub = sub_classes[key]
+            allowed = {f.name for f in fields(sub)}
+            unknown = set(value) - allowed
+            for u in sorted(unknown):
+                problems_.append(f"unknown key '{key}.{u}' (allowed: {', '.join(sorted(allowed))})")
+            clean = {k: v for k, v in value.items() if k in allowed}
+            if key == "design" and "points" in clean and clean["points"] is not None:
+                clean["points"] = tuple(tuple(float(c) for c in p) for p in clean["points"])
+            kwargs[key] = sub(**clean)
+        if problems_:
+            raise ParameterError("\n".join(problems_))
+        return cls(**kwargs)
+
+    def replace(self, **groups: dict[str, Any]) -> HopperParams:
+        """Copy with some fields of some groups changed: ``p.replace(design={"width": 0.04})``."""
+        new = {name: replace(getattr(self, name), **chg) for name, chg in groups.items()}
+        return replace(self, **new)
+
+
+def _positive(problems_: list[str], key: str, value: Any, unit: str) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        problems_.append(f"{key} must be a finite number > 0 {unit} (got {value!r})")
+
+
+def _non_negative(problems_: list[str], key: str, value: Any, unit: str) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        problems_.append(f"{key} must be a finite number >= 0 {unit} (got {value!r})")
+
+
+def _finite(problems_: list[str], key: str, value: Any, unit: str) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        problems_.append(f"{key} must be a finite number {unit} (got {value!r})")
+
+
+def problems(p: HopperParams) -> list[str]:
+    """All problems of a parameter set, one sentence each naming the key; [] when valid."""
+    out: list[str] = []
+    d = p.design
+    if d.shape not in SHAPES:
+        out.append(f"design.shape '{d.shape}' is unknown (allowed: {', '.join(SHAPES)})")
+    if d.material not in MATERIALS and (d.youngs_modulus is None or d.density is None):
+        out.append(f"design.material '{d.material}' is unknown (allowed: {', '.join(MATERIALS)};"
+                   " or set design.youngs_modulus and design.density)")
+    for key, unit in (("thickness", "[m]"), ("width", "[m]"), ("omega", "[rad/s]")):
+        _positive(out, f"design.{key}", getattr(d, key), unit)
+    if d.shape == "ellipse":
+        _positive(out, "design.depth", d.depth, "[m]")
+        _positive(out, "design.height", d.height, "[m]")
+    elif d.shape == "circle":
+        _positive(out, "design.radius", d.radius, "[m]")
+    elif d.shape in ("ellipse_trim", "triangle"):
+        _positive(out, "design.total_length", d.total_length, "[m]")
+        _finite(out, "design.end_x", d.end_x, "[m]")
+        _finite(out, "design.end_z", d.end_z, "[m]")
+        chord = math.hypot(d.end_x, d.end_z) if all(
+            isinstance(v, (int, float)) for v in (d.end_x, d.end_z)) else float("nan")
+        if isinstance(d.total_length, (int, float)) and not d.total_length > chord:
+            out.append(f"design.total_length must exceed the chord |(end_x, end_z)| = {chord:.4g} m"
+                       f" (got {d.total_length!r})")
+    elif d.shape == "polyline" and len(d.points) < 2:
+        out.append("design.points needs at least 2 points [[x, z], ...] in m for shape polyline")
+    _finite(out, "design.offset_angle", d.offset_angle, "[rad]")
+    if d.youngs_modulus is not None:
+        _positive(out, "design.youngs_modulus", d.youngs_modulus, "[Pa]")
+    if d.density is not None:
+        _positive(out, "design.density", d.density, "[kg/m^3]")
+
+    f = p.foot
+    for key in ("length_L", "width_W", "mass_M"):
+        _positive(out, f"foot.{key}", getattr(f, key), "")
+
+    h = p.head
+    _positive(out, "head.mass_top_M", h.mass_top_M, "[kg]")
+    _non_negative(out, "head.rotor_mass_m", h.rotor_mass_m, "[kg]")
+    _non_negative(out, "head.link_mass_m", h.link_mass_m, "[kg]")
+    _positive(out, "head.rotor_radius_r", h.rotor_radius_r, "[m]")
+    _non_negative(out, "head.gain_k_ctrl", h.gain_k_ctrl, "[N m s/rad]")
+    if h.direction not in (1, -1):
+        out.append(f"head.direction must be +1 (CCW) or -1 (CW) (got {h.direction!r})")
+    _finite(out, "head.initial_speed", h.initial_speed, "[rad/s]")
+    _finite(out, "head.initial_angle", h.initial_angle, "[rad]")
+
+    c = p.contact
+    for key in ("mu_slide", "mu_stick", "k_z", "d_z", "k_xy", "d_xy", "stickyness"):
+        _non_negative(out, f"contact.{key}", getattr(c, key), "")
+    if c.points not in (2, 4):
+        out.append(f"contact.points must be 2 or 4 (got {c.points!r})")
+    if c.backend not in CONTACT_BACKENDS:
+        out.append(f"contact.backend '{c.backend}' is unknown"
+                   f" (allowed: {', '.join(CONTACT_BACKENDS)})")
+
+    b = p.beam
+    if b.kind not in BEAM_KINDS:
+        out.append(f"beam.kind '{b.kind}' is unknown (allowed: {', '.join(BEAM_KINDS)})")
+    if not isinstance(b.n_elements, int) or b.n_elements < 1:
+        out.append(f"beam.n_elements must be an integer >= 1 (got {b.n_elements!r})")
+    elif d.shape in ("ellipse", "circle", "ellipse_trim", "triangle") and b.n_elements % 2:
+        out.append(f"beam.n_elements must be even for shape {d.shape} (got {b.n_elements});"
+                   " the report discretizes these shapes with a pair number of elements")
+    _non_negative(out, "beam.joint_damping_d", b.joint_damping_d, "[N m s/rad]")
+
+    s = p.sim
+    _positive(out, "sim.t_end", s.t_end, "[s]")
+    _positive(out, "sim.dt", s.dt, "[s]")
+    if isinstance(s.dt, (int, float)) and isinstance(s.t_end, (int, float)) and s.dt > s.t_end:
+        out.append(f"sim.dt ({s.dt} s) must not exceed sim.t_end ({s.t_end} s)")
+    if not isinstance(s.spectral_radius, (int, float)) or not 0 <= s.spectral_radius <= 1:
+        out.append(f"sim.spectral_radius must be in [0, 1] (got {s.spectral_radius!r})")
+    _positive(out, "sim.newton_rel_tol", s.newton_rel_tol, "")
+    _positive(out, "sim.newton_abs_tol", s.newton_abs_tol, "[N]")
+    if not isinstance(s.newton_max_iter, int) or s.newton_max_iter < 1:
+        out.append(f"sim.newton_max_iter must be an integer >= 1 (got {s.newton_max_iter!r})")
+    _non_negative(out, "sim.gravity_g", s.gravity_g, "[m/s^2]")
+    _positive(out, "sim.speed_window", s.speed_window, "[s]")
+    if not isinstance(s.record_every, int) or s.record_every < 1:
+        out.append(f"sim.record_every must be an integer >= 1 (got {s.record_every!r})")
+    return out
+
+
+def validate(p: HopperParams) -> HopperParams:
+    """Return ``p`` unchanged, or raise :class:`ParameterError` listing every problem."""
+    found = problems(p)
+    if found:
+        raise ParameterError("; ".join(found))
+    return p

@@ -1,0 +1,257 @@
+"""Assembly of the hopper (foot, beam chain, head, rotor, ground contact) into one Exudyn system.
+
+Frames and coordinates (decided here, used everywhere):
+
+- The model is planar. It lives in Exudyn's x-y plane: Exudyn's X is the report's x (forward),
+  Exudyn's Y is the report's z (height); outputs use the report's names (x, z). Angles are
+  counter-clockwise in the (x right, z up) view, i.e. about Exudyn's +Z axis (the report's -y).
+- Chain models are one minimal-coordinate ``ObjectKinematicTree`` with coordinates
+  ``q = [x_foot, z_foot, pitch_foot, β_0 … β_{N-1}, φ_rotor]``: the foot's middle (where the beam is
+  clamped, on the plate's underside) and pitch, the beam joints' deviations from their rest
+  angles (q = 0 is the stress-free shape), and the rotor angle relative to the head.
+- Beam joint springs/dampers and the rotor's P speed controller T = k_ctrl·(ω_des − ω) are the
+  tree's joint P/D terms (evaluated in C++); the ground contact is the tree's Python force user
+  function (a generalized load), evaluated from q and q̇ directly, for the report's law in
+  :mod:`cbh_exu.contact`. Its discrete state advances in a post-step function.
+- Initial state: the undeformed robot at rest with the foot plate on the ground (z = 0), the
+  rotor at ``head.initial_speed``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import exudyn as exu
+import exudyn.itemInterface as eii
+import numpy as np
+
+from . import contact as cl
+from .beams.chain import ChainBeam, rigid_chain
+from .params import HopperParams
+
+N_BASE = 3  # x, z, pitch of the foot
+
+
+@dataclass
+class ContactPoint:
+    """A contact point on the foot plate's underside: local x [m] and the corners it carries."""
+
+    local_x: float
+    corners: int
+    state: cl.ContactState = field(default_factory=cl.ContactState)
+
+
+def foot_contact_points(p: HopperParams) -> list[ContactPoint]:
+    """Back and front edge of the foot: 2 points x 2 corners, or 4 points x 1 corner."""
+    half = 0.5 * p.foot.length_L
+    if p.contact.points == 2:
+        return [ContactPoint(-half, 2), ContactPoint(half, 2)]
+    return [ContactPoint(-half, 1), ContactPoint(-half, 1), ContactPoint(half, 1),
+            ContactPoint(half, 1)]
+
+
+def rotor_properties(p: HopperParams) -> tuple[float, float, float]:
+    """Mass [kg], centre-of-mass radius [m], inertia about that centre [kg·m²]: rotor + link."""
+    h = p.head
+    m = h.rotor_mass_m + h.link_mass_m
+    r = h.rotor_radius_r
+    c = (h.rotor_mass_m * r + h.link_mass_m * r / 2.0) / m if m > 0 else 0.0
+    inertia_axis = h.rotor_mass_m * r**2 + h.link_mass_m * r**2 / 3.0
+    return m, c, inertia_axis - m * c**2
+
+
+class Robot:
+    """One hopper as an Exudyn system; holds the contact states and the kinematics of its q."""
+
+    def __init__(self, p: HopperParams, beam: ChainBeam | None = None):
+        self.p = p
+        self.beam = beam if beam is not None else rigid_chain(p)
+        self.points = foot_contact_points(p)
+        self.SC = exu.SystemContainer()
+        self.mbs = self.SC.AddSystem()
+        n_seg = self.beam.n_segments
+        self.i_beam = N_BASE
+        self.i_rotor = N_BASE + n_seg
+        self.n = self.i_rotor + 1
+        self._build()
+
+    # ----------------------------------------------------------------------------------------
+    def _build(self) -> None:
+        p, b, mbs = self.p, self.beam, self.mbs
+        n_seg = b.n_segments
+        jt = exu.JointType
+        joint_types = [jt.PrismaticX, jt.PrismaticY, jt.RevoluteZ] + [jt.RevoluteZ] * (n_seg + 1)
+        parents = list(range(-1, self.n - 1))
+        eye = np.eye(3)
+        transforms = [eye, eye, eye]
+        offsets = [np.zeros(3)] * 3
+        masses = [0.0, 0.0, p.foot.mass_M]
+        coms = [np.zeros(3)] * 3
+        inertias = [np.zeros((3, 3)), np.zeros((3, 3)), np.diag([0.0, 0.0, p.foot.pitch_inertia])]
+        for i in range(n_seg):
+            transforms.append(_rot_z(b.rest_angles[i]))
+            offsets.append(np.zeros(3) if i == 0 else np.array([b.lengths[i - 1], 0.0, 0.0]))
+            m, inertia = b.masses[i], b.inertias[i]
+            if i == n_seg - 1:  # the head mass M_top, distributed on the top element
+                m = m + p.head.mass_top_M
+                inertia = inertia + p.head.mass_top_M * b.lengths[i] ** 2 / 12.0
+            masses.append(m)
+            coms.append(np.array([0.5 * b.lengths[i], 0.0, 0.0]))
+            inertias.append(np.diag([0.0, inertia, inertia]))
+        m_rot, c_rot, i_rot = rotor_properties(p)
+        transforms.append(_rot_z(p.head.initial_angle))
+        offsets.append(np.array([0.5 * b.lengths[-1], 0.0, 0.0]))
+        masses.append(m_rot)
+        coms.append(np.array([c_rot, 0.0, 0.0]))
+        inertias.append(np.diag([0.0, i_rot, i_rot]))
+
+        k = np.zeros(self.n)
+        d = np.zeros(self.n)
+        k[self.i_beam:self.i_rotor] = b.stiffness
+        d[self.i_beam:self.i_rotor] = b.damping
+        d[self.i_rotor] = p.head.gain_k_ctrl
+        v_off = np.zeros(self.n)
+        v_off[self.i_rotor] = p.head.direction * p.design.omega
+
+        v0 = np.zeros(self.n)
+        v0[self.i_rotor] = p.head.direction * p.head.initial_speed
+        self.node = mbs.AddNode(eii.NodeGenericODE2(
+            referenceCoordinates=[0.0] * self.n, initialCoordinates=[0.0] * self.n,
+            initialCoordinates_t=list(v0), numberOfODE2Coordinates=self.n))
+        self.tree = mbs.AddObject(eii.ObjectKinematicTree(
+            nodeNumber=self.node, jointTypes=joint_types, linkParents=parents,
+            jointTransformations=exu.Matrix3DList(transforms),
+            jointOffsets=exu.Vector3DList(offsets),
+            linkInertiasCOM=exu.Matrix3DList(inertias), linkCOMs=exu.Vector3DList(coms),
+            linkMasses=masses, gravity=[0.0, -p.sim.gravity_g, 0.0],
+            jointPControlVector=list(k), jointDControlVector=list(d),
+            jointPositionOffsetVector=[0.0] * self.n, jointVelocityOffsetVector=list(v_off),
+            forceUserFunction=self._contact_user_function,
+            visualization=eii.VObjectKinematicTree(show=False)))
+        self._force = np.zeros(self.n)
+
+    # ----------------------------------------------------------------------------------------
+    def point_kinematics(self, q: np.ndarray, qt: np.ndarray, local_x: float
+                         ) -> tuple[float, float, float, float]:
+        """Position (x, z) and velocity (vx, vz) of a foot point from the foot's coordinates."""
+        c, s = math.cos(q[2]), math.sin(q[2])
+        x = q[0] + local_x * c
+        z = q[1] + local_x * s
+        vx = qt[0] - local_x * s * qt[2]
+        vz = qt[1] + local_x * c * qt[2]
+        return x, z, vx, vz
+
+    def contact_forces(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float]]:
+        """(F_x, F_z) [N] of every contact point for the current frozen states."""
+        out = []
+        pc = self.p.contact
+        for pt in self.points:
+            x, z, vx, vz = self.point_kinematics(q, qt, pt.local_x)
+            fx, fz = cl.force(x, z, vx, vz, pt.state, pc)
+            out.append((pt.corners * fx, pt.corners * fz))
+        return out
+
+    def _contact_user_function(self, mbs, t, itemNumber, q, q_t):  # noqa: N803 (Exudyn's names)
+        f = np.zeros(self.n)
+        c, s = math.cos(q[2]), math.sin(q[2])
+        pc = self.p.contact
+        for pt in self.points:
+            lx = pt.local_x
+            fx, fz = cl.force(q[0] + lx * c, q[1] + lx * s, q_t[0] - lx * s * q_t[2],
+                              q_t[1] + lx * c * q_t[2], pt.state, pc)
+            fx *= pt.corners
+            fz *= pt.corners
+            f[0] += fx
+            f[1] += fz
+            f[2] += lx * (c * fz - s * fx)
+        return f
+
+    def update_contact_states(self, q: np.ndarray, qt: np.ndarray) -> None:
+        """Advance every contact point's state machine (once per accepted step)."""
+        pc = self.p.contact
+        for pt in self.points:
+            x, z, vx, vz = self.point_kinematics(q, qt, pt.local_x)
+            pt.state = cl.update_state(x, z, vx, vz, pt.state, pc)
+
+    def reset_contact_states(self, q: np.ndarray) -> None:
+        """Initial contact states: airborne, anchored where each point is."""
+        for pt in self.points:
+            x, _, _, _ = self.point_kinematics(q, np.zeros(self.n), pt.local_x)
+            pt.state = cl.ContactState(False, False, x)
+
+    # ----------------------------------------------------------------------------------------
+    def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
+        """Positions and velocities of the robot's parts for samples q, qt of shape (T, n).
+
+        Returns arrays: ``foot``/``foot_v`` (T, 3) x, z, pitch of the foot's middle and their
+        rates, ``rotor_rel_angle``/``rotor_rel_omega`` (T,) rotor angle and speed relative to the
+        head, ``nodes`` (T, N+1, 2) beam joint positions, ``angles`` (T, N) absolute
+        segment angles, ``omegas`` (T, N) their rates, ``com``/``com_v`` (T, N, 2) segment centres
+        and velocities, ``head`` (T, 2) head centre, ``rotor`` (T, 2) rotor mass position,
+        ``rotor_com``/``rotor_com_v`` (T, 2), ``rotor_abs_angle``/``rotor_abs_omega`` (T,).
+        """
+        q = np.atleast_2d(q)
+        qt = np.atleast_2d(qt)
+        b = self.beam
+        n_seg = b.n_segments
+        ang = q[:, 2:3] + np.cumsum(b.rest_angles[None, :] + q[:, self.i_beam:self.i_rotor], axis=1)
+        om = qt[:, 2:3] + np.cumsum(qt[:, self.i_beam:self.i_rotor], axis=1)
+        e = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        ep = np.stack([-np.sin(ang), np.cos(ang)], axis=-1)
+        seg = b.lengths[None, :, None] * e
+        seg_v = b.lengths[None, :, None] * om[..., None] * ep
+        base = q[:, None, 0:2]
+        base_v = qt[:, None, 0:2]
+        nodes = np.concatenate([base, base + np.cumsum(seg, axis=1)], axis=1)
+        nodes_v = np.concatenate([base_v, base_v + np.cumsum(seg_v, axis=1)], axis=1)
+        com = nodes[:, :-1] + 0.5 * seg
+        com_v = nodes_v[:, :-1] + 0.5 * seg_v
+        head = com[:, -1]
+        _, c_rot, _ = rotor_properties(self.p)
+        r_ang = ang[:, -1] + self.p.head.initial_angle + q[:, self.i_rotor]
+        r_om = om[:, -1] + qt[:, self.i_rotor]
+        er = np.stack([np.cos(r_ang), np.sin(r_ang)], axis=-1)
+        erp = np.stack([-np.sin(r_ang), np.cos(r_ang)], axis=-1)
+        head_v = com_v[:, -1]
+        return {
+            "foot": q[:, 0:3], "foot_v": qt[:, 0:3],
+            "rotor_rel_angle": q[:, self.i_rotor], "rotor_rel_omega": qt[:, self.i_rotor],
+            "nodes": nodes, "angles": ang, "omegas": om, "com": com, "com_v": com_v,
+            "head": head, "head_v": head_v,
+            "rotor": head + self.p.head.rotor_radius_r * er,
+            "rotor_com": head + c_rot * er, "rotor_com_v": head_v + c_rot * r_om[:, None] * erp,
+            "rotor_abs_angle": r_ang, "rotor_abs_omega": r_om, "n_segments": np.array(n_seg),
+        }
+
+    def total_mass(self) -> float:
+        """Mass of the whole robot [kg]."""
+        m_rot, _, _ = rotor_properties(self.p)
+        return float(self.p.foot.mass_M + self.beam.masses.sum() + self.p.head.mass_top_M + m_rot)
+
+    def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
+        """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n)."""
+        kin = self.kinematics(q, qt)
+        p, b, g = self.p, self.beam, self.p.sim.gravity_g
+        qt2 = np.atleast_2d(qt)
+        q2 = np.atleast_2d(q)
+        m_seg = b.masses.copy()
+        i_seg = b.inertias.copy()
+        m_seg[-1] += p.head.mass_top_M
+        i_seg[-1] += p.head.mass_top_M * b.lengths[-1] ** 2 / 12.0
+        m_rot, _, i_rot = rotor_properties(p)
+        ke = 0.5 * p.foot.mass_M * (qt2[:, 0] ** 2 + qt2[:, 1] ** 2)
+        ke += 0.5 * p.foot.pitch_inertia * qt2[:, 2] ** 2
+        ke += 0.5 * np.sum(m_seg * np.sum(kin["com_v"] ** 2, axis=-1) + i_seg * kin["omegas"] ** 2,
+                           axis=1)
+        ke += 0.5 * m_rot * np.sum(kin["rotor_com_v"] ** 2, axis=-1)
+        ke += 0.5 * i_rot * kin["rotor_abs_omega"] ** 2
+        pe = g * (p.foot.mass_M * q2[:, 1] + np.sum(m_seg * kin["com"][..., 1], axis=1)
+                  + m_rot * kin["rotor_com"][:, 1])
+        el = 0.5 * np.sum(b.stiffness * q2[:, self.i_beam:self.i_rotor] ** 2, axis=1)
+        return {"kinetic": ke, "potential": pe, "elastic": el, "total": ke + pe + el}
+
+
+def _rot_z(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

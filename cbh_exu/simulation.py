@@ -1,0 +1,188 @@
+"""Run a hopper simulation: build the robot, integrate in time, record the trajectory.
+
+Integration settings that matter (measured, see ``bench/``):
+
+- implicit generalized-α (``sim.spectral_radius`` = ρ∞) at a **fixed** step ``sim.dt``; Exudyn's
+  automatic step size is switched off so that runs are reproducible and timings comparable;
+- modified Newton (the Jacobian is reused while it converges) with relative tolerance
+  ``sim.newton_rel_tol``; the dense linear solver (20-odd minimal coordinates);
+- the contact's discrete state advances in a post-step function, after each accepted step.
+
+A solver failure or a non-finite state ends the run as a failed :class:`Result` carrying the reason;
+it never escapes as an exception.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import exudyn as exu
+import numpy as np
+
+from .params import HopperParams, validate
+from .robot import Robot
+
+
+@dataclass
+class Trajectory:
+    """Samples of the state at step ends: t (T,), q and qt (T, n), contact data (T, points)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qt: np.ndarray
+    contact_fx: np.ndarray  # tangential force per contact point [N]
+    contact_fz: np.ndarray  # normal force per contact point [N]
+    contact_state: np.ndarray  # 0 air, 1 stick, 2 slide
+
+
+@dataclass
+class Result:
+    """Outcome of one simulation."""
+
+    params: HopperParams
+    ok: bool  # False when the solver failed or the state became non-finite
+    reason: str  # empty when ok
+    trajectory: Trajectory | None
+    robot: Robot | None
+    wall_time: float  # [s]
+    newton_iterations: int = 0
+    steps: int = 0
+    metrics: dict[str, Any] = field(default_factory=dict)
+
+
+def solver_settings(p: HopperParams, n_steps: int) -> exu.SimulationSettings:
+    """Exudyn settings for a fixed-step implicit run of ``n_steps`` steps of ``sim.dt``."""
+    s = p.sim
+    ss = exu.SimulationSettings()
+    ti = ss.timeIntegration
+    ti.numberOfSteps = n_steps
+    ti.endTime = n_steps * s.dt
+    ti.automaticStepSize = False
+    ti.adaptiveStep = True  # halve a step whose Newton fails (contact kinks), then recover
+    ti.verboseMode = 0
+    ti.stepInformation = 0
+    ti.generalizedAlpha.spectralRadius = s.spectral_radius
+    ti.generalizedAlpha.computeInitialAccelerations = True
+    ti.newton.useModifiedNewton = True
+    ti.newton.relativeTolerance = s.newton_rel_tol
+    ti.newton.absoluteTolerance = s.newton_abs_tol
+    ti.newton.maxIterations = s.newton_max_iter
+    ss.linearSolver.solverType = exu.LinearSolverType.EXUdense
+    ss.solution.file.write = False
+    ss.solution.sensors.active = False
+    ss.displayComputationTime = False
+    ss.displayStatistics = False
+    return ss
+
+
+class Simulation:
+    """A built robot with its recorder; :meth:`run` integrates from t = 0 to ``sim.t_end``."""
+
+    def __init__(self, p: HopperParams):
+        self.p = validate(p)
+        self.robot = Robot(p)
+        self.n_steps = max(1, int(round(p.sim.t_end / p.sim.dt)))
+        every = p.sim.record_every
+        self._cap = self.n_steps // every + 2
+        n, npts = self.robot.n, len(self.robot.points)
+        self._t = np.zeros(self._cap)
+        self._q = np.zeros((self._cap, n))
+        self._qt = np.zeros((self._cap, n))
+        self._fx = np.zeros((self._cap, npts))
+        self._fz = np.zeros((self._cap, npts))
+        self._state = np.zeros((self._cap, npts), dtype=np.int8)
+        self._k = 0
+        self._step = 0
+        self.failure = ""
+        self.robot.mbs.SetPostStepUserFunction(self._post_step)
+        self.robot.mbs.Assemble()
+        q0 = np.array(self.robot.mbs.systemData.GetODE2Coordinates())
+        self.robot.reset_contact_states(q0)
+        self._record(0.0, q0, np.array(self.robot.mbs.systemData.GetODE2Coordinates_t()))
+
+    def _grow(self) -> None:
+        self._cap *= 2
+        for name in ("_t", "_q", "_qt", "_fx", "_fz", "_state"):
+            old = getattr(self, name)
+            new = np.zeros((self._cap,) + old.shape[1:], dtype=old.dtype)
+            new[: len(old)] = old
+            setattr(self, name, new)
+
+    def _record(self, t: float, q: np.ndarray, qt: np.ndarray) -> None:
+        k = self._k
+        if k >= self._cap:
+            self._grow()
+        self._t[k] = t
+        self._q[k] = q
+        self._qt[k] = qt
+        for j, (fx, fz) in enumerate(self.robot.contact_forces(q, qt)):
+            self._fx[k, j] = fx
+            self._fz[k, j] = fz
+            self._state[k, j] = self.robot.points[j].state.code
+        self._k = k + 1
+
+    def _post_step(self, mbs: exu.MainSystem, t: float) -> bool:
+        sd = mbs.systemData
+        q = np.asarray(sd.GetODE2Coordinates())
+        qt = np.asarray(sd.GetODE2Coordinates_t())
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qt))):
+            self.failure = f"non-finite state at t = {t:.6g} s"
+            return False
+        if np.max(np.abs(q[:2])) > 1e3:
+            self.failure = f"foot left the domain (|x| or |z| > 1 km) at t = {t:.6g} s"
+            return False
+        self._step += 1
+        self.robot.update_contact_states(q, qt)
+        if self._step % self.p.sim.record_every == 0:
+            self._record(t, q, qt)
+        return True
+
+    def trajectory(self) -> Trajectory:
+        k = self._k
+        return Trajectory(self._t[:k].copy(), self._q[:k].copy(), self._qt[:k].copy(),
+                          self._fx[:k].copy(), self._fz[:k].copy(), self._state[:k].copy())
+
+    def run(self) -> Result:
+        """Integrate to ``sim.t_end``; failures become a failed :class:`Result`."""
+        p = self.p
+        settings = solver_settings(p, self.n_steps)
+        solver = exu.MainSolverImplicitSecondOrder()
+        t0 = time.perf_counter()
+        reason = ""
+        try:
+            ok = solver.SolveSystem(self.robot.mbs, settings)
+            if not ok:
+                reason = "solver did not converge"
+        except Exception as exc:  # noqa: BLE001 -- any solver failure is a failed result
+            ok = False
+            reason = f"solver error: {str(exc).strip().splitlines()[-1] if str(exc) else exc!r}"
+        wall = time.perf_counter() - t0
+        if self.failure:
+            ok, reason = False, self.failure
+        if ok and self._step < self.n_steps:
+            ok, reason = False, f"stopped after {self._step} of {self.n_steps} steps"
+        newton = int(getattr(solver.it, "newtonStepsCount", 0))
+        return Result(p, ok, reason, self.trajectory(), self.robot, wall, newton, self._step)
+
+
+def simulate(p: HopperParams, *, with_metrics: bool = True) -> Result:
+    """Build and run one simulation; compute its metrics (see :mod:`cbh_exu.metrics`)."""
+    t0 = time.perf_counter()
+    try:
+        sim = Simulation(p)
+    except Exception as exc:  # noqa: BLE001 -- a design that cannot be built is a failed point
+        return Result(p, False, f"build error: {exc}", None, None, time.perf_counter() - t0)
+    res = sim.run()
+    if with_metrics:
+        from .metrics import compute_metrics
+
+        res.metrics = compute_metrics(res)
+    return res
+
+
+def real_time_factor(res: Result) -> float:
+    """Simulated seconds per wall-clock second."""
+    return res.params.sim.t_end / res.wall_time if res.wall_time > 0 else math.inf
