@@ -252,6 +252,28 @@ class Robot:
         return {"kinetic": ke, "potential": pe, "elastic": el, "total": ke + pe + el}
 
 
+def build_robot(p: HopperParams):
+    """The robot for ``beam.kind``: a kinematic tree for chain models, bodies for ANCF.
+
+    Every robot offers the interface the simulation, metrics and FMU rely on: ``mbs``, ``n``,
+    ``points`` (contact points with their states), ``contact_forces(q, qt)``,
+    ``update_contact_states(q, qt)``, ``reset_contact_states(q)``, ``kinematics(q, qt)``,
+    ``energy(q, qt)`` and ``total_mass()``.
+    """
+    kind = p.beam.kind
+    if kind == "rigid_chain":
+        return Robot(p, rigid_chain(p))
+    if kind == "hencky_chain":
+        from .beams.hencky import hencky_chain
+
+        return Robot(p, hencky_chain(p))
+    if kind == "ancf":
+        from .robot_ancf import AncfRobot
+
+        return AncfRobot(p)
+    raise ValueError(f"beam.kind '{kind}' is unknown (allowed: rigid_chain, hencky_chain, ancf)")
+
+
 def _rot_z(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

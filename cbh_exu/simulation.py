@@ -23,7 +23,7 @@ import exudyn as exu
 import numpy as np
 
 from .params import HopperParams, validate
-from .robot import Robot
+from .robot import Robot, build_robot
 
 
 @dataclass
@@ -46,7 +46,7 @@ class Result:
     ok: bool  # False when the solver failed or the state became non-finite
     reason: str  # empty when ok
     trajectory: Trajectory | None
-    robot: Robot | None
+    robot: Robot | None  # or any robot of robot.build_robot
     wall_time: float  # [s]
     newton_iterations: int = 0
     steps: int = 0
@@ -83,7 +83,7 @@ class Simulation:
 
     def __init__(self, p: HopperParams):
         self.p = validate(p)
-        self.robot = Robot(p)
+        self.robot = build_robot(p)
         self.n_steps = max(1, int(round(p.sim.t_end / p.sim.dt)))
         every = p.sim.record_every
         self._cap = self.n_steps // every + 2
