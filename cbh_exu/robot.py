@@ -127,9 +127,15 @@ class Robot:
             linkMasses=masses, gravity=[0.0, -p.sim.gravity_g, 0.0],
             jointPControlVector=list(k), jointDControlVector=list(d),
             jointPositionOffsetVector=[0.0] * self.n, jointVelocityOffsetVector=list(v_off),
-            forceUserFunction=self._contact_user_function,
             visualization=eii.VObjectKinematicTree(show=False)))
         self._force = np.zeros(self.n)
+        self.symbolic_contact = None
+        if p.contact.backend == "symbolic":  # C++-evaluated contact connectors, same law
+            from .contact_symbolic import SymbolicContact
+
+            self.symbolic_contact = SymbolicContact(self)
+        else:
+            mbs.SetObjectParameter(self.tree, "forceUserFunction", self._contact_user_function)
 
     # ----------------------------------------------------------------------------------------
     def point_kinematics(self, q: np.ndarray, qt: np.ndarray, local_x: float
@@ -173,12 +179,16 @@ class Robot:
         for pt in self.points:
             x, z, vx, vz = self.point_kinematics(q, qt, pt.local_x)
             pt.state = cl.update_state(x, z, vx, vz, pt.state, pc)
+        if self.symbolic_contact is not None:
+            self.symbolic_contact.set_states(self.points)
 
     def reset_contact_states(self, q: np.ndarray) -> None:
         """Initial contact states: airborne, anchored where each point is."""
         for pt in self.points:
             x, _, _, _ = self.point_kinematics(q, np.zeros(self.n), pt.local_x)
             pt.state = cl.ContactState(False, False, x)
+        if self.symbolic_contact is not None:
+            self.symbolic_contact.set_states(self.points)
 
     # ----------------------------------------------------------------------------------------
     def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
