@@ -1,0 +1,329 @@
+"""The hopper with a flexible ANCF beam: foot, ANCF cable, head and rotor as Exudyn bodies.
+
+Same physics and interface as :class:`cbh_exu.robot.Robot` (the chain models), different beam:
+
+- **foot**: ``ObjectRigidBody2D`` (mass M_foot, inertia M_foot·L_foot²/12), node at the foot's
+  middle (the beam's clamp), reference (0, 0, 0);
+- **beam**: N ``ObjectANCFCable2D`` elements, :mod:`cbh_exu.beams.ancf` (curved stress-free
+  reference, equal arc length, gravity as mass-proportional loads);
+- **clamps**: ``ObjectJointGeneric`` (x, y and rotation about z constrained) between
+  ``MarkerBodyRigid`` on the foot (joint frame rotated to the beam's start tangent, offset angle
+  included) and on the first element at ξ = 0; likewise between the last element's end and the
+  head;
+- **head** (choice documented in the issue): a rigid ``ObjectRigidBody2D`` of mass M_top and inertia
+  M_top·l²/12, l = S/N the element length, centred l/2 beyond the beam's end along the end
+  tangent — the same head as the Hencky chain's head segment (:mod:`cbh_exu.beams.hencky`); the
+  report's chain instead spreads M_top over its (rigid) top element. As N grows all three models
+  tend to the same limit (head and rotor axis at the beam's end);
+- **rotor**: ``ObjectRigidBody2D`` (rotor + link, node at its centre of mass) on a
+  ``RevoluteJoint2D`` at the head's centre; the P speed controller T = k_ctrl·(ω_des − ω_rel)
+  is an ``ObjectConnectorCoordinateSpringDamperExt`` on the two rotation coordinates with
+  damping k_ctrl and velocity offset ω_des (C++; ω_rel relative to the head);
+- **contact**: one ``ObjectConnectorCartesianSpringDamper`` from the ground to each foot contact
+  point whose ``springForceUserFunction`` receives the point's position and velocity directly and
+  evaluates :func:`cbh_exu.contact.force` for the point's frozen state (``contact.backend`` =
+  symbolic is served by this Python law too). Connector Jacobians are differentiated by Exudyn.
+
+Coordinates ``q`` as Exudyn stores them (displacements from the reference), in this order: foot
+(x, z, φ) [0:3]; beam node j (x, z, x', z') [3+4j : 7+4j]; head (x, z, φ); rotor (x, z, φ).
+Positions are reference + q (:attr:`q_ref`). Initial state: undeformed, at rest, foot on the
+ground, rotor at ``head.initial_speed``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import exudyn as exu
+import exudyn.itemInterface as eii
+import numpy as np
+
+from . import contact as cl
+from .beams.ancf import AncfBeam, add_ancf_beam, ancf_geometry, hermite_points, section
+from .params import HopperParams
+from .robot import ContactPoint, foot_contact_points, rotor_properties
+
+
+def _rot(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class AncfRobot:
+    """One hopper with an ANCF beam; the interface of :class:`cbh_exu.robot.Robot`."""
+
+    def __init__(self, p: HopperParams, *, with_head: bool = True):
+        self.p = p
+        self.with_head = with_head
+        self.points: list[ContactPoint] = foot_contact_points(p)
+        self.SC = exu.SystemContainer()
+        self.mbs = self.SC.AddSystem()
+        self.geometry = ancf_geometry(p)
+        self.section = section(p)
+        self.n_elements = self.geometry.n_elements
+        self.head_length = self.geometry.element_length
+        self.i_beam = 3
+        self.i_head = 3 + 4 * (self.n_elements + 1)
+        self.i_rotor = self.i_head + 3
+        self.n = self.i_rotor + 3 if with_head else self.i_head
+        self._build()
+
+    # ----------------------------------------------------------------------------------------
+    def _build(self) -> None:
+        p, mbs, geom = self.p, self.mbs, self.geometry
+        g = p.sim.gravity_g
+        grav = [0.0, -g, 0.0]
+        self.ground = mbs.AddObject(eii.ObjectGround(visualization=eii.VObjectGround(show=False)))
+        m_ground = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=self.ground,
+                                                        localPosition=[0.0, 0.0, 0.0]))
+        q_ref = [0.0, 0.0, 0.0]
+        self.foot_node = mbs.AddNode(eii.NodeRigidBody2D(
+            referenceCoordinates=[0.0, 0.0, 0.0], visualization=eii.VNodeRigidBody2D(show=False)))
+        self.foot = mbs.AddObject(eii.ObjectRigidBody2D(
+            nodeNumber=self.foot_node, mass=p.foot.mass_M, inertia=p.foot.pitch_inertia,
+            visualization=eii.VObjectRigidBody2D(show=False)))
+        self._weight(self.foot, grav)
+
+        self.beam: AncfBeam = add_ancf_beam(mbs, geom, self.section, gravity=g)
+        for pos, sl in zip(geom.positions, geom.slopes, strict=True):
+            q_ref += [pos[0], pos[1], sl[0], sl[1]]
+
+        m_foot = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.foot,
+                                                   localPosition=[0.0, 0.0, 0.0]))
+        m_b0 = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.beam.objects[0],
+                                                 localPosition=[0.0, 0.0, 0.0]))
+        self.clamp_foot = mbs.AddObject(eii.ObjectJointGeneric(
+            markerNumbers=[m_foot, m_b0], constrainedAxes=[1, 1, 0, 0, 0, 1],
+            rotationMarker0=_rot(geom.start_angle), rotationMarker1=np.eye(3),
+            visualization=eii.VObjectJointGeneric(show=False)))
+
+        if self.with_head:
+            h = p.head
+            lh = self.head_length
+            th = geom.end_angle
+            e = np.array([math.cos(th), math.sin(th)])
+            centre = geom.positions[-1] + 0.5 * lh * e
+            self.head_node = mbs.AddNode(eii.NodeRigidBody2D(
+                referenceCoordinates=[centre[0], centre[1], th],
+                visualization=eii.VNodeRigidBody2D(show=False)))
+            self.head = mbs.AddObject(eii.ObjectRigidBody2D(
+                nodeNumber=self.head_node, mass=h.mass_top_M, inertia=h.mass_top_M * lh**2 / 12,
+                visualization=eii.VObjectRigidBody2D(show=False)))
+            self._weight(self.head, grav)
+            q_ref += [centre[0], centre[1], th]
+            m_bend = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.beam.objects[-1],
+                                                       localPosition=[geom.element_length, 0, 0]))
+            m_head = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.head,
+                                                       localPosition=[-0.5 * lh, 0.0, 0.0]))
+            self.clamp_head = mbs.AddObject(eii.ObjectJointGeneric(
+                markerNumbers=[m_head, m_bend], constrainedAxes=[1, 1, 0, 0, 0, 1],
+                visualization=eii.VObjectJointGeneric(show=False)))
+
+            m_rot, c_rot, i_rot = rotor_properties(p)
+            self.c_rot = c_rot
+            ang = th + h.initial_angle
+            er = np.array([math.cos(ang), math.sin(ang)])
+            rc = centre + c_rot * er
+            w0 = h.direction * h.initial_speed
+            self.rotor_node = mbs.AddNode(eii.NodeRigidBody2D(
+                referenceCoordinates=[rc[0], rc[1], ang],
+                initialVelocities=[-w0 * c_rot * er[1], w0 * c_rot * er[0], w0],
+                visualization=eii.VNodeRigidBody2D(show=False)))
+            self.rotor = mbs.AddObject(eii.ObjectRigidBody2D(
+                nodeNumber=self.rotor_node, mass=m_rot, inertia=i_rot,
+                visualization=eii.VObjectRigidBody2D(show=False)))
+            self._weight(self.rotor, grav)
+            q_ref += [rc[0], rc[1], ang]
+            m_hc = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=self.head,
+                                                        localPosition=[0.0, 0.0, 0.0]))
+            m_ra = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=self.rotor,
+                                                        localPosition=[-c_rot, 0.0, 0.0]))
+            self.rotor_joint = mbs.AddObject(eii.ObjectJointRevolute2D(
+                markerNumbers=[m_hc, m_ra], visualization=eii.VObjectJointRevolute2D(show=False)))
+            m_hphi = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.head_node,
+                                                            coordinate=2))
+            m_rphi = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.rotor_node,
+                                                            coordinate=2))
+            self.motor = mbs.AddObject(eii.ObjectConnectorCoordinateSpringDamperExt(
+                markerNumbers=[m_hphi, m_rphi], stiffness=0.0, damping=h.gain_k_ctrl,
+                velocityOffset=h.direction * p.design.omega,
+                visualization=eii.VObjectConnectorCoordinateSpringDamperExt(show=False)))
+
+        self.q_ref = np.asarray(q_ref, dtype=float)
+        assert len(self.q_ref) == self.n
+        self.contacts = []
+        self._contact_index: dict[int, int] = {}
+        for j, pt in enumerate(self.points):
+            m_pt = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=self.foot,
+                                                        localPosition=[pt.local_x, 0.0, 0.0]))
+            o = mbs.AddObject(eii.ObjectConnectorCartesianSpringDamper(
+                markerNumbers=[m_ground, m_pt], stiffness=[0.0] * 3, damping=[0.0] * 3,
+                springForceUserFunction=self._contact_user_function,
+                visualization=eii.VObjectConnectorCartesianSpringDamper(show=False)))
+            self._contact_index[int(o)] = j
+            self.contacts.append(o)
+
+    def _weight(self, body: int, grav: list[float]) -> None:
+        m = self.mbs.AddMarker(eii.MarkerBodyMass(bodyNumber=body))
+        self.mbs.AddLoad(eii.LoadMassProportional(markerNumber=m, loadVector=grav))
+
+    # ----------------------------------------------------------------------------------------
+    def _contact_user_function(self, mbs, t, itemNumber, displacement, velocity,  # noqa: N803
+                               stiffness, damping, offset):
+        pt = self.points[self._contact_index[itemNumber]]
+        fx, fz = cl.force(displacement[0], displacement[1], velocity[0], velocity[1], pt.state,
+                          self.p.contact)
+        # the connector applies -f to its second marker (the foot point)
+        return [-pt.corners * fx, -pt.corners * fz, 0.0]
+
+    def point_kinematics(self, q: np.ndarray, qt: np.ndarray, local_x: float
+                         ) -> tuple[float, float, float, float]:
+        """Position (x, z) and velocity (vx, vz) of a foot point (foot reference is 0)."""
+        c, s = math.cos(q[2]), math.sin(q[2])
+        return (q[0] + local_x * c, q[1] + local_x * s, qt[0] - local_x * s * qt[2],
+                qt[1] + local_x * c * qt[2])
+
+    def contact_forces(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float]]:
+        """(F_x, F_z) [N] of every contact point for the current frozen states."""
+        out = []
+        for pt in self.points:
+            x, z, vx, vz = self.point_kinematics(q, qt, pt.local_x)
+            fx, fz = cl.force(x, z, vx, vz, pt.state, self.p.contact)
+            out.append((pt.corners * fx, pt.corners * fz))
+        return out
+
+    def update_contact_states(self, q: np.ndarray, qt: np.ndarray) -> None:
+        """Advance every contact point's state machine (once per accepted step)."""
+        for pt in self.points:
+            x, z, vx, vz = self.point_kinematics(q, qt, pt.local_x)
+            pt.state = cl.update_state(x, z, vx, vz, pt.state, self.p.contact)
+
+    def reset_contact_states(self, q: np.ndarray) -> None:
+        """Initial contact states: airborne, anchored where each point is."""
+        for pt in self.points:
+            x, _, _, _ = self.point_kinematics(q, np.zeros(self.n), pt.local_x)
+            pt.state = cl.ContactState(False, False, x)
+
+    # ----------------------------------------------------------------------------------------
+    def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
+        """The keys of :meth:`cbh_exu.robot.Robot.kinematics` for samples q, qt (T, n).
+
+        ``nodes`` (T, N+2, 2): the N+1 beam nodes and, last, the head's far end (so that the last
+        two rows are the head's extent, as for the Hencky chain); ``angles``/``omegas`` (T, N+1)
+        are the nodal tangent angles and rates; ``com``/``com_v`` (T, N, 2) element midpoints.
+        """
+        q = np.atleast_2d(q)
+        qt = np.atleast_2d(qt)
+        x = q + self.q_ref[None, :]
+        n_nodes = self.n_elements + 1
+        bn = x[:, self.i_beam:self.i_head].reshape(-1, n_nodes, 4)
+        bv = qt[:, self.i_beam:self.i_head].reshape(-1, n_nodes, 4)
+        pos, sl = bn[..., :2], bn[..., 2:]
+        vel, slv = bv[..., :2], bv[..., 2:]
+        ang = np.unwrap(np.arctan2(sl[..., 1], sl[..., 0]), axis=1)
+        om = (sl[..., 0] * slv[..., 1] - sl[..., 1] * slv[..., 0]) / np.sum(sl**2, axis=-1)
+        le = self.geometry.element_length
+        com = 0.5 * (pos[:, :-1] + pos[:, 1:]) + le / 8 * (sl[:, :-1] - sl[:, 1:])
+        com_v = 0.5 * (vel[:, :-1] + vel[:, 1:]) + le / 8 * (slv[:, :-1] - slv[:, 1:])
+        out = {"foot": q[:, 0:3], "foot_v": qt[:, 0:3], "angles": ang, "omegas": om,
+               "com": com, "com_v": com_v, "n_segments": np.array(self.n_elements)}
+        if not self.with_head:
+            out["nodes"] = pos
+            return out
+        hc = x[:, self.i_head:self.i_head + 2]
+        hphi = x[:, self.i_head + 2]
+        eh = np.stack([np.cos(hphi), np.sin(hphi)], axis=-1)
+        head_v = qt[:, self.i_head:self.i_head + 2]
+        rphi = x[:, self.i_rotor + 2]
+        er = np.stack([np.cos(rphi), np.sin(rphi)], axis=-1)
+        r_om = qt[:, self.i_rotor + 2]
+        out.update(
+            nodes=np.concatenate([pos, (hc + 0.5 * self.head_length * eh)[:, None, :]], axis=1),
+            head=hc, head_v=head_v, head_angle=hphi, head_omega=qt[:, self.i_head + 2],
+            rotor_rel_angle=rphi - hphi - self.p.head.initial_angle,
+            rotor_rel_omega=r_om - qt[:, self.i_head + 2],
+            rotor=hc + self.p.head.rotor_radius_r * er,
+            rotor_com=x[:, self.i_rotor:self.i_rotor + 2],
+            rotor_com_v=qt[:, self.i_rotor:self.i_rotor + 2],
+            rotor_abs_angle=rphi, rotor_abs_omega=r_om)
+        return out
+
+    def total_mass(self) -> float:
+        """Mass of the whole robot [kg]."""
+        m = self.p.foot.mass_M + self.section.rhoA * self.geometry.arc_length
+        if self.with_head:
+            m += self.p.head.mass_top_M + rotor_properties(self.p)[0]
+        return float(m)
+
+    def mass_matrix(self) -> np.ndarray:
+        """The constant ODE2 mass matrix (ANCF cables and 2D rigid bodies have one)."""
+        if getattr(self, "_mass", None) is None:
+            if not self.mbs.systemIsConsistent:
+                self.mbs.Assemble()
+            solver = exu.MainSolverStatic()
+            ss = exu.SimulationSettings()
+            ss.solution.writeSolution = False
+            solver.InitializeSolver(self.mbs, ss)
+            solver.ComputeMassMatrix(self.mbs)
+            self._mass = np.array(solver.GetSystemMassMatrix())
+            solver.FinalizeSolver(self.mbs, ss)
+        return self._mass
+
+    def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
+        """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n).
+
+        Kinetic: ½·q̇ᵀMq̇ (exact). Gravity: exact for the cubic beam. Elastic: ½·EA·ε² + ½·EI·Δκ²
+        with ε, κ measured relative to the reference (Gauss quadrature, 5 points per element).
+        """
+        q = np.atleast_2d(q)
+        qt = np.atleast_2d(qt)
+        mm = self.mass_matrix()
+        ke = 0.5 * np.einsum("ti,ij,tj->t", qt, mm, qt)
+        g = self.p.sim.gravity_g
+        x = q + self.q_ref[None, :]
+        n_nodes = self.n_elements + 1
+        bn = x[:, self.i_beam:self.i_head].reshape(-1, n_nodes, 4)
+        le, ra = self.geometry.element_length, self.section.rhoA
+        pe = g * self.p.foot.mass_M * x[:, 1]
+        pe = pe + g * ra * np.sum(le / 2 * (bn[:, :-1, 1] + bn[:, 1:, 1])
+                                  + le**2 / 12 * (bn[:, :-1, 3] - bn[:, 1:, 3]), axis=1)
+        if self.with_head:
+            m_rot = rotor_properties(self.p)[0]
+            pe = pe + g * (self.p.head.mass_top_M * x[:, self.i_head + 1]
+                           + m_rot * x[:, self.i_rotor + 1])
+        el = self._strain_energy(bn)
+        return {"kinetic": ke, "potential": pe, "elastic": el, "total": ke + pe + el}
+
+    def _strain_energy(self, bn: np.ndarray) -> np.ndarray:
+        ref = self.q_ref[self.i_beam:self.i_head].reshape(1, -1, 4)
+        xi, w = np.polynomial.legendre.leggauss(5)
+        xi, w = 0.5 * (xi + 1.0), 0.5 * w
+        le = self.geometry.element_length
+        sec = self.section
+
+        def strains(c):
+            r0, s0, r1, s1 = c[:, :-1, None, :2], c[:, :-1, None, 2:], c[:, 1:, None, :2], \
+                c[:, 1:, None, 2:]
+            x_ = xi[None, None, :, None]
+            d1 = ((-6 * x_ + 6 * x_**2) * r0 + le * (1 - 4 * x_ + 3 * x_**2) * s0
+                  + (6 * x_ - 6 * x_**2) * r1 + le * (-2 * x_ + 3 * x_**2) * s1) / le
+            d2 = ((-6 + 12 * x_) * r0 + le * (-4 + 6 * x_) * s0 + (6 - 12 * x_) * r1
+                  + le * (-2 + 6 * x_) * s1) / le**2
+            nrm = np.hypot(d1[..., 0], d1[..., 1])
+            kap = (d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]) / nrm**2
+            return nrm - 1.0, kap
+
+        eps, kap = strains(bn)
+        eps0, kap0 = strains(ref)
+        dens = 0.5 * sec.EA * (eps - eps0) ** 2 + 0.5 * sec.EI * (kap - kap0) ** 2
+        return le * np.sum(dens * w[None, None, :], axis=(1, 2))
+
+    def node_points(self, q: np.ndarray, per_element: int = 8) -> np.ndarray:
+        """Points along the deformed beam (T, N·per_element+1, 2) for plots."""
+        q = np.atleast_2d(q)
+        x = q + self.q_ref[None, :]
+        bn = x[:, self.i_beam:self.i_head].reshape(-1, self.n_elements + 1, 4)
+        xi = np.linspace(0.0, 1.0, per_element + 1)[:-1]
+        pts = [hermite_points(bn[:, j, :2], bn[:, j, 2:], bn[:, j + 1, :2], bn[:, j + 1, 2:],
+                              self.geometry.element_length, xi) for j in range(self.n_elements)]
+        return np.concatenate(pts + [bn[:, -1:, :2]], axis=1)
