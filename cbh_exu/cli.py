@@ -1,0 +1,230 @@
+"""Command line: ``python -m cbh_exu [task=NAME] [KEY=VALUE ...]`` (Hydra; ``--help`` for more).
+
+- The config lives in the repository's ``conf/`` (``conf/config.yaml``; see :mod:`cbh_exu.config`).
+- ``cfg.task.kind`` picks the runner from :data:`TASKS`; runners are imported lazily and have the
+  signature ``f(cfg: DictConfig, params: HopperParams, outdir: pathlib.Path) -> int`` (exit code),
+  ``outdir`` being Hydra's run directory.
+- User errors (bad overrides, unknown keys or options, invalid parameters, a runner's
+  ``ValueError``) end as one line ``error: ...`` on stderr and exit status 2, without a traceback.
+  ``HYDRA_FULL_ERROR=1`` in the environment shows the full traceback instead.
+- Without ``-m/--multirun`` a bare comma list for a list-valued key (``eps=0.8,1.2``, ``task.*``) is
+  read as a list (``eps=[0.8,1.2]``); with ``-m`` Hydra sweeps over it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import re
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+
+from .config import CONF_DIR, GROUPS, SCHEMAS, register_configs, to_params
+
+#: task kind → "module:function" of its runner
+TASKS: dict[str, str] = {
+    "simulate": "cbh_exu.cli:run_simulate",
+    "sweep": "cbh_exu.sweep:run_from_config",
+    "optimize": "cbh_exu.sweep:run_optimize_from_config",
+    "fidelity": "cbh_exu.fidelity:run_from_config",
+    "fmu": "cbh_exu.fmu_build:run_from_config",
+}
+
+#: keys whose bare comma lists become lists without -m (besides every ``task.*`` key)
+LIST_KEYS = ("eps",)
+TOP_LEVEL_KEYS = ("eps", "n", "animate", "workers", "task", *GROUPS)
+
+# Hydra flags that take the next argument as their value
+_VALUE_FLAGS = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
+                "--cfg", "-c", "--package", "-p", "--experimental-rerun"}
+_EXIT_CODES: list[int] = []
+_FULL_ERROR_ENV = "CBH_EXU_FULL_ERROR"  # HYDRA_FULL_ERROR as the user set it (main() sets it to 1)
+
+
+class TaskUnavailableError(ValueError):
+    """The task's runner module is not installed (or lacks the runner)."""
+
+
+# ------------------------------------------------------------------------------------------------
+# tasks
+
+
+def resolve_task(kind: Any) -> Callable[..., int]:
+    """The runner of a task kind; ValueError for an unknown or unavailable kind."""
+    if kind not in TASKS:
+        raise ValueError(f"task.kind '{kind}' is unknown (allowed: {', '.join(TASKS)})")
+    module_name, func_name = TASKS[kind].split(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        raise TaskUnavailableError(f"task kind '{kind}' is not available in this installation"
+                              f" (missing module {exc.name})") from exc
+    func = getattr(module, func_name, None)
+    if func is None:
+        raise TaskUnavailableError(f"task kind '{kind}' is not available in this installation"
+                              f" ({module_name} has no {func_name})")
+    return func
+
+
+def run_simulate(cfg: DictConfig, params: Any, outdir: Path) -> int:
+    """Task ``simulate``: one run, its files in ``outdir`` and a metrics table on stdout."""
+    from . import outputs
+    from .simulation import simulate
+
+    for key in ("eps", "n"):
+        if cfg.get(key) is not None:
+            print(f"note: {key} is used by sweep tasks; task=simulate ignores it", file=sys.stderr)
+    res = simulate(params)
+    outputs.write_run(res, cfg, outdir)
+    print(outputs.format_metrics(res.metrics))
+    print(f"outputs: {outdir}")
+    if not res.ok:
+        print(f"error: simulation failed: {res.reason}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _job(cfg: DictConfig) -> int:
+    from hydra.core.hydra_config import HydraConfig
+
+    outdir = Path(HydraConfig.get().runtime.output_dir)
+    try:
+        runner = resolve_task(cfg.task.get("kind"))
+        params = to_params(cfg)
+        code = int(runner(cfg, params, outdir) or 0)
+    except Exception as exc:
+        # a user error of this job: one line, status 2 (a multirun goes on with its other jobs)
+        if _full_error() or not _is_user_error(exc):
+            raise
+        print(f"error: {one_line(exc)}", file=sys.stderr)
+        code = 2
+    _EXIT_CODES.append(code)
+    return code
+
+
+# ------------------------------------------------------------------------------------------------
+# argv rewriting and error messages
+
+
+def _bare_list(value: str) -> bool:
+    return "," in value and not re.search(r"[\[\]{}()'\"\\]|\$\{", value)
+
+
+def rewrite_argv(argv: Sequence[str]) -> list[str]:
+    """``eps=0.8,1.2`` → ``eps=[0.8,1.2]`` unless ``-m/--multirun`` is given (then unchanged).
+
+    Only list-valued keys are rewritten: :data:`LIST_KEYS` and ``task.*`` (with or without a
+    leading ``+``/``++``); other keys keep Hydra's own message for a bare comma list.
+    """
+    argv = list(argv)
+    if any(a in ("-m", "--multirun") for a in argv):
+        return argv
+    out: list[str] = []
+    skip = False
+    for arg in argv:
+        if skip or arg.startswith("-") or "=" not in arg:
+            skip = arg in _VALUE_FLAGS
+            out.append(arg)
+            continue
+        key, value = arg.split("=", 1)
+        bare_key = key.lstrip("+")
+        if (bare_key in LIST_KEYS or bare_key.startswith("task.")) and _bare_list(value):
+            arg = f"{key}=[{value}]"
+        out.append(arg)
+    return out
+
+
+def _allowed_keys(full_key: str) -> str:
+    parts = full_key.split(".")
+    if len(parts) == 1:
+        return f" (allowed top-level keys: {', '.join(TOP_LEVEL_KEYS)})"
+    if len(parts) == 2 and parts[0] in SCHEMAS:
+        names = ", ".join(SCHEMAS[parts[0]].__dataclass_fields__)
+        return f" (allowed: {names})"
+    return ""
+
+
+def one_line(exc: BaseException) -> str:
+    """A one-line message for a user error from Hydra, OmegaConf or our validation."""
+    from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
+
+    chain: list[BaseException] = []
+    e: BaseException | None = exc
+    while e is not None and e not in chain:
+        chain.append(e)
+        e = e.__cause__ or e.__context__
+    omega = next((x for x in chain if isinstance(x, OmegaConfBaseException)), None)
+    if omega is not None and getattr(omega, "full_key", None):
+        full_key = str(omega.full_key)
+        msg = str(getattr(omega, "msg", "") or omega).strip().splitlines()[0]
+        for name, schema in SCHEMAS.items():
+            msg = msg.replace(f"'{schema.__name__}'", f"'{name}'")
+        msg = msg.replace("'ConfigSchema'", "the config")
+        extra = _allowed_keys(full_key) if isinstance(omega, ConfigKeyError) or (
+            "not in" in msg) else ""
+        return _squash(f"{full_key}: {msg}{extra}")
+    text = str(exc)
+    # Hydra's MissingConfigException lists the search path after the options: drop that part
+    text = text.split("Config search path:")[0]
+    return _squash(text)
+
+
+def _squash(text: str) -> str:
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    out = ""
+    for ln in lines:
+        if not out:
+            out = ln
+        elif out.endswith(":"):
+            out += " " + ln
+        else:
+            out += ("; " if not out.endswith(";") else " ") + ln
+    # "Available options in 'beam': ancf; hencky_chain" → commas
+    out = re.sub(r"(Available options in '[^']+':) (.*)$",
+                 lambda m: m.group(1) + " " + m.group(2).replace("; ", ", "), out)
+    return out or "unknown error"
+
+
+def _full_error() -> bool:
+    """True when the user asked for full tracebacks (HYDRA_FULL_ERROR=1 before main())."""
+    value = os.environ.get(_FULL_ERROR_ENV, os.environ.get("HYDRA_FULL_ERROR", ""))
+    return value not in ("", "0")
+
+
+def _is_user_error(exc: BaseException) -> bool:
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    return isinstance(exc, (ValueError, HydraException, OmegaConfBaseException))
+
+
+# ------------------------------------------------------------------------------------------------
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Entry point of ``python -m cbh_exu`` and the ``cbh_exu`` script; exits with the status."""
+    import hydra
+
+    args = rewrite_argv(sys.argv[1:] if argv is None else argv)
+    os.environ[_FULL_ERROR_ENV] = "1" if _full_error() else "0"  # also seen by launcher workers
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # let Hydra's errors reach us, we print them as one line
+    register_configs()
+    hydra_main = hydra.main(version_base="1.3", config_path=str(CONF_DIR),
+                            config_name="config")(_job)
+    _EXIT_CODES.clear()
+    sys.argv = [sys.argv[0], *args]
+    try:
+        hydra_main()
+    except BrokenPipeError:  # e.g. `python -m cbh_exu --help | head`
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.exit(1)
+    except Exception as exc:
+        if _full_error() or not _is_user_error(exc):
+            raise
+        print(f"error: {one_line(exc)}", file=sys.stderr)
+        sys.exit(2)
+    sys.exit(max(_EXIT_CODES, default=0))

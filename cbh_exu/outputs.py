@@ -1,0 +1,296 @@
+"""Files of a run: config, metrics, trajectory (npz, csv), summary plot and animation.
+
+:func:`write_run` writes everything a ``task=simulate`` run leaves in its Hydra run directory;
+the pieces (:func:`write_metrics`, :func:`series`, :func:`plot_summary`, :func:`animate`,
+:func:`format_metrics`) are usable alone, e.g. by sweeps for their best point. Plots use
+matplotlib's object interface with the Agg canvas (no pyplot, no global backend change).
+
+=====================  =========  ===========================================================
+series                 unit       meaning
+=====================  =========  ===========================================================
+t                      s          time
+foot_x, foot_z         m          foot middle (where the beam is clamped), forward / height
+foot_pitch             rad        foot plate angle, counter-clockwise
+head_x, head_z         m          head centre (middle of the top beam element)
+rotor_speed            rad/s      rotor speed relative to the head (what the motor measures)
+rotor_speed_cmd        rad/s      commanded speed head.direction * design.omega
+contact_fx/fz_<i>      N          tangential / normal force of contact point i (back first)
+contact_state_<i>      --         0 airborne, 1 stick, 2 slide
+=====================  =========  ===========================================================
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .simulation import Result
+
+UNITS: dict[str, str] = {
+    "t": "s", "foot_x": "m", "foot_z": "m", "foot_pitch": "rad", "head_x": "m", "head_z": "m",
+    "rotor_speed": "rad/s", "rotor_speed_cmd": "rad/s", "contact_fx": "N", "contact_fz": "N",
+    "contact_state": "0 air, 1 stick, 2 slide", "q": "generalized coordinates (SI: m, rad)",
+    "qt": "their rates (m/s, rad/s)", "nodes": "m, beam joint positions (T, N+1, [x, z])",
+}
+
+METRIC_UNITS: dict[str, str] = {
+    "speed": "m/s", "distance": "m", "t_fall": "s", "hop_height_mean": "m",
+    "hop_height_max": "m", "hop_frequency": "Hz", "omega_error_rms": "rad/s",
+    "omega_error_max": "rad/s", "motor_power_mean": "W", "total_mass": "kg", "wall_time": "s",
+}
+
+
+# ------------------------------------------------------------------------------------------------
+# data
+
+
+def json_safe(value: Any) -> Any:
+    """A JSON-serializable copy: numpy scalars/arrays → Python, NaN → None, ±inf → "inf"."""
+    if isinstance(value, Mapping):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [json_safe(v) for v in value.tolist()]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        if math.isnan(value):
+            return None
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+    return value
+
+
+def write_metrics(metrics: Mapping[str, Any], path: str | Path) -> Path:
+    """``metrics.json``: the metrics (NaN as null, infinities as "inf"/"-inf"), strict JSON."""
+    path = Path(path)
+    path.write_text(json.dumps(json_safe(dict(metrics)), indent=2, allow_nan=False) + "\n")
+    return path
+
+
+def series(result: Result) -> dict[str, np.ndarray]:
+    """Time series of a run (see the module table); {} when the run has no trajectory."""
+    tr, robot = result.trajectory, result.robot
+    if tr is None or robot is None or len(tr.t) == 0:
+        return {}
+    kin = robot.kinematics(tr.q, tr.qt)
+    p = result.params
+    out = {
+        "t": tr.t, "foot_x": kin["foot"][:, 0], "foot_z": kin["foot"][:, 1],
+        "foot_pitch": kin["foot"][:, 2], "head_x": kin["head"][:, 0], "head_z": kin["head"][:, 1],
+        "rotor_speed": np.asarray(kin["rotor_rel_omega"], dtype=float),
+        "rotor_speed_cmd": np.full(len(tr.t), p.head.direction * p.design.omega),
+        "contact_fx": tr.contact_fx, "contact_fz": tr.contact_fz,
+        "contact_state": tr.contact_state,
+    }
+    return out
+
+
+def write_trajectory(result: Result, npz_path: str | Path, csv_path: str | Path | None = None
+                     ) -> dict[str, Path]:
+    """``trajectory.npz`` (t, q, qt, contact data, derived series, nodes, ``units`` as JSON) and
+    ``trajectory.csv`` (the derived series, units in the header). Nothing when no trajectory."""
+    s = series(result)
+    if not s:
+        return {}
+    tr = result.trajectory
+    kin_nodes = result.robot.kinematics(tr.q, tr.qt)["nodes"]
+    npz_path = Path(npz_path)
+    np.savez_compressed(npz_path, q=tr.q, qt=tr.qt, nodes=kin_nodes, **s,
+                        units=np.array(json.dumps(UNITS)))
+    written = {"npz": npz_path}
+    if csv_path is not None:
+        cols, header = [], []
+        for key in ("t", "foot_x", "foot_z", "foot_pitch", "head_x", "head_z", "rotor_speed",
+                    "rotor_speed_cmd"):
+            cols.append(s[key])
+            header.append(f"{key} [{UNITS[key]}]")
+        for key in ("contact_fx", "contact_fz", "contact_state"):
+            unit = "0 air/1 stick/2 slide" if key == "contact_state" else UNITS[key]
+            for j in range(s[key].shape[1]):
+                cols.append(s[key][:, j])
+                header.append(f"{key}_{j} [{unit}]")
+        data = np.column_stack(cols)
+        csv_path = Path(csv_path)
+        with csv_path.open("w") as fh:  # contact points are numbered from back to front
+            fh.write(",".join(header) + "\n")
+            np.savetxt(fh, data, delimiter=",", fmt="%.9g")
+        written["csv"] = csv_path
+    return written
+
+
+def format_metrics(metrics: Mapping[str, Any]) -> str:
+    """A short table of the main metrics for stdout."""
+    keys = ("ok", "success", "speed", "distance", "fallen", "t_fall", "hop_height_max",
+            "hop_frequency", "duty_factor", "omega_error_rms", "motor_power_mean",
+            "cost_of_transport", "wall_time")
+    rows = []
+    for key in keys:
+        if key not in metrics:
+            continue
+        v = metrics[key]
+        text = f"{v:.4g}" if isinstance(v, float) else str(v)
+        unit = METRIC_UNITS.get(key, "")
+        rows.append(f"  {key:<18} {text:>12} {unit}".rstrip())
+    if metrics.get("reason"):
+        rows.append(f"  {'reason':<18} {metrics['reason']}")
+    return "metrics:\n" + "\n".join(rows)
+
+
+# ------------------------------------------------------------------------------------------------
+# plots
+
+
+def _figure(**kwargs: Any) -> Any:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def plot_summary(result: Result, path: str | Path) -> Path | None:
+    """``summary.png``: forward position, head height, contact state per point and rotor speed
+    against its command, over time. None (nothing written) when the run has no trajectory."""
+    s = series(result)
+    if not s:
+        return None
+    t = s["t"]
+    fig = _figure(figsize=(9, 9), layout="constrained")
+    ax = fig.subplots(4, 1, sharex=True)
+    ax[0].plot(t, s["foot_x"], label="foot middle")
+    ax[0].plot(t, s["head_x"], label="head", lw=0.8)
+    ax[0].set_ylabel("forward position x [m]")
+    ax[0].legend(loc="best", fontsize="small")
+    ax[1].plot(t, s["head_z"])
+    ax[1].set_ylabel("head height z [m]")
+    states = s["contact_state"]
+    npts = states.shape[1]
+    for j in range(npts):
+        ax[2].step(t, states[:, j] + 3 * j, where="post", label=f"point {j}")
+    ax[2].set_yticks([3 * j + k for j in range(npts) for k in range(3)],
+                     [f"{j}:{name}" for j in range(npts) for name in ("air", "stick", "slide")],
+                     fontsize="x-small")
+    ax[2].set_ylabel("contact state")
+    ax[3].plot(t, s["rotor_speed"], label="rotor speed (relative to head)")
+    ax[3].plot(t, s["rotor_speed_cmd"], "--", label="command")
+    ax[3].set_ylabel("rotor speed [rad/s]")
+    ax[3].set_xlabel("time t [s]")
+    ax[3].legend(loc="best", fontsize="small")
+    m = result.metrics or {}
+    speed = m.get("speed", float("nan"))
+    fig.suptitle(f"speed {speed:.4g} m/s, success {m.get('success')}"
+                 + ("" if result.ok else f" (failed: {result.reason})"))
+    path = Path(path)
+    fig.savefig(path, dpi=100)
+    return path
+
+
+def animate(result: Result, path: str | Path, fps: float = 25.0, dpi: int = 80) -> Path | None:
+    """``animation.gif`` of the run: beam nodes, foot plate, head, rotor mass, ground, time.
+
+    Frames are subsampled to about ``fps`` frames per simulated second (played in real time).
+    None (nothing written) when the run has no trajectory.
+    """
+    import logging
+
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    logging.getLogger("matplotlib.animation").setLevel(logging.WARNING)
+
+    tr, robot = result.trajectory, result.robot
+    if tr is None or robot is None or len(tr.t) == 0:
+        return None
+    kin = robot.kinematics(tr.q, tr.qt)
+    t = tr.t
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    step = max(1, int(round(1.0 / (fps * dt))))
+    frames = list(range(0, len(t), step))
+    nodes, foot, head, rotor = kin["nodes"], kin["foot"], kin["head"], kin["rotor"]
+    half = 0.5 * result.params.foot.length_L
+    xs = np.concatenate([nodes[..., 0].ravel(), foot[:, 0] - half, foot[:, 0] + half])
+    zs = np.concatenate([nodes[..., 1].ravel(), rotor[:, 1]])
+    pad = 0.05
+    fig = _figure(figsize=(6, 4.5))
+    ax = fig.add_subplot()
+    ax.set_xlim(xs.min() - pad, xs.max() + pad)
+    ax.set_ylim(min(-0.02, zs.min() - pad), zs.max() + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.axhline(0.0, color="saddlebrown", lw=1.5)
+    (beam_line,) = ax.plot([], [], "-o", color="tab:blue", ms=2, lw=1.5)
+    (foot_line,) = ax.plot([], [], "-", color="k", lw=3)
+    (link_line,) = ax.plot([], [], "-", color="tab:gray", lw=1)
+    (head_dot,) = ax.plot([], [], "s", color="tab:red", ms=6)
+    (rotor_dot,) = ax.plot([], [], "o", color="tab:orange", ms=5)
+    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top")
+
+    def draw(k: int) -> tuple[Any, ...]:
+        beam_line.set_data(nodes[k, :, 0], nodes[k, :, 1])
+        c, s_ = math.cos(foot[k, 2]), math.sin(foot[k, 2])
+        foot_line.set_data([foot[k, 0] - half * c, foot[k, 0] + half * c],
+                           [foot[k, 1] - half * s_, foot[k, 1] + half * s_])
+        link_line.set_data([head[k, 0], rotor[k, 0]], [head[k, 1], rotor[k, 1]])
+        head_dot.set_data([head[k, 0]], [head[k, 1]])
+        rotor_dot.set_data([rotor[k, 0]], [rotor[k, 1]])
+        label.set_text(f"t = {t[k]:.2f} s")
+        return beam_line, foot_line, link_line, head_dot, rotor_dot, label
+
+    anim = FuncAnimation(fig, draw, frames=frames, blit=False)
+    path = Path(path)
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
+    return path
+
+
+# ------------------------------------------------------------------------------------------------
+
+
+def write_run(result: Result, cfg: Any, outdir: str | Path, *, animation: bool | None = None
+              ) -> dict[str, Path]:
+    """Write a run's files into ``outdir``; returns {name: path} of what was written.
+
+    ``config.yaml`` (``cfg`` resolved; skipped when ``cfg`` is None), ``metrics.json``,
+    ``trajectory.npz``, ``trajectory.csv``, ``summary.png`` and, when ``animation`` is true (by
+    default ``cfg.animate``), ``animation.gif``. A run without trajectory (build failure) writes
+    only the config and metrics.
+    """
+    from omegaconf import OmegaConf
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    written: dict[str, Path] = {}
+    if cfg is not None:
+        path = outdir / "config.yaml"
+        if OmegaConf.is_config(cfg):
+            path.write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        else:
+            path.write_text(OmegaConf.to_yaml(OmegaConf.create(cfg)))
+        written["config"] = path
+    metrics = result.metrics
+    if not metrics:
+        from .metrics import compute_metrics
+
+        metrics = compute_metrics(result)
+    written["metrics"] = write_metrics(metrics, outdir / "metrics.json")
+    for key, path in write_trajectory(result, outdir / "trajectory.npz",
+                                      outdir / "trajectory.csv").items():
+        written[key] = path
+    summary = plot_summary(result, outdir / "summary.png")
+    if summary is not None:
+        written["summary"] = summary
+    if animation is None:
+        animation = bool(cfg.get("animate", False)) if cfg is not None else False
+    if animation:
+        gif = animate(result, outdir / "animation.gif")
+        if gif is not None:
+            written["animation"] = gif
+    return written

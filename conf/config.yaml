@@ -1,0 +1,82 @@
+# cbh_exu: curved-beam hopper simulation (python -m cbh_exu --help).
+# The groups' keys are the fields of the dataclasses in cbh_exu/params.py; base_config is the typed
+# schema generated from them (cbh_exu/config.py), so unknown keys and non-numbers are rejected.
+defaults:
+  - base_config
+  - design: table4_1    # Table 4.1 design, aluminium
+  - beam: rigid_chain   # the report's 16-element rigid chain
+  - contact: report     # Table 2.5
+  - sim: default        # 10 s, fixed step 1e-3 s
+  - foot: report        # Table 2.2
+  - head: report        # Table 2.4
+  - task: simulate      # what to do: simulate | frequency | stiffness | ... (conf/task/)
+  - _self_
+
+eps: null        # [-] coupling factor(s) epsilon of sweep tasks: a float or a list of floats
+n: null          # [-] number of sweep points (int); null = the task's default
+animate: false   # task=simulate also writes animation.gif
+workers: null    # [-] parallel workers for sweeps (int); null = all cores
+
+hydra:
+  job:
+    name: cbh_exu
+    chdir: false
+  help:
+    app_name: cbh_exu
+    header: "cbh_exu: simulate and optimize curved-beam hopper robots on Exudyn"
+    footer: |-
+      Powered by Hydra (https://hydra.cc); Hydra's own options: python -m cbh_exu --hydra-help
+    template: |-
+      ${hydra.help.header}
+
+      Usage:  python -m cbh_exu [task=NAME] [KEY=VALUE ...]     (or: cbh_exu ...)
+              python -m cbh_exu -m KEY=V1,V2 ...                (Hydra multirun: one run per value)
+      All values are SI units. Output files go to the Hydra run directory (outputs/DATE/TIME/).
+
+      Tasks (task=NAME; the task's kind decides what runs):
+        simulate   one simulation (default): config.yaml, metrics.json, trajectory.npz/.csv,
+                   summary.png, animation.gif (animate=true)
+        sweep      an eps-coupled parameter sweep (task=frequency|stiffness|size|shape|...)
+        optimize   the report's procedure: sweeps in turn, writes the best design
+        fidelity   rigid chain vs. other beam models on the same design
+        fmu        build the co-simulation FMU
+        Available task files: see "task:" below.
+
+      Main keys (KEY=VALUE; unit, report symbol, meaning; now = the value of this run):
+        design.shape         --      ellipse|circle|ellipse_trim|triangle|polyline (now ${design.shape})
+        design.depth         m       a/2, horizontal semi-axis of the ellipse   (now ${design.depth})
+        design.height        m       b, full height of the beam shape           (now ${design.height})
+        design.thickness     m       t, beam thickness                          (now ${design.thickness})
+        design.width         m       w, beam width (out of plane)               (now ${design.width})
+        design.omega         rad/s   omega_rot, commanded rotor speed           (now ${design.omega})
+        design.offset_angle  rad     beam angle at the foot, + = CCW            (now ${design.offset_angle})
+        design.material      --      aluminium|steel, or set design.youngs_modulus [Pa]
+                                     and design.density [kg/m^3]                (now ${design.material})
+        beam                 --      beam model: rigid_chain|hencky_chain|ancf  (now ${beam.kind})
+        beam.n_elements      --      N, beam elements (even for ellipse/circle) (now ${beam.n_elements})
+        sim.t_end            s       simulated time                             (now ${sim.t_end})
+        sim.dt               s       fixed time step                            (now ${sim.dt})
+        head.direction       --      rotor sense: -1 clockwise, +1 CCW          (now ${head.direction})
+        contact.points       --      2 (back/front edge) or 4 (every corner)    (now ${contact.points})
+        task                 --      what to do, a file of conf/task/           (now ${task.name})
+        eps                  --      sweeps: coupling factor(s) epsilon, a float or a list
+                                     (eps=0.8,1.2 is read as the list [0.8,1.2])  (now ${eps})
+        n                    --      sweeps: number of points                   (now ${n})
+        workers              --      sweeps: parallel workers, null = all cores (now ${workers})
+        animate              --      simulate: also write animation.gif         (now ${animate})
+        Every key and its value: python -m cbh_exu --cfg job   (groups: conf/<group>/*.yaml)
+
+      Examples:
+        python -m cbh_exu                                          # Table 4.1 design, 10 s
+        python -m cbh_exu design.omega=20 design.thickness=1.2e-3 sim.t_end=5
+        python -m cbh_exu beam=ancf beam.n_elements=8 animate=true
+        python -m cbh_exu task=frequency eps=0.8,1.2 n=11 workers=4  # a sweep
+        python -m cbh_exu task=optimize                            # writes design/best.yaml
+        python -m cbh_exu task=fidelity
+        python -m cbh_exu task=fmu
+        python -m cbh_exu --config-dir DIR design=best             # run a saved design DIR/design/best.yaml
+        python -m cbh_exu -m design.omega=18,19,20                 # three runs (multirun)
+
+      Config groups (GROUP=OPTION):
+      $APP_CONFIG_GROUPS
+      ${hydra.help.footer}

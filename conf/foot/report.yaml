@@ -1,0 +1,5 @@
+# The foot plate (section 2.1.2, Table 2.2); the beam is clamped at its middle.
+# Keys = cbh_exu.params.Foot.
+length_L: 0.275  # [m]   L_foot: length along x (running direction)
+width_W: 0.248   # [m]   W_foot: width along y (out of plane)
+mass_M: 0.073    # [kg]  M_foot
