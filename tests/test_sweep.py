@@ -1,0 +1,208 @@
+"""Sweep runner: points, parallel = serial, resume, failures, Ctrl-C, outputs, optimize, collection."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from omegaconf import OmegaConf
+
+import cbh_exu.sweep as sweep
+from cbh_exu.params import HopperParams
+from cbh_exu.sweep import (
+    TIMING_COLUMNS,
+    load_task,
+    parse_stages,
+    read_table,
+    run_from_config,
+    run_optimize,
+    run_optimize_from_config,
+    run_sweep,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+QUICK = {"sim": {"t_end": 0.3}, "beam": {"n_elements": 8}}
+BASE = HopperParams().replace(**QUICK)
+
+
+def task_cfg(name: str) -> dict:
+    return yaml.safe_load((ROOT / "conf" / "task" / f"{name}.yaml").read_text())
+
+
+def make_cfg(task: str = "size", **top) -> OmegaConf:
+    data = {"task": task_cfg(task) if isinstance(task, str) else task, "eps": None, "n": None,
+            "workers": 1, "animate": False, **QUICK}
+    data.update(top)
+    return OmegaConf.create(data)
+
+
+def table(path: Path) -> list[dict]:
+    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in read_table(path)]
+
+
+def test_range_with_n_gives_the_points_and_all_outputs(tmp_path):
+    rc = run_from_config(make_cfg("shape", eps=[0.8, 1.2], n=3), BASE, tmp_path)
+    assert rc == 0
+    rows = read_table(tmp_path / "results.csv")
+    assert [float(r["eps"]) for r in rows] == [0.8, 1.0, 1.2]
+    for col in ("xi", "design.depth", "design.thickness", "success", "speed", "hop_height_mean",
+                "reason", "wall_time", "key"):
+        assert col in rows[0]
+    for f in ("config.yaml", "speed_vs_eps.png", "best_design.yaml", "conf/design/best.yaml"):
+        assert (tmp_path / f).exists(), f
+    best = yaml.safe_load((tmp_path / "best_design.yaml").read_text())
+    fastest = max(rows, key=lambda r: float(r["speed"]))
+    assert best["depth"] == pytest.approx(float(fastest["design.depth"]))
+    assert yaml.safe_load((tmp_path / "config.yaml").read_text())["eps"] == [0.8, 1.2]
+
+
+def test_parallel_gives_the_same_table_as_serial(tmp_path):
+    task = load_task("stiffness")
+    run_sweep(task, BASE, [1.1, 1.3, 1.5], tmp_path / "serial", workers=1, progress=False)
+    run_sweep(task, BASE, [1.1, 1.3, 1.5], tmp_path / "par", workers=2, progress=False)
+    assert table(tmp_path / "serial" / "results.csv") == table(tmp_path / "par" / "results.csv")
+
+
+def test_resume_skips_finished_points(tmp_path, monkeypatch):
+    task = load_task("size")
+    first = run_sweep(task, BASE, [0.9, 1.0], tmp_path, workers=1, progress=False, plot=False)
+    assert first.computed == 2
+    calls = []
+    real = sweep.simulate
+    monkeypatch.setattr(sweep, "simulate", lambda p: calls.append(p) or real(p))
+    again = run_sweep(task, BASE, [0.9, 1.0, 1.1], tmp_path, workers=1, progress=False,
+                      plot=False)
+    assert again.computed == 1 and len(calls) == 1
+    assert calls[0].design.depth == pytest.approx(BASE.design.depth * 1.1)
+    assert len(read_table(tmp_path / "results.csv")) == 3
+
+
+def test_a_point_that_raises_is_recorded_as_failed_and_the_sweep_goes_on(tmp_path, monkeypatch):
+    real = sweep.simulate
+
+    def flaky(p):
+        if p.design.omega == 19.0:
+            raise RuntimeError("Newton exploded\nin the solver")
+        return real(p)
+
+    monkeypatch.setattr(sweep, "simulate", flaky)
+    rc = run_from_config(make_cfg("frequency", eps=[18.5, 19.0, 19.5]), BASE, tmp_path)
+    assert rc == 0
+    rows = {float(r["eps"]): r for r in read_table(tmp_path / "results.csv")}
+    assert rows[19.0]["success"] == "-1"
+    assert "RuntimeError" in rows[19.0]["reason"] and "in the solver" in rows[19.0]["reason"]
+    assert rows[18.5]["success"] == "1" and rows[19.5]["success"] == "1"
+
+
+def test_ctrl_c_keeps_finished_points_and_resumes(tmp_path, monkeypatch):
+    real = sweep.simulate
+
+    def interrupt(p):
+        if p.design.omega > 19.2:
+            raise KeyboardInterrupt
+        return real(p)
+
+    monkeypatch.setattr(sweep, "simulate", interrupt)
+    cfg = make_cfg("frequency", eps=[18.5, 19.0, 19.5])
+    assert run_from_config(cfg, BASE, tmp_path) == 130
+    assert [float(r["eps"]) for r in read_table(tmp_path / "results.csv")] == [18.5, 19.0]
+    monkeypatch.setattr(sweep, "simulate", real)
+    assert run_from_config(cfg, BASE, tmp_path) == 0
+    assert len(read_table(tmp_path / "results.csv")) == 3
+
+
+@pytest.mark.parametrize(("top", "task", "match"), [
+    ({"eps": "abc"}, "size", "eps must be a number"),
+    ({"eps": [1.2, 0.8]}, "size", "increasing"),
+    ({"n": 0}, "size", "n must be an integer >= 1"),
+    ({"workers": 0}, "size", "workers"),
+    ({}, {"name": "nope"}, "needs couplings"),
+])
+def test_bad_sweeps_raise_one_line_value_errors(tmp_path, top, task, match):
+    with pytest.raises(ValueError, match=match) as err:
+        run_from_config(make_cfg(task, **top), BASE, tmp_path)
+    assert "\n" not in str(err.value)
+
+
+def test_unknown_task_name():
+    with pytest.raises(ValueError, match="unknown task"):
+        load_task("nope")
+
+
+def test_optimize_chains_the_stages(tmp_path):
+    stages, _, _ = parse_stages({"stages": ["frequency", {"task": "size", "eps_range": [0.9,
+                                                                                     1.1]}]})
+    res = run_optimize(BASE, stages, tmp_path, n=2, workers=1, progress=False)
+    assert [s["task"] for s in res.stages] == ["initial", "frequency", "size"]
+    assert res.final_speed >= res.initial_speed
+    summary = {r["quantity"]: r for r in csv.DictReader(open(tmp_path / "optimize_summary.csv"))}
+    assert float(summary["speed"]["final"]) == pytest.approx(res.final_speed)
+    assert float(summary["design.depth"]["final"]) == pytest.approx(res.final.design.depth)
+    for f in ("optimize.png", "optimize_stages.csv", "best_design.yaml", "01_frequency",
+              "02_size/results.csv"):
+        assert (tmp_path / f).exists(), f
+    # the size stage started from the frequency stage's design
+    size_rows = read_table(tmp_path / "02_size" / "results.csv")
+    assert {float(r["eps"]) for r in size_rows} == {0.9, 1.1}
+    freq = res.sweeps[0]
+    if res.stages[1]["accepted"]:
+        assert res.sweeps[1].best_params is None or (
+            res.sweeps[1].best_params.design.omega == freq.best_params.design.omega)
+
+
+def test_optimize_from_config_rejects_eps(tmp_path):
+    with pytest.raises(ValueError, match="takes no eps"):
+        run_optimize_from_config(make_cfg("optimize", eps=1.0), BASE, tmp_path)
+
+
+def test_collect_merges_job_folders(tmp_path):
+    from cbh_exu.hydra_collect import collect
+
+    for job, e in enumerate([0.9, 1.1]):
+        assert run_from_config(make_cfg("size", eps=e), BASE, tmp_path / str(job)) == 0
+    files = collect(tmp_path)
+    rows = read_table(files["results"])
+    assert [float(r["eps"]) for r in rows] == [0.9, 1.1]
+    assert [r["job"] for r in rows] == ["0", "1"]
+    assert (tmp_path / "speed_vs_eps.png").exists() and (tmp_path / "best_design.yaml").exists()
+
+
+def _cli_available() -> bool:
+    return (ROOT / "cbh_exu" / "__main__.py").exists() and (ROOT / "cbh_exu" / "cli.py").exists()
+
+
+@pytest.mark.skipif(not _cli_available(), reason="the CLI (cbh_exu/cli.py) has not landed")
+@pytest.mark.parametrize("args", [["task=size", "eps=abc"], ["task=size", "eps=1.2,0.8"],
+                                  ["task=size", "n=0"], ["task=nope"]])
+def test_cli_bad_sweeps_exit_nonzero_without_traceback(tmp_path, args):
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    out = subprocess.run([sys.executable, "-m", "cbh_exu", *args, "sim.t_end=0.2",
+                          f"hydra.run.dir={tmp_path}"], capture_output=True, text=True, env=env,
+                         cwd=tmp_path, timeout=120)
+    assert out.returncode != 0
+    assert "Traceback" not in out.stderr + out.stdout
+
+
+@pytest.mark.skipif(not _cli_available(), reason="the CLI (cbh_exu/cli.py) has not landed")
+def test_cli_sweep_and_best_design_round_trip(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "CBH_PROGRESS": "0"}
+    run = tmp_path / "run"
+    out = subprocess.run([sys.executable, "-m", "cbh_exu", "task=shape", "eps=0.8,1.2", "n=3",
+                          "sim.t_end=0.3", "beam.n_elements=8", "workers=1",
+                          f"hydra.run.dir={run}"], capture_output=True, text=True, env=env,
+                         cwd=tmp_path, timeout=180)
+    assert out.returncode == 0, out.stderr
+    assert len(read_table(run / "results.csv")) == 3
+    best = yaml.safe_load((run / "best_design.yaml").read_text())
+    out = subprocess.run([sys.executable, "-m", "cbh_exu", "--config-dir", str(run / "conf"),
+                          "design=best", "--cfg", "job"], capture_output=True, text=True,
+                         env=env, cwd=tmp_path, timeout=120)
+    assert out.returncode == 0, out.stderr
+    job = yaml.safe_load(out.stdout)
+    assert job["design"]["depth"] == pytest.approx(best["depth"])
+    assert job["design"]["thickness"] == pytest.approx(best["thickness"])
