@@ -1,0 +1,342 @@
+"""Step-by-step driving of a :class:`~cbh_exu.simulation.Simulation` (for the FMU and masters).
+
+A :class:`Stepper` advances the system one communication step at a time **without restarting
+Exudyn's integrator**: the solver is initialized once and one ``solver.SolveSteps`` call runs on a
+worker thread for the whole run. The post-step function pauses that thread at every
+communication point (it waits on an event while the master works) and, when released, moves
+``solver.it.endTime`` on to the next communication point, so Exudyn never leaves ``SolveSteps``.
+The stepper reuses the simulation's robot, its post-step recorder and :func:`solver_settings`, so
+the physics is exactly that of :func:`cbh_exu.simulation.simulate`.
+
+Why not one ``SolveSteps`` call per communication step
+------------------------------------------------------
+That works (the integrator state carries over), but Exudyn refreshes the modified-Newton
+Jacobian at the start of every call: the next step converges to a slightly different point inside
+the Newton tolerance (~1e-12 in q), sometimes without the step-size halving the continuous run
+needed at a contact kink; the hopping dynamics amplifies this to ~1e-4 in q within a second. With
+the paused thread, runs at communication steps that are multiples of the solver's step are
+identical to the continuous run (bit for bit where the continuous run's steps land on the
+communication points; measured in tests/test_stepper.py).
+
+Float round-off of the end times
+--------------------------------
+Exudyn advances its time by repeated addition (``t += dt``): after ``k`` steps the time is that
+sum (e.g. 0.009000000000000001), not ``k·dt``. A communication point on the step grid is
+converted into the time the solver itself reaches after the corresponding number of steps (the
+same sum), so the last step of an interval is neither shortened by a few ulps nor followed by a
+micro-step of ~1e-18 s.
+
+Other details
+-------------
+- ``SolveSteps`` calls the post-step function at its start (step index 0) as well as after every
+  step; the contact state machine must advance once per accepted step, so only the first such
+  call (t = 0, as in the continuous run) is passed on.
+- Communication steps must be multiples of ``sim.dt`` (checked): a point inside a solver step
+  would cut that step.
+- Where the continuous run had halved its step (Newton failure at a contact kink) its step
+  times can fall off the ``sim.dt`` grid; a communication point there cuts a step, and the runs
+  part (by ~1e-3 in q over the following second in a trial).
+- :meth:`get_state` / :meth:`set_state` are exact: a state is the journal of everything done since
+  initialization (steps and commands) plus a snapshot for checking; :meth:`set_state` rebuilds the
+  model and replays the journal. (Exudyn's system state alone is not enough: the generalized-α
+  algorithmic accelerations and the Newton Jacobian inside the solver cannot be set from
+  Python.) Replaying costs the simulated time from t = 0 up to the state.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Any
+
+import exudyn as exu
+import numpy as np
+
+from .params import HopperParams, validate
+from .simulation import Simulation, solver_settings
+
+#: Names of the scalar outputs of :meth:`Stepper.outputs` besides the per-contact-point ones.
+OUTPUT_NAMES = ("foot_x", "foot_z", "foot_pitch", "head_x", "head_z", "rotor_angle",
+                "rotor_speed", "forward_speed")
+
+
+def contact_output_names(n_points: int) -> list[str]:
+    """``contact{j}_fn``, ``contact{j}_ft``, ``contact{j}_state`` for j = 0 … n_points-1."""
+    return [f"contact{j}_{k}" for j in range(n_points) for k in ("fn", "ft", "state")]
+
+
+class StepperError(RuntimeError):
+    """The solver failed or the state became invalid during a step."""
+
+
+class Stepper:
+    """A simulation advanced communication step by communication step.
+
+    ``Stepper(params).initialize()`` builds the robot (through :class:`Simulation`) and initializes
+    the solver at t = 0; :meth:`do_step` advances from ``t`` to ``t + h``; :meth:`close` ends the
+    solver thread (also done by :meth:`initialize` and when the object is collected).
+    ``record=False`` skips the trajectory recorder (constant memory for long FMU runs); the physics
+    is the same.
+    """
+
+    def __init__(self, params: HopperParams, *, record: bool = True):
+        self.p = validate(params)
+        self.record = record
+        self.sim: Simulation | None = None
+        self.robot = None
+        self.solver: exu.MainSolverImplicitSecondOrder | None = None
+        self.settings: exu.SimulationSettings | None = None
+        self.time = 0.0
+        self.omega_command = float(self.p.design.omega)
+        self.failure = ""
+        self.steps = 0  # accepted integrator steps
+        self._journal: list[tuple] = []
+        self._thread: threading.Thread | None = None
+        self._pending_omega: float | None = None
+
+    # ----------------------------------------------------------------------------------------
+    def initialize(self) -> Stepper:
+        """Build the robot and initialize the solver at t = 0 (can be called again to restart)."""
+        self.close()
+        self.sim = Simulation(self.p)
+        self.robot = self.sim.robot
+        self.settings = solver_settings(self.p, self.sim.n_steps)
+        self.solver = exu.MainSolverImplicitSecondOrder()
+        self.robot.mbs.SetPostStepUserFunction(self._post_step)
+        if not self.solver.InitializeSolver(self.robot.mbs, self.settings):
+            raise StepperError("Exudyn could not initialize the solver")
+        self._dt = float(self.solver.it.maxStepSize)
+        self.time = 0.0
+        self.steps = 0
+        self.failure = ""
+        self._started = False
+        self._journal = []
+        self.omega_command = float(self.p.design.omega)
+        self._pending_omega = None
+        self._target = 0.0
+        self._stop = False
+        self._go = threading.Event()
+        self._paused = threading.Event()
+        self._thread = None
+        return self
+
+    def close(self) -> None:
+        """End the solver thread, finalize the solver, drop the Exudyn system (idempotent)."""
+        th = self._thread
+        if th is not None and th.is_alive():
+            self._stop = True
+            self._paused.clear()
+            self._go.set()
+            th.join(timeout=60.0)
+        self._thread = None
+        if self.solver is not None and self.robot is not None:
+            try:
+                self.solver.FinalizeSolver(self.robot.mbs, self.settings)
+            except Exception:  # noqa: BLE001 -- closing must not raise
+                pass
+        if self.robot is not None:
+            try:
+                self.robot.mbs.SetPostStepUserFunction(0)
+                self.robot.SC.Reset()
+            except Exception:  # noqa: BLE001
+                pass
+        self.solver = None
+        self.robot = None
+        self.sim = None
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001
+            pass
+
+    # ----------------------------------------------------------------------------------------
+    def _end_time(self, target: float) -> float:
+        """``target`` expressed on the solver's accumulated time grid when it lies on it."""
+        dt = self._dt
+        t = float(self.solver.it.currentTime)
+        n = round((target - t) / dt)
+        if n >= 1 and abs(t + n * dt - target) <= 1e-6 * dt:
+            for _ in range(n):
+                t += dt  # the same additions the solver makes
+            return t
+        return target
+
+    def _resume(self) -> bool:
+        """In the solver thread, when the master released it: apply commands, set the end time."""
+        if self._stop:
+            return False
+        if self._pending_omega is not None:
+            self._apply_omega(self._pending_omega)
+            self._pending_omega = None
+        self.solver.it.endTime = self._end_time(self._target)
+        return True
+
+    def _solver_thread(self) -> None:
+        try:
+            self._go.wait()
+            self._go.clear()
+            if not self._resume():
+                return
+            ok = bool(self.solver.SolveSteps(self.robot.mbs, self.settings))
+            if not ok and not self.failure and not self._stop:
+                self.failure = (f"solver did not converge (stopped at"
+                                f" t = {float(self.solver.it.currentTime):.6g} s)")
+        except BaseException as exc:  # noqa: BLE001 -- reported to the master
+            msg = str(exc).strip().splitlines()
+            self.failure = f"solver error: {msg[-1] if msg else exc!r}"
+        finally:
+            if not self.failure and not self._stop:
+                self.failure = "the solver ended unexpectedly"
+            self._paused.set()
+
+    def _post_step(self, mbs: exu.MainSystem, t: float) -> bool:
+        # SolveSteps calls the post-step function at its start (step index 0) too; only the very
+        # first such call (t = 0) is part of a continuous run.
+        if self.solver.it.currentStepIndex == 0:
+            if self._started:
+                return True
+            self._started = True
+        if not self._record_step(mbs, t):
+            return False
+        if t > 0.0 and t >= float(self.solver.it.endTime) - 1e-9 * self._dt:
+            # communication point reached: hand over to the master, wait for the next do_step
+            self._paused.set()
+            self._go.wait()
+            self._go.clear()
+            return self._resume()
+        return True
+
+    def _record_step(self, mbs: exu.MainSystem, t: float) -> bool:
+        if self.record:
+            ok = self.sim._post_step(mbs, t)
+            if not ok:
+                self.failure = self.sim.failure
+            elif t > 0.0:
+                self.steps += 1
+            return ok
+        sd = mbs.systemData
+        q = np.asarray(sd.GetODE2Coordinates())
+        qt = np.asarray(sd.GetODE2Coordinates_t())
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qt))):
+            self.failure = f"non-finite state at t = {t:.6g} s"
+            return False
+        if np.max(np.abs(q[:2])) > 1e3:
+            self.failure = f"foot left the domain (|x| or |z| > 1 km) at t = {t:.6g} s"
+            return False
+        if t > 0.0:
+            self.steps += 1
+        self.robot.update_contact_states(q, qt)
+        return True
+
+    def do_step(self, t: float, h: float) -> bool:
+        """Advance from ``t`` (the current time) by ``h`` (a multiple of ``sim.dt``).
+
+        Returns False (and sets :attr:`failure`) when the solver failed or the request is
+        invalid; the stepper then stays failed until :meth:`initialize`.
+        """
+        if self.solver is None:
+            raise StepperError("call initialize() first")
+        if self.failure:
+            return False
+        if h == 0:
+            return True
+        k = h / self._dt
+        if not (h > 0 and math.isfinite(h)) or abs(k - round(k)) > 1e-6 * max(1.0, k):
+            self.failure = (f"communication step {h!r} s is not a positive multiple of"
+                            f" sim.dt = {self.p.sim.dt!r} s")
+            return False
+        if abs(t - self.time) > 1e-9 * max(1.0, abs(t)) + 1e-6 * self._dt:
+            self.failure = (f"do_step from t = {t!r} s but the model is at t = {self.time!r} s"
+                            " (steps must be contiguous)")
+            return False
+        self._journal.append(("step", t, h))
+        self._target = t + h
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._solver_thread, daemon=True,
+                                            name="cbh_exu-stepper")
+            self._thread.start()
+        self._paused.clear()
+        self._go.set()
+        self._paused.wait()
+        self.time = t + h
+        return not self.failure
+
+    # ----------------------------------------------------------------------------------------
+    def set_omega_command(self, w: float) -> None:
+        """Commanded rotor speed ω_des [rad/s] (magnitude; ``head.direction`` gives the sense).
+
+        Takes effect at the next :meth:`do_step`.
+        """
+        w = float(w)
+        if not math.isfinite(w):
+            raise ValueError(f"omega_command must be finite (got {w!r})")
+        self.omega_command = w
+        self._journal.append(("omega", w))
+        self._pending_omega = w  # applied in the solver thread when it resumes
+
+    def _apply_omega(self, w: float) -> None:
+        robot = self.robot
+        if hasattr(robot, "set_omega_command"):  # robots that are not a kinematic tree
+            robot.set_omega_command(w)
+            return
+        mbs = robot.mbs
+        v_off = np.array(mbs.GetObjectParameter(robot.tree, "jointVelocityOffsetVector"))
+        v_off[robot.i_rotor] = self.p.head.direction * w
+        mbs.SetObjectParameter(robot.tree, "jointVelocityOffsetVector", list(v_off))
+
+    # ----------------------------------------------------------------------------------------
+    def state_vectors(self) -> tuple[np.ndarray, np.ndarray]:
+        """Current q and q̇."""
+        sd = self.robot.mbs.systemData
+        return np.array(sd.GetODE2Coordinates()), np.array(sd.GetODE2Coordinates_t())
+
+    def outputs(self) -> dict[str, float]:
+        """Foot x, z, pitch, head x, z, rotor angle and speed, forward speed, contact data.
+
+        Rotor angle and speed are relative to the head and counted in the commanded sense
+        (``head.direction``·φ), so ``rotor_speed`` tends to ``omega_command``. ``contact{j}_fn`` /
+        ``_ft`` are the normal and tangential force [N] of contact point j (back to front), and
+        ``contact{j}_state`` its code (0 air, 1 stick, 2 slide).
+        """
+        q, qt = self.state_vectors()
+        kin = self.robot.kinematics(q, qt)
+        d = self.p.head.direction
+        out = {
+            "foot_x": float(kin["foot"][0, 0]), "foot_z": float(kin["foot"][0, 1]),
+            "foot_pitch": float(kin["foot"][0, 2]),
+            "head_x": float(kin["head"][0, 0]), "head_z": float(kin["head"][0, 1]),
+            "rotor_angle": float(d * np.ravel(kin["rotor_rel_angle"])[0]),
+            "rotor_speed": float(d * np.ravel(kin["rotor_rel_omega"])[0]),
+            "forward_speed": float(kin["foot_v"][0, 0]),
+        }
+        for j, (fx, fz) in enumerate(self.robot.contact_forces(q, qt)):
+            out[f"contact{j}_fn"] = float(fz)
+            out[f"contact{j}_ft"] = float(fx)
+            out[f"contact{j}_state"] = int(self.robot.points[j].state.code)
+        return out
+
+    # ----------------------------------------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        """An exact, restorable state (journal of the run so far plus a check snapshot)."""
+        q, qt = self.state_vectors()
+        return {"journal": list(self._journal), "time": self.time, "failure": self.failure,
+                "q": q.tolist(), "qt": qt.tolist()}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Return to a state of :meth:`get_state` (rebuild, replay the journal, verify)."""
+        self.initialize()
+        for entry in state["journal"]:
+            if entry[0] == "omega":
+                self.set_omega_command(entry[1])
+            else:
+                self.do_step(entry[1], entry[2])
+        self.failure = state.get("failure", self.failure)
+        q, qt = self.state_vectors()
+        if not (np.array_equal(q, np.asarray(state["q"]))
+                and np.array_equal(qt, np.asarray(state["qt"]))):
+            raise StepperError("replaying the journal did not reproduce the saved state")
+
+    def trajectory(self):
+        """The recorded trajectory (``record=True``), as :meth:`Simulation.trajectory`."""
+        return self.sim.trajectory()
