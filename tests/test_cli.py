@@ -1,0 +1,239 @@
+"""Tests of ``python -m cbh_exu`` (subprocesses): outputs, help, user errors, eps rewriting."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from cbh_exu import cli
+from cbh_exu.config import write_design
+from cbh_exu.params import HopperParams
+from cbh_exu.simulation import simulate
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def run_cli(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("HYDRA_FULL_ERROR", "CBH_EXU_FULL_ERROR")}
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
+    env["MPLBACKEND"] = "Agg"
+    return subprocess.run([sys.executable, "-m", "cbh_exu", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+# ------------------------------------------------------------------------------------------------
+# a short run, end to end
+
+T_END = 0.3
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("run")
+    out = tmp / "out"
+    res = run_cli(f"sim.t_end={T_END}", f"hydra.run.dir={out}", cwd=tmp)
+    return res, out
+
+
+def test_simulate_writes_all_files(short_run):
+    res, out = short_run
+    assert res.returncode == 0, res.stderr
+    for name in ("config.yaml", "metrics.json", "trajectory.npz", "trajectory.csv",
+                 "summary.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    assert not (out / "animation.gif").exists()
+    assert "speed" in res.stdout and "m/s" in res.stdout
+
+
+def test_metrics_json_is_strict_json_with_all_metrics(short_run):
+    _, out = short_run
+
+    def no_constants(token):
+        raise AssertionError(f"non-standard JSON constant {token}")
+
+    metrics = json.loads((out / "metrics.json").read_text(), parse_constant=no_constants)
+    ref = simulate(HopperParams().replace(sim={"t_end": T_END})).metrics
+    assert set(metrics) == set(ref)
+    assert metrics["success"] is True and isinstance(metrics["speed"], float)
+    assert metrics["speed"] == pytest.approx(ref["speed"], rel=1e-9)
+    assert metrics["t_fall"] is None  # NaN → null
+
+
+def test_config_yaml_is_the_resolved_config(short_run):
+    _, out = short_run
+    cfg = yaml.safe_load((out / "config.yaml").read_text())
+    assert cfg["sim"]["t_end"] == T_END
+    assert cfg["design"]["thickness"] == 1.1e-3
+    assert cfg["task"]["kind"] == "simulate"
+
+
+def test_trajectory_files(short_run):
+    _, out = short_run
+    data = np.load(out / "trajectory.npz")
+    n_t = len(data["t"])
+    assert data["t"][-1] == pytest.approx(T_END)
+    for key in ("q", "qt", "contact_fx", "contact_fz", "contact_state", "foot_x", "foot_z",
+                "foot_pitch", "head_x", "head_z", "rotor_speed", "rotor_speed_cmd", "nodes"):
+        assert len(data[key]) == n_t, key
+    units = json.loads(str(data["units"]))
+    assert units["foot_x"] == "m" and units["rotor_speed"] == "rad/s"
+    assert data["rotor_speed_cmd"][0] == pytest.approx(-19.45)
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header[:3] == ["t [s]", "foot_x [m]", "foot_z [m]"]
+    assert "rotor_speed [rad/s]" in header and "contact_fz_0 [N]" in header
+    csv = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    assert csv.shape == (n_t, len(header))
+    np.testing.assert_allclose(csv[:, 1], data["foot_x"], rtol=1e-8, atol=1e-12)
+
+
+def test_animate_writes_gif(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "out"
+    res = run_cli("sim.t_end=0.2", "animate=true", f"hydra.run.dir={out}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    with Image.open(out / "animation.gif") as gif:
+        assert gif.n_frames >= 4
+
+
+def test_saved_design_runs_with_one_override(tmp_path):
+    p = HopperParams().replace(design={"omega": 21.25, "thickness": 1.2e-3})
+    write_design(p, tmp_path / "saved", "best")
+    out = tmp_path / "out"
+    res = run_cli("--config-dir", str(tmp_path / "saved"), "design=best", "sim.t_end=0.1",
+                  f"hydra.run.dir={out}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    cfg = yaml.safe_load((out / "config.yaml").read_text())
+    assert cfg["design"]["omega"] == 21.25 and cfg["design"]["thickness"] == 1.2e-3
+
+
+# ------------------------------------------------------------------------------------------------
+# help
+
+
+def test_help_names_tasks_keys_units_and_examples(tmp_path):
+    res = run_cli("--help", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    text = res.stdout
+    for word in ("simulate", "sweep", "optimize", "fidelity", "fmu", "design.depth",
+                 "design.height", "design.thickness", "design.width", "design.omega",
+                 "design.offset_angle", "beam.n_elements", "sim.t_end", "sim.dt", "eps",
+                 "workers", "animate", "rad/s", "Examples", "--config-dir", "--hydra-help",
+                 "rigid_chain", "table4_1"):
+        assert word in text, word
+    assert "(now 19.45)" in text
+    res = run_cli("--hydra-help", cwd=tmp_path)
+    assert res.returncode == 0 and "Hydra" in res.stdout
+
+
+# ------------------------------------------------------------------------------------------------
+# user errors: one line on stderr naming the key, status 2, no traceback
+
+ERRORS = {
+    "negative thickness": (["design.thickness=-0.001"], ["design.thickness", "> 0"]),
+    "zero depth": (["design.depth=0"], ["design.depth"]),
+    "odd N": (["beam.n_elements=15"], ["beam.n_elements", "even"]),
+    "unknown shape": (["design.shape=blob"], ["design.shape", "ellipse_trim"]),
+    "unknown material": (["design.material=wood"], ["design.material", "aluminium", "steel"]),
+    "non-number": (["design.thickness=abc"], ["design.thickness", "abc"]),
+    "non-integer": (["beam.n_elements=abc"], ["beam.n_elements"]),
+    "unknown key": (["design.typo=1"], ["design.typo", "thickness"]),
+    "unknown top-level key": (["typo=1"], ["typo", "eps"]),
+    "unknown group option": (["beam=nonexistent"], ["beam", "rigid_chain", "hencky_chain"]),
+    "unknown task": (["task=nonexistent"], ["task", "simulate"]),
+    "unknown task kind": (["task.kind=nope"], ["task.kind", "simulate", "fidelity"]),
+    "ambiguous comma list": (["design.omega=18,20"], ["design.omega", "--multirun"]),
+}
+
+
+@pytest.fixture(scope="module")
+def error_runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("errors")
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        futures = {name: pool.submit(run_cli, "sim.t_end=0.05", *args, cwd=tmp)
+                   for name, (args, _) in ERRORS.items()}
+        return {name: f.result() for name, f in futures.items()}
+
+
+@pytest.mark.parametrize("name", list(ERRORS))
+def test_user_error_is_one_line(error_runs, name):
+    res = error_runs[name]
+    assert res.returncode == 2, (res.returncode, res.stderr)
+    assert "Traceback" not in res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("error: ")
+    for word in ERRORS[name][1]:
+        assert word in lines[0], (word, lines[0])
+
+
+def test_missing_task_module_is_reported(monkeypatch):
+    monkeypatch.setitem(cli.TASKS, "ghost", "cbh_exu._no_such_module:run_from_config")
+    with pytest.raises(cli.TaskUnavailableError,
+                       match="task kind 'ghost' is not available in this installation"):
+        cli.resolve_task("ghost")
+    monkeypatch.setitem(cli.TASKS, "ghost", "cbh_exu.params:no_such_runner")
+    with pytest.raises(ValueError, match="not available in this installation"):
+        cli.resolve_task("ghost")
+
+
+def test_runner_value_error_becomes_one_line(tmp_path, monkeypatch, capsys):
+    def bad_runner(cfg, params, outdir):
+        raise ValueError("task 'x': eps_range must have two numbers")
+
+    monkeypatch.setattr(cli, "resolve_task", lambda kind: bad_runner)
+    monkeypatch.setattr(sys, "argv", ["cbh_exu", f"hydra.run.dir={tmp_path}"])
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    monkeypatch.delenv("CBH_EXU_FULL_ERROR", raising=False)
+    with pytest.raises(SystemExit) as info:
+        cli.main()
+    assert info.value.code == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert err == ["error: task 'x': eps_range must have two numbers"]
+
+
+# ------------------------------------------------------------------------------------------------
+# argv rewriting
+
+
+@pytest.mark.parametrize("argv,expected", [
+    (["eps=0.8,1.2"], ["eps=[0.8,1.2]"]),
+    (["eps=[0.8,1.2]"], ["eps=[0.8,1.2]"]),
+    (["eps=1.1"], ["eps=1.1"]),
+    (["task=shape", "eps=0.8,1.2", "n=5"], ["task=shape", "eps=[0.8,1.2]", "n=5"]),
+    (["task.eps_range=0.8,1.2"], ["task.eps_range=[0.8,1.2]"]),
+    (["+task.extra=1,2"], ["+task.extra=[1,2]"]),
+    (["design.omega=18,20"], ["design.omega=18,20"]),
+    (["beam=rigid_chain,ancf"], ["beam=rigid_chain,ancf"]),
+    (["eps='0.8,1.2'"], ["eps='0.8,1.2'"]),
+    (["-m", "eps=0.8,1.2"], ["-m", "eps=0.8,1.2"]),
+    (["eps=0.8,1.2", "--multirun"], ["eps=0.8,1.2", "--multirun"]),
+    (["--config-dir", "eps=0.8,1.2"], ["--config-dir", "eps=0.8,1.2"]),
+])
+def test_rewrite_argv(argv, expected):
+    assert cli.rewrite_argv(argv) == expected
+
+
+def test_eps_comma_list_is_a_list_without_multirun(tmp_path):
+    res = run_cli("eps=0.8,1.2", "--cfg", "job", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert yaml.safe_load(res.stdout)["eps"] == [0.8, 1.2]
+
+
+def test_eps_comma_list_sweeps_with_multirun(tmp_path):
+    sweep = tmp_path / "multi"
+    res = run_cli("-m", "eps=0.8,1.2", "sim.t_end=0.05", f"hydra.sweep.dir={sweep}",
+                  cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    eps = sorted(yaml.safe_load((d / "config.yaml").read_text())["eps"]
+                 for d in sweep.iterdir() if d.is_dir())
+    assert eps == [0.8, 1.2]
