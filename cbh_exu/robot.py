@@ -128,7 +128,10 @@ class Robot:
             jointPControlVector=list(k), jointDControlVector=list(d),
             jointPositionOffsetVector=[0.0] * self.n, jointVelocityOffsetVector=list(v_off),
             visualization=eii.VObjectKinematicTree(show=False)))
-        self._force = np.zeros(self.n)
+        self._force = np.zeros(self.n)  # returned by the contact function (entries 3.. stay 0)
+        self._zero_force = np.zeros(self.n)
+        pc = p.contact
+        self._contact_consts = (-pc.k_z, pc.d_z, pc.stickyness, -pc.mu_slide, -pc.k_xy, pc.d_xy)
         self.symbolic_contact = None
         if p.contact.backend == "symbolic":  # C++-evaluated contact connectors, same law
             from .contact_symbolic import SymbolicContact
@@ -148,36 +151,71 @@ class Robot:
         vz = qt[1] + local_x * c * qt[2]
         return x, z, vx, vz
 
+    def _points_kinematics(self, q, qt) -> list[tuple[ContactPoint, float, float, float, float]]:
+        """:meth:`point_kinematics` of every contact point (same arithmetic, one cos/sin)."""
+        q0, q1, q2 = float(q[0]), float(q[1]), float(q[2])
+        u0, u1, u2 = float(qt[0]), float(qt[1]), float(qt[2])
+        c, s = math.cos(q2), math.sin(q2)
+        return [(pt, q0 + pt.local_x * c, q1 + pt.local_x * s, u0 - pt.local_x * s * u2,
+                 u1 + pt.local_x * c * u2) for pt in self.points]
+
     def contact_forces(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float]]:
         """(F_x, F_z) [N] of every contact point for the current frozen states."""
-        out = []
         pc = self.p.contact
-        for pt in self.points:
-            x, z, vx, vz = self.point_kinematics(q, qt, pt.local_x)
+        out = []
+        for pt, x, z, vx, vz in self._points_kinematics(q, qt):
             fx, fz = cl.force(x, z, vx, vz, pt.state, pc)
             out.append((pt.corners * fx, pt.corners * fz))
         return out
 
     def _contact_user_function(self, mbs, t, itemNumber, q, q_t):  # noqa: N803 (Exudyn's names)
-        f = np.zeros(self.n)
-        c, s = math.cos(q[2]), math.sin(q[2])
-        pc = self.p.contact
+        """Generalized contact load: :func:`cbh_exu.contact.force` inlined, operation for operation.
+
+        Same products and sums in the same order as ``cl.force`` (constants negated once, which
+        is exact), so the load is bitwise that of the reference law; it skips the tangential
+        terms of points that are not in stance and returns the shared zero vector when no point
+        is in stance (the solver copies the returned vector).
+        """
+        q1 = q[1]
+        s = math.sin(q[2])
+        c = None
+        f0 = f1 = f2 = 0.0
+        active = False
+        nkz, dz, stk, nmu, nkxy, dxy = self._contact_consts
         for pt in self.points:
             lx = pt.local_x
-            fx, fz = cl.force(q[0] + lx * c, q[1] + lx * s, q_t[0] - lx * s * q_t[2],
-                              q_t[1] + lx * c * q_t[2], pt.state, pc)
-            fx *= pt.corners
-            fz *= pt.corners
-            f[0] += fx
-            f[1] += fz
-            f[2] += lx * (c * fz - s * fx)
+            z = q1 + lx * s
+            st = pt.state
+            if not (z < 0.0 or (st.stance and z < stk)):
+                continue
+            if c is None:
+                c = math.cos(q[2])
+            fz = nkz * z - dz * (q_t[1] + lx * c * q_t[2])
+            if not fz > 0.0:
+                fz = 0.0
+            if st.sliding:
+                fx = nmu * fz * st.slide_dir
+            else:
+                fx = nkxy * ((q[0] + lx * c) - st.anchor_x) - dxy * (q_t[0] - lx * s * q_t[2])
+            n = pt.corners
+            fx *= n
+            fz *= n
+            f0 += fx
+            f1 += fz
+            f2 += lx * (c * fz - s * fx)
+            active = True
+        if not active:
+            return self._zero_force
+        f = self._force
+        f[0] = f0
+        f[1] = f1
+        f[2] = f2
         return f
 
     def update_contact_states(self, q: np.ndarray, qt: np.ndarray) -> None:
         """Advance every contact point's state machine (once per accepted step)."""
         pc = self.p.contact
-        for pt in self.points:
-            x, z, vx, vz = self.point_kinematics(q, qt, pt.local_x)
+        for pt, x, z, vx, vz in self._points_kinematics(q, qt):
             pt.state = cl.update_state(x, z, vx, vz, pt.state, pc)
         if self.symbolic_contact is not None:
             self.symbolic_contact.set_states(self.points)
