@@ -1,4 +1,4 @@
-"""Hydra callback: collect the jobs of a multirun sweep into one results table, plot and best design.
+"""Hydra callback: collect the jobs of a multirun sweep into one results table, plot, best design.
 
 ``python -m cbh_exu -m task=size eps=0.8,0.9,1.0`` runs one job per ε (through any launcher: the
 basic one, joblib, Ray, Slurm); every job writes a one-point sweep into its own folder

@@ -1,4 +1,4 @@
-"""Sweep runner: points, parallel = serial, resume, failures, Ctrl-C, outputs, optimize, collection."""
+"""Sweep runner: points, parallel = serial, resume, failures, Ctrl-C, outputs, optimize."""
 
 from __future__ import annotations
 

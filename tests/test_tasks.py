@@ -1,4 +1,4 @@
-"""The report's ε couplings (chapter 3, appendix D.2), checked on the generated designs themselves."""
+"""The report's ε couplings (chapter 3, appendix D.2), checked on the generated designs."""
 
 from __future__ import annotations
 

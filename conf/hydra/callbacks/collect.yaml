@@ -1,0 +1,6 @@
+# @package hydra.callbacks
+# Collect a multirun sweep's jobs into one results.csv / speed_vs_eps.png / best_design.yaml in the
+# sweep folder (cbh_exu/hydra_collect.py). Enable with `+hydra/callbacks=collect` on the command
+# line, or (the project default) through conf/config.yaml's hydra.callbacks.
+collect_sweep:
+  _target_: cbh_exu.hydra_collect.CollectSweep
