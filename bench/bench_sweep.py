@@ -1,0 +1,57 @@
+"""Speed of a parallel sweep: an 11-point sweep of 10 s runs vs 11 single runs divided by the cores.
+
+    python bench/bench_sweep.py [--t-end 10] [--points 11] [--workers N] [--task stiffness]
+
+Prints the wall time of the 11 runs one after another in this process (the ideal parallel time is
+that divided by the number of workers), the wall time of ``run_sweep`` on a process pool
+(``workers``), and the parallel efficiency = ideal / actual. The sweep's extra cost is the spawn
+start-up of its workers (each imports exudyn) and the uneven length of the points.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+from cbh_exu.params import HopperParams
+from cbh_exu.simulation import simulate
+from cbh_exu.sweep import load_task, plan_points, run_sweep
+from cbh_exu.tasks import eps_values
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t-end", type=float, default=10.0)
+    ap.add_argument("--points", type=int, default=11)
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--task", default="stiffness")
+    args = ap.parse_args()
+    base = HopperParams().replace(sim={"t_end": args.t_end})
+    task = load_task(args.task)
+    eps = eps_values(task, None, args.points)
+    points = plan_points(task, base, eps)
+
+    t0 = time.perf_counter()
+    for pt in points:
+        simulate(pt.params)
+    serial = time.perf_counter() - t0
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        res = run_sweep(task, base, eps, tmp, workers=args.workers, progress=False, plot=False)
+        sweep = time.perf_counter() - t0
+    ideal = serial / args.workers
+    print(f"task {task.name}, {len(points)} points of {args.t_end:g} s, {args.workers} workers"
+          f" ({os.cpu_count()} cores)")
+    print(f"  {len(points)} single runs, one after another: {serial:8.2f} s"
+          f"  ({serial / len(points):.2f} s per run)")
+    print(f"  ideal parallel (single runs / workers):  {ideal:8.2f} s")
+    print(f"  run_sweep (process pool, spawn):         {sweep:8.2f} s"
+          f"  (efficiency {ideal / sweep:.0%}, speed-up {serial / sweep:.2f}x,"
+          f" {res.failed} failed)")
+
+
+if __name__ == "__main__":
+    main()
