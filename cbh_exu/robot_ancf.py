@@ -88,13 +88,14 @@ class AncfRobot:
         for pos, sl in zip(geom.positions, geom.slopes, strict=True):
             q_ref += [pos[0], pos[1], sl[0], sl[1]]
 
-        m_foot = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.foot,
-                                                   localPosition=[0.0, 0.0, 0.0]))
+        # joint frame on the foot: rotated to the beam's start tangent (offset angle included)
+        m_foot = mbs.AddMarker(eii.MarkerBodyRigid(
+            bodyNumber=self.foot, localHT=exu.HT(rotation=_rot(geom.start_angle),
+                                                 translation=[0.0, 0.0, 0.0])))
         m_b0 = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.beam.objects[0],
                                                  localPosition=[0.0, 0.0, 0.0]))
         self.clamp_foot = mbs.AddObject(eii.ObjectJointGeneric(
             markerNumbers=[m_foot, m_b0], constrainedAxes=[1, 1, 0, 0, 0, 1],
-            rotationMarker0=_rot(geom.start_angle), rotationMarker1=np.eye(3),
             visualization=eii.VObjectJointGeneric(show=False)))
 
         if self.with_head:
@@ -262,7 +263,7 @@ class AncfRobot:
                 self.mbs.Assemble()
             solver = exu.MainSolverStatic()
             ss = exu.SimulationSettings()
-            ss.solution.writeSolution = False
+            ss.solution.file.write = False
             solver.InitializeSolver(self.mbs, ss)
             solver.ComputeMassMatrix(self.mbs)
             self._mass = np.array(solver.GetSystemMassMatrix())

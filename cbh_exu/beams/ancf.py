@@ -28,6 +28,7 @@ from ..params import HopperParams
 from .hencky import bending_damping
 
 AXIAL_DAMPING_TIME = 1e-6  # τ [s]: axial damping = EA·τ
+REDUCED_INTEGRATION = 1  # 1: reduced-order axial-strain integration (less membrane locking)
 
 
 @dataclass(frozen=True)
@@ -132,7 +133,7 @@ def add_ancf_beam(mbs, geom: AncfGeometry, sec: Section, gravity: float = 0.0) -
             massPerLength=sec.rhoA, bendingStiffness=sec.EI,
             axialStiffness=sec.EA, bendingDamping=sec.bending_damping,
             axialDamping=sec.axial_damping, referenceCurvature=0.0,
-            strainIsRelativeToReference=1.0, useReducedOrderIntegration=0,
+            strainIsRelativeToReference=1.0, useReducedOrderIntegration=REDUCED_INTEGRATION,
             visualization=eii.VObjectANCFCable2D(show=False))))
     if gravity:
         for o in objects:
