@@ -121,7 +121,8 @@ def rewrite_argv(argv: Sequence[str]) -> list[str]:
     leading ``+``/``++``); other keys keep Hydra's own message for a bare comma list.
     """
     argv = list(argv)
-    if any(a in ("-m", "--multirun") for a in argv):
+    if any(a in ("-m", "--multirun") or a.replace(" ", "") == "hydra.mode=MULTIRUN"
+           for a in argv):
         return argv
     out: list[str] = []
     skip = False

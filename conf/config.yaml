@@ -10,6 +10,7 @@ defaults:
   - foot: report        # Table 2.2
   - head: report        # Table 2.4
   - task: simulate      # what to do: simulate | frequency | stiffness | ... (conf/task/)
+  - override hydra/callbacks: collect  # a multirun's jobs → one results table (hydra_collect.py)
   - _self_
 
 eps: null        # [-] coupling factor(s) epsilon of sweep tasks: a float or a list of floats

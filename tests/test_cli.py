@@ -116,6 +116,22 @@ def test_saved_design_runs_with_one_override(tmp_path):
     assert cfg["design"]["omega"] == 21.25 and cfg["design"]["thickness"] == 1.2e-3
 
 
+def test_write_run_of_a_failed_build(tmp_path):
+    from omegaconf import OmegaConf
+
+    from cbh_exu.outputs import write_run
+    from cbh_exu.simulation import Result
+
+    res = Result(HopperParams(), False, "build error: test", None, None, 0.0,
+                 metrics={"ok": False, "speed": float("nan"), "cost_of_transport": float("inf"),
+                          "success": np.bool_(False), "steps": np.int64(0)})
+    written = write_run(res, OmegaConf.create({"animate": True}), tmp_path)
+    assert set(written) == {"config", "metrics"}
+    text = (tmp_path / "metrics.json").read_text()
+    assert json.loads(text) == {"ok": False, "speed": None, "cost_of_transport": "inf",
+                                "success": False, "steps": 0}
+
+
 # ------------------------------------------------------------------------------------------------
 # help
 
@@ -217,6 +233,7 @@ def test_runner_value_error_becomes_one_line(tmp_path, monkeypatch, capsys):
     (["eps='0.8,1.2'"], ["eps='0.8,1.2'"]),
     (["-m", "eps=0.8,1.2"], ["-m", "eps=0.8,1.2"]),
     (["eps=0.8,1.2", "--multirun"], ["eps=0.8,1.2", "--multirun"]),
+    (["hydra.mode=MULTIRUN", "eps=0.8,1.2"], ["hydra.mode=MULTIRUN", "eps=0.8,1.2"]),
     (["--config-dir", "eps=0.8,1.2"], ["--config-dir", "eps=0.8,1.2"]),
 ])
 def test_rewrite_argv(argv, expected):

@@ -196,7 +196,8 @@ def test_params_to_yaml_round_trip():
 
 
 def test_write_design_is_selected_by_design_override(tmp_path):
-    p = HopperParams().replace(design={"omega": 21.25, "thickness": 1.3e-3, "depth": 0.12})
+    p = HopperParams().replace(design={"omega": 21.25, "thickness": 1.3e-3, "depth": 0.12,
+                                       "points": ((0.0, 0.0), (-0.1, 0.15), (0.0, 0.3))})
     path = write_design(p, tmp_path / "saved", "best")
     assert path == tmp_path / "saved" / "design" / "best.yaml"
     assert "--config-dir" in path.read_text() and "design=best" in path.read_text()
