@@ -43,8 +43,9 @@ def main() -> None:
         res = run_sweep(task, base, eps, tmp, workers=args.workers, progress=False, plot=False)
         sweep = time.perf_counter() - t0
     ideal = serial / args.workers
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"task {task.name}, {len(points)} points of {args.t_end:g} s, {args.workers} workers"
-          f" ({os.cpu_count()} cores)")
+          f" ({os.cpu_count()} cores, load average {load:.1f}: other work skews the figures)")
     print(f"  {len(points)} single runs, one after another: {serial:8.2f} s"
           f"  ({serial / len(points):.2f} s per run)")
     print(f"  ideal parallel (single runs / workers):  {ideal:8.2f} s")
