@@ -271,6 +271,8 @@ class Stepper:
         w = float(w)
         if not math.isfinite(w):
             raise ValueError(f"omega_command must be finite (got {w!r})")
+        if w == self.omega_command:
+            return  # unchanged: touching the system item would refresh the Newton Jacobian
         self.omega_command = w
         self._journal.append(("omega", w))
         self._pending_omega = w  # applied in the solver thread when it resumes

@@ -33,7 +33,6 @@ from cbh_exu.fmu_build import (  # noqa: E402 -- needs the path above
 )
 from cbh_exu.params import HopperParams, problems  # noqa: E402
 
-
 _INITIAL_CACHE: dict[str, dict[str, float]] = {}
 
 
@@ -133,7 +132,8 @@ class CurvedBeamHopper(Fmi2Slave):
         found = []
         if int(self._values["contact.points"]) != self._n_points:
             found.append(f"contact.points is structural: this FMU was built with"
-                         f" {self._n_points} contact points (outputs contact0..{self._n_points - 1});"
+                         f" {self._n_points} contact points"
+                         f" (outputs contact0..{self._n_points - 1});"
                          f" rebuild it with contact.points={self._values['contact.points']}")
         try:
             p = HopperParams.from_dict(data)

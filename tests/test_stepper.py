@@ -1,0 +1,96 @@
+"""Step-by-step driving (cbh_exu.stepper) against a continuous cbh_exu.simulation.simulate run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cbh_exu.params import HopperParams
+from cbh_exu.simulation import simulate
+from cbh_exu.stepper import OUTPUT_NAMES, Stepper, contact_output_names
+
+# small model, short run: no step-size halving happens in it, so the runs must agree to round-off
+P = HopperParams().replace(sim={"t_end": 0.5}, beam={"n_elements": 4})
+TOL = 1e-12  # measured: 7e-15 in q for h = 1e-3, 1e-2, 5e-2
+
+
+@pytest.fixture(scope="module")
+def reference():
+    res = simulate(P, with_metrics=False)
+    assert res.ok, res.reason
+    return res.trajectory
+
+
+def run(p: HopperParams, h: float, t_end: float, **kw) -> Stepper:
+    st = Stepper(p, **kw).initialize()
+    t = 0.0
+    for _ in range(int(round(t_end / h))):
+        assert st.do_step(t, h), st.failure
+        t += h
+    return st
+
+
+@pytest.mark.parametrize("h", [1e-3, 1e-2, 5e-2])
+def test_stepped_run_matches_continuous(reference, h):
+    st = run(P, h, 0.5)
+    tr = st.trajectory()
+    assert tr.t.shape == reference.t.shape  # the same step sequence
+    assert np.max(np.abs(tr.t - reference.t)) < 1e-15
+    assert np.max(np.abs(tr.q - reference.q)) < TOL
+    assert np.max(np.abs(tr.qt - reference.qt)) < 1e3 * TOL
+    assert np.array_equal(tr.contact_state, reference.contact_state)
+    st.close()
+
+
+def test_outputs_and_record_off(reference):
+    st = run(P, 1e-2, 0.5, record=False)
+    out = st.outputs()
+    assert set(out) == set(OUTPUT_NAMES) | set(contact_output_names(len(st.robot.points)))
+    q_end = reference.q[-1]
+    assert out["foot_x"] == pytest.approx(q_end[0], abs=TOL)
+    assert out["forward_speed"] == pytest.approx(reference.qt[-1, 0], abs=1e-9)
+    assert out["rotor_speed"] == pytest.approx(-reference.qt[-1, st.robot.i_rotor], abs=1e-9)
+    assert out["contact0_state"] == reference.contact_state[-1, 0]
+    st.close()
+
+
+def test_off_grid_step_is_refused():
+    st = Stepper(P).initialize()
+    assert not st.do_step(0.0, 1.5e-3)
+    assert "multiple of sim.dt" in st.failure
+    st.close()
+
+
+def test_omega_command_takes_effect_at_next_step():
+    st = Stepper(P, record=False).initialize()
+    t = 0.0
+    for _ in range(30):
+        st.do_step(t, 1e-2)
+        t += 1e-2
+    st.set_omega_command(30.0)
+    v_before = st.outputs()["rotor_speed"]
+    st.do_step(t, 1e-2)
+    assert st.outputs()["rotor_speed"] > v_before + 0.5  # the controller accelerates the rotor
+    st.close()
+
+
+def test_get_set_state_rerun_identical():
+    st = Stepper(P, record=False).initialize()
+    t = 0.0
+    for _ in range(10):
+        st.do_step(t, 1e-2)
+        t += 1e-2
+    state = st.get_state()
+    t0 = t
+    first = []
+    for _ in range(10):
+        st.do_step(t, 1e-2)
+        t += 1e-2
+        first.append(st.outputs())
+    st.set_state(state)
+    t = t0
+    for k in range(10):
+        st.do_step(t, 1e-2)
+        t += 1e-2
+        assert st.outputs() == first[k]
+    st.close()
