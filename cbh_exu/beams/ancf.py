@@ -86,17 +86,15 @@ def ancf_geometry(p: HopperParams, n_elements: int | None = None) -> AncfGeometr
     positions = curve.point(s_nodes)
     positions[0] = 0.0
     positions[-1] = curve.end
-    h = 1e-6 * total
+    ds = 1e-7
     slopes = np.empty_like(positions)
-    for j, a in enumerate(targets):
-        lo = curve.point(np.interp(max(a - h, 0.0), cum, s))
-        hi = curve.point(np.interp(min(a + h, total), cum, s))
-        mid = positions[j]
+    for j, sj in enumerate(s_nodes):
         # average of the one-sided unit tangents (the bisector at a polyline corner)
         t = np.zeros(2)
-        for v in (mid - lo, hi - mid):
+        for a, b in ((max(sj - ds, 0.0), sj), (sj, min(sj + ds, 1.0))):
+            v = curve.point(b) - curve.point(a)
             nv = np.hypot(*v)
-            if nv > 0:
+            if b > a and nv > 0:
                 t += v / nv
         slopes[j] = t / np.hypot(*t)
     c, sn = math.cos(d.offset_angle), math.sin(d.offset_angle)
