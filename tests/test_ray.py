@@ -31,7 +31,7 @@ def test_ray_multirun_collects_one_sweep(tmp_path):
            "RAY_USAGE_STATS_ENABLED": "0", "RAY_TMPDIR": str(ray_tmp),
            "RAY_ENABLE_UV_RUN_RUNTIME_ENV": "0"}
     args = [sys.executable, "-m", "cbh_exu", "-m", "hydra/launcher=ray_local",
-            "hydra/callbacks=collect", "task=size", "eps=0.9,1.0,1.1",
+            "task=size", "eps=0.9,1.0,1.1",
             "sim.t_end=0.3", "beam.n_elements=8",
             f"hydra.sweep.dir={sweep_dir}",
             f"+hydra.launcher.ray.init._temp_dir={ray_tmp}",
