@@ -169,6 +169,10 @@ def one_line(exc: BaseException) -> str:
             "not in" in msg) else ""
         return _squash(f"{full_key}: {msg}{extra}")
     text = str(exc)
+    override = next((x.override for x in chain
+                     if isinstance(getattr(x, "override", None), str)), None)
+    if override and override not in text:
+        text = f"override '{override}': {text}"
     # Hydra's MissingConfigException lists the search path after the options: drop that part
     text = text.split("Config search path:")[0]
     return _squash(text)
@@ -188,6 +192,31 @@ def _squash(text: str) -> str:
     out = re.sub(r"(Available options in '[^']+':) (.*)$",
                  lambda m: m.group(1) + " " + m.group(2).replace("; ", ", "), out)
     return out or "unknown error"
+
+
+class _ArgumentError(Exception):
+    pass
+
+
+def check_flags(args: Sequence[str]) -> str | None:
+    """Hydra's command-line flags parsed alone: None if fine, else argparse's message."""
+    if "--version" in args:
+        return None
+    try:
+        from hydra._internal.utils import get_args_parser
+    except ImportError:  # pragma: no cover -- Hydra's internals moved: let Hydra parse
+        return None
+    parser = get_args_parser()
+
+    def error(message: str) -> None:
+        raise _ArgumentError(message)
+
+    parser.error = error  # type: ignore[method-assign]
+    try:
+        parser.parse_args(list(args))
+    except _ArgumentError as exc:
+        return str(exc)
+    return None
 
 
 def _full_error() -> bool:
@@ -211,6 +240,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     import hydra
 
     args = rewrite_argv(sys.argv[1:] if argv is None else argv)
+    bad_flags = check_flags(args)
+    if bad_flags:
+        print(f"error: {bad_flags} (see: python -m cbh_exu --help)", file=sys.stderr)
+        sys.exit(2)
     os.environ[_FULL_ERROR_ENV] = "1" if _full_error() else "0"  # also seen by launcher workers
     os.environ["HYDRA_FULL_ERROR"] = "1"  # let Hydra's errors reach us, we print them as one line
     register_configs()

@@ -155,6 +155,8 @@ def to_params(cfg: DictConfig | Mapping[str, Any]) -> HopperParams:
         if not isinstance(node, Mapping):
             raise ParameterError(f"'{name}' must be a group of keys (got {node!r})")
         groups[name] = dict(node)
+    if "design" in groups and groups["design"].get("points") is not None:
+        groups["design"]["points"] = _points(groups["design"]["points"])
     try:
         p = HopperParams.from_dict(groups)
     except TypeError as exc:  # a non-keyword value slipped through an untyped config
@@ -162,6 +164,24 @@ def to_params(cfg: DictConfig | Mapping[str, Any]) -> HopperParams:
     except ParameterError as exc:
         raise ParameterError("; ".join(str(exc).splitlines())) from exc
     return validate(p)
+
+
+def _points(raw: Any) -> list[list[float]]:
+    """``design.points`` checked: a list of [x, z] pairs of finite numbers [m]."""
+    def bad() -> ParameterError:
+        return ParameterError(f"design.points must be a list of [x, z] pairs of numbers in m,"
+                              f" e.g. [[0,0],[-0.1,0.15],[0,0.3]] (got {raw!r})")
+
+    if not isinstance(raw, (list, tuple)):
+        raise bad()
+    out = []
+    for pt in raw:
+        if not isinstance(pt, (list, tuple)) or len(pt) != 2 or not all(
+                isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                for c in pt):
+            raise bad()
+        out.append([float(pt[0]), float(pt[1])])
+    return out
 
 
 def eps_values(cfg: DictConfig | Mapping[str, Any]) -> list[float] | None:
@@ -222,17 +242,17 @@ def write_design(p: HopperParams | Design, config_dir: str | Path, name: str = "
 
         python -m cbh_exu --config-dir <config_dir> design=<name> [other overrides]
 
-    (``--config-dir``/``-cd`` adds ``config_dir`` to the search path; ``design=<name>`` picks the
-    file; overrides such as ``design.omega=20`` still apply on top.) ``config_dir`` must be a
-    directory of its own: it must not hold a ``config.yaml``, which Hydra would take as the
-    primary config instead of the project's. Returns the written file's path.
+    (``--config-dir``/``-cd`` adds ``config_dir`` to the search path after the project's
+    ``conf/``; ``design=<name>`` picks the file; overrides such as ``design.omega=20`` still apply
+    on top.) Because the project's ``conf/`` is searched first, ``name`` must not be one of its
+    design options (``table4_1``): that one would win. Returns the written file's path.
     """
     config_dir = Path(config_dir)
-    if (config_dir / "config.yaml").exists():
-        raise ValueError(f"{config_dir} holds a config.yaml, which would shadow the project's"
-                         " primary config under --config-dir; write the design elsewhere")
     if not name or "/" in name or name.endswith(".yaml"):
         raise ValueError(f"design name must be a plain file stem like 'best' (got {name!r})")
+    if (CONF_DIR / "design" / f"{name}.yaml").exists():
+        raise ValueError(f"design name '{name}' is taken by {CONF_DIR / 'design'}, which Hydra"
+                         " searches first; choose another name")
     design = p.design if isinstance(p, HopperParams) else p
     text = group_to_yaml(design, "design", header or
                          f"design written by cbh_exu; run it with:\n"

@@ -168,6 +168,9 @@ ERRORS = {
     "unknown task": (["task=nonexistent"], ["task", "simulate"]),
     "unknown task kind": (["task.kind=nope"], ["task.kind", "simulate", "fidelity"]),
     "ambiguous comma list": (["design.omega=18,20"], ["design.omega", "--multirun"]),
+    "bad points": (["design.shape=polyline", "design.points=[[0,0],[a]]"], ["design.points"]),
+    "unknown flag": (["--bogus"], ["--bogus", "--help"]),
+    "override syntax": (["eps=[0.8"], ["eps", "override_grammar"]),
 }
 
 

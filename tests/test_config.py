@@ -208,10 +208,12 @@ def test_write_design_is_selected_by_design_override(tmp_path):
     assert q.beam.n_elements == 8
 
 
-def test_write_design_refuses_a_dir_with_config_yaml(tmp_path):
-    (tmp_path / "config.yaml").write_text("a: 1\n")
-    with pytest.raises(ValueError, match="config.yaml"):
-        write_design(HopperParams(), tmp_path)
+def test_write_design_refuses_a_name_of_the_project(tmp_path):
+    with pytest.raises(ValueError, match="table4_1"):
+        write_design(HopperParams(), tmp_path, "table4_1")
+    with pytest.raises(ValueError, match="plain file stem"):
+        write_design(HopperParams(), tmp_path, "best.yaml")
+    assert not (tmp_path / "design").exists()
 
 
 def test_group_to_yaml_other_group():
