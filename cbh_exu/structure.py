@@ -205,6 +205,7 @@ def system_matrices(mbs, with_rhs: bool = False) -> tuple[np.ndarray, ...]:
     ss = exu.SimulationSettings()
     ss.solution.file.write = False
     ss.solution.sensors.active = False
+    ss.staticSolver.verboseMode = 0
     solver = exu.MainSolverStatic()
     solver.InitializeSolver(mbs, ss)
     n2, nae = solver.GetODE2size(), solver.GetAEsize()
