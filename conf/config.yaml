@@ -72,10 +72,10 @@ hydra:
         python -m cbh_exu design.omega=20 design.thickness=1.2e-3 sim.t_end=5
         python -m cbh_exu beam=ancf beam.n_elements=8 animate=true
         python -m cbh_exu task=frequency eps=0.8,1.2 n=11 workers=4  # a sweep
-        python -m cbh_exu task=optimize                            # writes design/best.yaml
+        python -m cbh_exu task=optimize                            # writes RUN_DIR/conf/design/best.yaml
         python -m cbh_exu task=fidelity
         python -m cbh_exu task=fmu
-        python -m cbh_exu --config-dir DIR design=best             # run a saved design DIR/design/best.yaml
+        python -m cbh_exu --config-dir RUN_DIR/conf design=best    # run that saved design
         python -m cbh_exu -m design.omega=18,19,20                 # three runs (multirun)
 
       Config groups (GROUP=OPTION):
