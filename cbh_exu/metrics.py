@@ -66,6 +66,8 @@ def compute_metrics(res: Result) -> dict[str, Any]:
                success=bool(res.ok and not fallen
                             and t_end_reached >= p.sim.t_end - 0.5 * p.sim.dt))
 
+    if i1 <= i0:  # ended (fell or failed) before the window: no window metrics
+        return out
     sl = slice(i0, i1 + 1)
     dur = t[i1] - t[i0]
     stance = tr.contact_state[sl] > 0  # (T, points)

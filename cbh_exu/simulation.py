@@ -73,8 +73,9 @@ def solver_settings(p: HopperParams, n_steps: int) -> exu.SimulationSettings:
     ss.linearSolver.solverType = exu.LinearSolverType.EXUdense
     ss.solution.file.write = False
     ss.solution.sensors.active = False
-    ss.displayComputationTime = False
-    ss.displayStatistics = False
+    ss.show.computationTime = False
+    ss.show.statistics = False
+    ss.show.globalTimers = False
     return ss
 
 
@@ -125,6 +126,8 @@ class Simulation:
         self._k = k + 1
 
     def _post_step(self, mbs: exu.MainSystem, t: float) -> bool:
+        if t <= self._t[self._k - 1]:  # Exudyn also calls it once at t = 0: not a step
+            return True
         sd = mbs.systemData
         q = np.asarray(sd.GetODE2Coordinates())
         qt = np.asarray(sd.GetODE2Coordinates_t())
@@ -138,6 +141,10 @@ class Simulation:
         self.robot.update_contact_states(q, qt)
         if self._step % self.p.sim.record_every == 0:
             self._record(t, q, qt)
+            k = self._k - 1
+            if not (np.all(np.isfinite(self._fx[k])) and np.all(np.isfinite(self._fz[k]))):
+                self.failure = f"non-finite contact force at t = {t:.6g} s"
+                return False
         return True
 
     def trajectory(self) -> Trajectory:
@@ -158,7 +165,8 @@ class Simulation:
                 reason = "solver did not converge"
         except Exception as exc:  # noqa: BLE001 -- any solver failure is a failed result
             ok = False
-            reason = f"solver error: {str(exc).strip().splitlines()[-1] if str(exc) else exc!r}"
+            lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+            reason = "solver error: " + (" | ".join(lines[:2]) if lines else repr(exc))
         wall = time.perf_counter() - t0
         if self.failure:
             ok, reason = False, self.failure
@@ -174,12 +182,18 @@ def simulate(p: HopperParams, *, with_metrics: bool = True) -> Result:
     try:
         sim = Simulation(p)
     except Exception as exc:  # noqa: BLE001 -- a design that cannot be built is a failed point
-        return Result(p, False, f"build error: {exc}", None, None, time.perf_counter() - t0)
-    res = sim.run()
+        res = Result(p, False, f"build error: {exc}", None, None, time.perf_counter() - t0)
+    else:
+        res = sim.run()
     if with_metrics:
         from .metrics import compute_metrics
 
-        res.metrics = compute_metrics(res)
+        try:
+            res.metrics = compute_metrics(res)
+        except Exception as exc:  # noqa: BLE001 -- a metrics failure is a failed point too
+            res.ok, res.reason = False, f"metrics error: {exc}"
+            res.metrics = compute_metrics(Result(p, False, res.reason, None, None,
+                                                 res.wall_time))
     return res
 
 

@@ -225,7 +225,7 @@ def test_rotor_tracks_its_commanded_speed() -> None:
     assert met["omega_error_max"] < 0.05 * omega
     # the torque prediction, from the trajectory's head acceleration (window of the metrics)
     tr = res.trajectory
-    keep = np.r_[True, np.diff(tr.t) > 0]  # sample times must increase (see the xfail below)
+    keep = np.r_[True, np.diff(tr.t) > 0]  # sample times must increase (guard)
     t, q, qt = tr.t[keep], tr.q[keep], tr.qt[keep]
     kin = res.robot.kinematics(q, qt)
     a_head = np.gradient(kin["head_v"], t, axis=0)
@@ -293,8 +293,6 @@ def test_exception_inside_the_solver_is_a_failed_result(monkeypatch) -> None:
     assert res.metrics["ok"] is False and res.metrics["success"] is False
 
 
-@pytest.mark.xfail(strict=True, reason="simulation.run keeps only the last line of Exudyn's "
-                   "error, which drops the user function's exception (see report)")
 def test_solver_failure_reason_names_the_exception(monkeypatch) -> None:
     original = contact_module.force
 
@@ -307,8 +305,6 @@ def test_solver_failure_reason_names_the_exception(monkeypatch) -> None:
     assert "contact exploded" in simulate(SHORT).reason
 
 
-@pytest.mark.xfail(strict=True, reason="a NaN contact force does not stop the run: Exudyn's "
-                   "Newton accepts the step, q stays finite, the result is ok (see report)")
 def test_nan_contact_force_is_a_failed_result(monkeypatch) -> None:
     original = contact_module.force
 
@@ -333,17 +329,12 @@ def test_exception_while_building_is_a_failed_result(monkeypatch) -> None:
     assert res.trajectory is None
 
 
-@pytest.mark.xfail(strict=True, reason="simulate returns before computing metrics on a build "
-                   "error: res.metrics is {} (no ok/success/speed keys) (see report)")
 def test_build_failure_carries_failed_metrics() -> None:
     res = simulate(HopperParams().replace(design={"thickness": -1.0}))
     assert res.metrics["ok"] is False and res.metrics["success"] is False
     assert math.isnan(res.metrics["speed"])
 
 
-@pytest.mark.xfail(strict=True, reason="metrics.compute_metrics raises ValueError (max of an "
-                   "empty window) when the robot falls before the speed window starts, so "
-                   "simulate raises (see report)")
 def test_early_fall_is_a_result_not_an_exception() -> None:
     # a 0.3 mm beam collapses under the head within the first 2 s of a 10 s run
     res = simulate(HopperParams().replace(design={"thickness": 3e-4}, sim={"t_end": 3.0}))
@@ -364,9 +355,6 @@ def test_invalid_design_is_a_failed_result() -> None:
     assert res.trajectory is None
 
 
-@pytest.mark.xfail(strict=True, reason="Exudyn calls the post-step function once at t = 0 "
-                   "(initial accelerations): the t = 0 sample is recorded twice and counted as a "
-                   "step (see report)")
 def test_trajectory_times_strictly_increase() -> None:
     res = run(hopping(sim={"t_end": 2.0}))
     assert np.all(np.diff(res.trajectory.t) > 0)
