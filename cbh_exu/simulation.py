@@ -80,10 +80,16 @@ def solver_settings(p: HopperParams, n_steps: int) -> exu.SimulationSettings:
 
 
 class Simulation:
-    """A built robot with its recorder; :meth:`run` integrates from t = 0 to ``sim.t_end``."""
+    """A built robot with its recorder; :meth:`run` integrates from t = 0 to ``sim.t_end``.
 
-    def __init__(self, p: HopperParams):
+    ``record=False`` keeps only the checks and the contact state machine in the post-step
+    function (constant memory, e.g. for long FMU runs); the physics is the same.
+    """
+
+    def __init__(self, p: HopperParams, *, record: bool = True):
         self.p = validate(p)
+        self.record = record
+        self._t_last = -math.inf
         self.robot = build_robot(p)
         self.n_steps = max(1, int(round(p.sim.t_end / p.sim.dt)))
         every = p.sim.record_every
@@ -103,6 +109,7 @@ class Simulation:
         q0 = np.array(self.robot.mbs.systemData.GetODE2Coordinates())
         self.robot.reset_contact_states(q0)
         self._record(0.0, q0, np.array(self.robot.mbs.systemData.GetODE2Coordinates_t()))
+        self._t_last = 0.0
 
     def _grow(self) -> None:
         self._cap *= 2
@@ -126,8 +133,9 @@ class Simulation:
         self._k = k + 1
 
     def _post_step(self, mbs: exu.MainSystem, t: float) -> bool:
-        if t <= self._t[self._k - 1]:  # Exudyn also calls it once at t = 0: not a step
+        if t <= self._t_last:  # Exudyn also calls it once at t = 0: not a step
             return True
+        self._t_last = t
         sd = mbs.systemData
         q = np.asarray(sd.GetODE2Coordinates())
         qt = np.asarray(sd.GetODE2Coordinates_t())
@@ -139,7 +147,7 @@ class Simulation:
             return False
         self._step += 1
         self.robot.update_contact_states(q, qt)
-        if self._step % self.p.sim.record_every == 0:
+        if self.record and self._step % self.p.sim.record_every == 0:
             self._record(t, q, qt)
             k = self._k - 1
             if not (np.all(np.isfinite(self._fx[k])) and np.all(np.isfinite(self._fz[k]))):

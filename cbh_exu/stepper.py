@@ -98,7 +98,7 @@ class Stepper:
     def initialize(self) -> Stepper:
         """Build the robot and initialize the solver at t = 0 (can be called again to restart)."""
         self.close()
-        self.sim = Simulation(self.p)
+        self.sim = Simulation(self.p, record=self.record)
         self.robot = self.sim.robot
         self.settings = solver_settings(self.p, self.sim.n_steps)
         self.solver = exu.MainSolverImplicitSecondOrder()
@@ -208,26 +208,11 @@ class Stepper:
         return True
 
     def _record_step(self, mbs: exu.MainSystem, t: float) -> bool:
-        if self.record:
-            ok = self.sim._post_step(mbs, t)
-            if not ok:
-                self.failure = self.sim.failure
-            elif t > 0.0:
-                self.steps += 1
-            return ok
-        sd = mbs.systemData
-        q = np.asarray(sd.GetODE2Coordinates())
-        qt = np.asarray(sd.GetODE2Coordinates_t())
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qt))):
-            self.failure = f"non-finite state at t = {t:.6g} s"
-            return False
-        if np.max(np.abs(q[:2])) > 1e3:
-            self.failure = f"foot left the domain (|x| or |z| > 1 km) at t = {t:.6g} s"
-            return False
-        if t > 0.0:
-            self.steps += 1
-        self.robot.update_contact_states(q, qt)
-        return True
+        ok = self.sim._post_step(mbs, t)
+        if not ok:
+            self.failure = self.sim.failure
+        self.steps = self.sim._step
+        return ok
 
     def do_step(self, t: float, h: float) -> bool:
         """Advance from ``t`` (the current time) by ``h`` (a multiple of ``sim.dt``).
