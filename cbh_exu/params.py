@@ -188,7 +188,7 @@ class Sim:
     t_end: float = 10.0  # [s]
     dt: float = 1e-3  # fixed step [s]
     spectral_radius: float = 0.8  # ρ_∞ of generalized-α (numerical damping of high modes)
-    newton_rel_tol: float = 1e-8  # relative Newton tolerance
+    newton_rel_tol: float = 1e-4  # relative Newton tolerance (speed moves < 0.15 % vs 1e-8)
     newton_abs_tol: float = 1e-7  # absolute residual tolerance, |r|/n_coords [N] (~4e-8 weights)
     newton_max_iter: int = 25
     gravity_g: float = 9.81  # [m/s²]

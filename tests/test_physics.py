@@ -83,11 +83,15 @@ def test_statics_sink_pitch_and_joint_moments() -> None:
 # ================================================================== energy
 def free_flight(*, rho: float = 1.0, d: float = 0.0, gain: float = 0.0, v0: float = 20.0,
                 dt: float = 5e-4, t_end: float = 2.0) -> HopperParams:
-    """No ground forces at all; gravity on: the robot falls freely while the rotor spins."""
+    """No ground forces at all; gravity on: the robot falls freely while the rotor spins.
+
+    Newton is converged tightly: these tests measure the integrator, not the Newton tolerance.
+    """
     return HopperParams().replace(
         contact=NO_CONTACT, head={"gain_k_ctrl": gain, "initial_speed": v0},
         beam={"joint_damping_d": d},
-        sim={"t_end": t_end, "dt": dt, "spectral_radius": rho})
+        sim={"t_end": t_end, "dt": dt, "spectral_radius": rho, "newton_rel_tol": 1e-10,
+             "newton_abs_tol": 1e-12})
 
 
 @functools.cache
@@ -242,9 +246,13 @@ def test_rotor_tracks_its_commanded_speed() -> None:
 
 # ================================================================== model equivalence
 def test_two_points_with_two_corners_equal_four_corner_points() -> None:
-    """The in-plane equivalence of contact.points = 2 (2 corners each) and 4 (1 corner each)."""
-    two = run(hopping(sim={"t_end": 2.0}))
-    four = run(hopping(contact={"points": 4}, sim={"t_end": 2.0}))
+    """The in-plane equivalence of contact.points = 2 (2 corners each) and 4 (1 corner each).
+
+    With Newton converged tightly, so that only the summation order of the forces differs.
+    """
+    tight = {"t_end": 2.0, "newton_rel_tol": 1e-10, "newton_abs_tol": 1e-12}
+    two = run(hopping(sim=tight))
+    four = run(hopping(contact={"points": 4}, sim=tight))
     a, b = two.trajectory, four.trajectory
     assert np.array_equal(a.t, b.t)
     np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-11)  # measured 9e-14

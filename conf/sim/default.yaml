@@ -3,7 +3,7 @@
 t_end: 10.0            # [s]      simulated time (the report: 10 s)
 dt: 1.0e-3             # [s]      fixed time step
 spectral_radius: 0.8   # [-]      rho_inf of generalized-alpha: numerical damping of high modes, in [0, 1]
-newton_rel_tol: 1.0e-8 # [-]      relative Newton tolerance
+newton_rel_tol: 1.0e-4 # [-]      relative Newton tolerance (bench/convergence_study.py: speed moves < 0.15 %)
 newton_abs_tol: 1.0e-7 # [N]      absolute residual tolerance |r|/n_coords
 newton_max_iter: 25    # [-]      Newton iterations per step
 gravity_g: 9.81        # [m/s^2]  g
