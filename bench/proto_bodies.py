@@ -20,6 +20,24 @@ The contact state advances once per accepted step in a post-step function, exact
 
     PYTHONPATH=. python bench/proto_bodies.py validate   # tree vs bodies, tight Newton
     PYTHONPATH=. python bench/proto_bodies.py time        # 10 s runs, median of 5
+
+Findings (Table 4.1 design, ω = 20, N = 16, dt = 1e-3, ρ∞ = 0.8, 2-core shared machine):
+
+- Timing, default tolerances (rel 1e-4), median of 5 10-s runs, CPU ≈ wall:
+  tree modified Newton 1.38 s (4.56 it/step, 137 µs/step); tree full Newton 4.51 s (1.42 it/step);
+  bodies modified Newton 0.69–0.77 s (2.90 it/step, 69–77 µs/step); bodies full Newton 1.14 s
+  (1.03 it/step); bodies with the dense solver 0.93 s. Without recording, interleaved runs:
+  tree 1.25 s vs bodies 0.68 s CPU = 1.84×. generic vs cartesian contact: same iterations and
+  trajectory, same time within noise. reuseConstantMassMatrix: a few %; index 2 (needs Newmark):
+  4.2 it/step, slower.
+- Floor: the body system with the foot held by a C++ spring (no Python contact, no post step)
+  costs 47 µs/step (2.45 it/step, ≈ 19 µs per Newton iteration for 57 ODE2 + 36 AE unknowns), so
+  a 10 s run cannot go below ≈ 0.45 s this way; the 0.2 s target needs ≤ 20 µs per step.
+- Agreement (tight Newton 1e-10): over 0.5 s at dt = 1e-3 the foot differs by |Δx| 6.6e-5 m,
+  |Δz| 1.2e-4 m, |Δpitch| 9.9e-4 rad (first 30 ms: 9.5e-7 m / 2.5e-6 m); at dt = 1e-4 by
+  9.4e-8 m / 1.0e-7 m / 8.7e-7 rad: the same solution, different discretization errors. At
+  dt = 1e-3 each is ~1e-4 m from the dt = 1e-4 tree (tree 3.4e-4 / 1.8e-4 m, bodies 2.8e-4 /
+  6.4e-5 m). 10 s speed: tree 0.101461, bodies 0.101713 m/s (0.25 %).
 """
 
 from __future__ import annotations
@@ -42,7 +60,7 @@ from cbh_exu.simulation import Simulation, solver_settings
 
 
 class BodyChain:
-    """The hopper as rigid bodies + joints; node 0 is the foot (reference 0, so q[0:3] = x, z, φ)."""
+    """The hopper as rigid bodies + joints; node 0 is the foot (reference 0: q[0:3] = x, z, φ)."""
 
     def __init__(self, p: HopperParams, beam: ChainBeam | None = None, contact: str = "generic"):
         self.p = p
@@ -94,7 +112,8 @@ class BodyChain:
             node, body = self._body([com[0], com[1], theta[i]], m, inertia)
             self.seg_ref.append((com[0], com[1], theta[i]))
             mbs.AddObject(eii.ObjectJointRevolute2D(
-                markerNumbers=[self._pos_marker(prev_body, prev_x), self._pos_marker(body, -0.5 * li)],
+                markerNumbers=[self._pos_marker(prev_body, prev_x),
+                               self._pos_marker(body, -0.5 * li)],
                 visualization=eii.VObjectJointRevolute2D(show=False)))
             mbs.AddObject(eii.ObjectConnectorCoordinateSpringDamper(
                 markerNumbers=[self._rot_marker(prev_node), self._rot_marker(node)],
@@ -216,6 +235,7 @@ def body_settings(p: HopperParams, n_steps: int, *, full_newton=False, sparse=Tr
     ti.reuseConstantMassMatrix = reuse_mass
     ti.newton.useModifiedNewton = not full_newton
     ti.generalizedAlpha.useIndex2Constraints = index2
+    ti.generalizedAlpha.useNewmark = index2  # Exudyn allows index 2 only with Newmark
     ti.computeLoadsJacobian = loads_jac
     ss.linearSolver.solverType = (exu.LinearSolverType.EigenSparse if sparse
                                   else exu.LinearSolverType.EXUdense)
