@@ -31,7 +31,7 @@ Findings (Table 4.1 design, ω = 20, N = 16, dt = 1e-3, ρ∞ = 0.8, 2-core shar
   trajectory, same time within noise. reuseConstantMassMatrix: a few %; index 2 (needs Newmark):
   4.2 it/step, slower.
 - Floor: the body system with the foot held by a C++ spring (no Python contact, no post step)
-  costs 47 µs/step (2.45 it/step, ≈ 19 µs per Newton iteration for 57 ODE2 + 36 AE unknowns), so
+  costs 47 µs/step (2.45 it/step, ≈ 19 µs per Newton iteration for 54 ODE2 + 36 AE unknowns), so
   a 10 s run cannot go below ≈ 0.45 s this way; the 0.2 s target needs ≤ 20 µs per step.
 - Agreement (tight Newton 1e-10): over 0.5 s at dt = 1e-3 the foot differs by |Δx| 6.6e-5 m,
   |Δz| 1.2e-4 m, |Δpitch| 9.9e-4 rad (first 30 ms: 9.5e-7 m / 2.5e-6 m); at dt = 1e-4 by
