@@ -106,14 +106,12 @@ PLOTS = (("k_zz", "static stiffness k_zz of the head [N/m]", "stiffness"),
 
 def plot(rows: list[dict[str, Any]], outdir: Path) -> list[Path]:
     """One PNG per figure: the value against N for each model (log N axis)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .outputs import figure
 
     out = []
     for key, label, name in PLOTS:
-        fig, ax = plt.subplots(figsize=(5.5, 3.6))
+        fig = figure(figsize=(5.5, 3.6))
+        ax = fig.subplots()
         for model in MODELS:
             sel = [r for r in rows if r["model"] == model]
             if not sel:
@@ -132,7 +130,6 @@ def plot(rows: list[dict[str, Any]], outdir: Path) -> list[Path]:
         fig.tight_layout()
         path = Path(outdir) / f"fidelity_{name}.png"
         fig.savefig(path, dpi=110)
-        plt.close(fig)
         out.append(path)
     return out
 

@@ -148,7 +148,8 @@ def format_metrics(metrics: Mapping[str, Any]) -> str:
 # plots
 
 
-def _figure(**kwargs: Any) -> Any:
+def figure(**kwargs: Any) -> Any:
+    """A matplotlib Figure on an Agg canvas: draws without pyplot or a global backend change."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -164,7 +165,7 @@ def plot_summary(result: Result, path: str | Path) -> Path | None:
     if not s:
         return None
     t = s["t"]
-    fig = _figure(figsize=(9, 9), layout="constrained")
+    fig = figure(figsize=(9, 9), layout="constrained")
     ax = fig.subplots(4, 1, sharex=True)
     ax[0].plot(t, s["foot_x"], label="foot middle")
     ax[0].plot(t, s["head_x"], label="head", lw=0.8)
@@ -219,7 +220,7 @@ def animate(result: Result, path: str | Path, fps: float = 25.0, dpi: int = 80) 
     xs = np.concatenate([nodes[..., 0].ravel(), foot[:, 0] - half, foot[:, 0] + half])
     zs = np.concatenate([nodes[..., 1].ravel(), rotor[:, 1]])
     pad = 0.05
-    fig = _figure(figsize=(6, 4.5))
+    fig = figure(figsize=(6, 4.5))
     ax = fig.add_subplot()
     ax.set_xlim(xs.min() - pad, xs.max() + pad)
     ax.set_ylim(min(-0.02, zs.min() - pad), zs.max() + pad)

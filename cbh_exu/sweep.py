@@ -413,16 +413,12 @@ def plot_on(ax: Any, task: TaskSpec, rows: Sequence[Mapping[str, Any]], title: s
 
 
 def plot_sweep(task: TaskSpec, rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
-    import matplotlib
+    from .outputs import figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    plot_on(ax, task, rows)
+    fig = figure(figsize=(6.4, 4.2))
+    plot_on(fig.subplots(), task, rows)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return Path(path)
 
 
@@ -653,15 +649,13 @@ def write_optimize_outputs(res: OptimizeResult) -> None:
 
 
 def plot_optimize(res: OptimizeResult, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    from .outputs import figure
 
     n = max(1, len(res.sweeps))
     cols = min(n, 4)
     nrows = math.ceil(n / cols)
-    fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
+    fig = figure(figsize=(4.2 * cols, 3.4 * nrows))
+    axes = fig.subplots(nrows, cols, squeeze=False)
     for i, sw in enumerate(res.sweeps):
         st = res.stages[i + 1]
         plot_on(axes.flat[i], sw.task, sw.rows,
@@ -671,7 +665,6 @@ def plot_optimize(res: OptimizeResult, path: Path) -> Path:
     fig.suptitle(f"optimize: speed {res.initial_speed:.4g} → {res.final_speed:.4g} m/s")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 

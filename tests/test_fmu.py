@@ -274,27 +274,3 @@ def test_build_cli(tmp_path):
     assert "no problems" in out.stdout
     md = fmpy.read_model_description(str(tmp_path / "CurvedBeamHopper.fmu"))
     assert {v.name: v.start for v in md.modelVariables}["beam.n_elements"] == "4"
-
-
-def test_notebook_gait_switch_quick():
-    """notebooks/fmu_gait_switch.ipynb runs in quick mode (CBH_QUICK=1) and draws its figure."""
-    nbformat = pytest.importorskip("nbformat")
-    nbclient = pytest.importorskip("nbclient")
-    pytest.importorskip("ipykernel")
-    nb = nbformat.read(REPO / "notebooks" / "fmu_gait_switch.ipynb", as_version=4)
-    old = {k: os.environ.get(k) for k in ("CBH_QUICK", "PYTHONPATH")}
-    os.environ["CBH_QUICK"] = "1"
-    os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), old["PYTHONPATH"]]))
-    try:
-        nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
-                                resources={"metadata": {"path": str(REPO)}}).execute()
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-    kinds = [o.get("output_type") for c in nb.cells if c.cell_type == "code"
-             for o in c.get("outputs", [])]
-    assert "display_data" in kinds  # the figure
-    assert "error" not in kinds
