@@ -13,7 +13,9 @@ path uses, via :meth:`set_states`.
 
 The expression is :func:`cbh_exu.contact.force` operation for operation (same products and sums in
 the same order), so the force matches the Python reference to round-off; the point kinematics come
-from the tree's link frame instead of ``Robot.point_kinematics``, which differs in round-off only.
+from the robot's foot marker (``robot.foot_marker``: the tree's link frame, or the foot body of
+:class:`cbh_exu.robot_bodies.BodyChainRobot`) instead of ``Robot.point_kinematics``, which differs
+in round-off only.
 The stance test ``z < 0 or (stance and z < stickyness)`` is written ``z < stance·stickyness``,
 identical for ``stickyness >= 0`` (validated). The connector returns the negated contact force
 (Exudyn adds ``+J₁ᵀ·f`` to the left-hand side of marker 1's body, i.e. ``-f`` acts on it).
@@ -76,7 +78,7 @@ class _PointVariables:
 
 
 class SymbolicContact:
-    """C++-evaluated contact forces for a :class:`cbh_exu.robot.Robot` chain (see module doc)."""
+    """C++-evaluated contact forces for a chain robot (tree or bodies; see module doc)."""
 
     def __init__(self, robot: Robot):
         mbs = robot.mbs
@@ -92,10 +94,7 @@ class SymbolicContact:
         self.connectors = []
         for j, pt in enumerate(robot.points):
             var = _PointVariables(j)
-            marker = mbs.AddMarker(eii.MarkerKinematicTreeRigid(
-                objectNumber=robot.tree, linkNumber=FOOT_LINK,
-                localPosition=[pt.local_x, 0.0, 0.0],
-                visualization=eii.VMarkerKinematicTreeRigid(show=False)))
+            marker = robot.foot_marker(pt.local_x)  # tree link or foot body, at the point
             connector = mbs.AddObject(eii.ObjectConnectorCartesianSpringDamper(
                 markerNumbers=[self.ground_marker, marker],
                 stiffness=[0.0, 0.0, 0.0], damping=[0.0, 0.0, 0.0], offset=[0.0, 0.0, 0.0],

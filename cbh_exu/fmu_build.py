@@ -65,6 +65,7 @@ PARAMETER_INFO: dict[str, tuple[str, str]] = {
     "beam.kind": ("", "beam model: rigid_chain, hencky_chain or ancf"),
     "beam.n_elements": ("", "number of beam elements N"),
     "beam.joint_damping_d": ("N.m.s/rad", "beam joint damping d_elem"),
+    "beam.formulation": ("", "chain assembly: tree (minimal coordinates) or bodies (redundant)"),
     "sim.t_end": ("s", "nominal end time (sets the solver's step count; the run may go on)"),
     "sim.dt": ("s", "fixed solver step; communication steps must be multiples of it"),
     "sim.spectral_radius": ("", "spectral radius rho_inf of generalized-alpha"),

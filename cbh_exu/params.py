@@ -28,6 +28,7 @@ from typing import Any
 SHAPES = ("ellipse", "circle", "ellipse_trim", "triangle", "polyline")
 BEAM_KINDS = ("rigid_chain", "hencky_chain", "ancf")
 CONTACT_BACKENDS = ("python", "symbolic")
+FORMULATIONS = ("tree", "bodies")
 
 
 class ParameterError(ValueError):
@@ -179,6 +180,10 @@ class BeamModel:
     kind: str = "rigid_chain"
     n_elements: int = 16  # N
     joint_damping_d: float = 0.003  # d_elem [N·m·s/rad]
+    # chain models' assembly: "tree" (one minimal-coordinate ObjectKinematicTree, robot.py) or
+    # "bodies" (rigid bodies + revolute joints, redundant coordinates, robot_bodies.py); same
+    # physics. Ignored for ancf (always bodies).
+    formulation: str = "tree"
 
 
 @dataclass(frozen=True)
@@ -325,6 +330,9 @@ def problems(p: HopperParams) -> list[str]:
         out.append(f"beam.n_elements must be even for shape {d.shape} (got {b.n_elements});"
                    " the report discretizes these shapes with a pair number of elements")
     _non_negative(out, "beam.joint_damping_d", b.joint_damping_d, "[N m s/rad]")
+    if b.formulation not in FORMULATIONS:
+        out.append(f"beam.formulation '{b.formulation}' is unknown"
+                   f" (allowed: {', '.join(FORMULATIONS)})")
 
     s = p.sim
     _positive(out, "sim.t_end", s.t_end, "[s]")

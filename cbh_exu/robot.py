@@ -13,6 +13,9 @@ Frames and coordinates (decided here, used everywhere):
   tree's joint P/D terms (evaluated in C++); the ground contact is the tree's Python force user
   function (a generalized load), evaluated from q and q̇ directly, for the report's law in
   :mod:`cbh_exu.contact`. Its discrete state advances in a post-step function.
+- This is ``beam.formulation = "tree"``; :mod:`cbh_exu.robot_bodies` assembles the same chain from
+  rigid bodies and joints in redundant coordinates ("bodies"). Both share the contact
+  (:class:`FootContactRobot`), the rotor properties and the energy (:func:`chain_energy`).
 - Initial state: the undeformed robot at rest with the foot plate on the ground (z = 0), the
   rotor at ``head.initial_speed``.
 """
@@ -61,86 +64,98 @@ def rotor_properties(p: HopperParams) -> tuple[float, float, float]:
     return m, c, inertia_axis - m * c**2
 
 
-class Robot:
-    """One hopper as an Exudyn system; holds the contact states and the kinematics of its q."""
+def contact_constants(p: HopperParams) -> tuple[float, ...]:
+    """The contact law's constants as the inlined user function uses them (negated once: exact)."""
+    pc = p.contact
+    return (-pc.k_z, pc.d_z, pc.stickyness, -pc.mu_slide, -pc.k_xy, pc.d_xy)
 
-    def __init__(self, p: HopperParams, beam: ChainBeam | None = None):
-        self.p = p
-        self.beam = beam if beam is not None else rigid_chain(p)
-        self.points = foot_contact_points(p)
-        self.SC = exu.SystemContainer()
-        self.mbs = self.SC.AddSystem()
-        n_seg = self.beam.n_segments
-        self.i_beam = N_BASE
-        self.i_rotor = N_BASE + n_seg
-        self.n = self.i_rotor + 1
-        self._build()
 
-    # ----------------------------------------------------------------------------------------
-    def _build(self) -> None:
-        p, b, mbs = self.p, self.beam, self.mbs
-        n_seg = b.n_segments
-        jt = exu.JointType
-        joint_types = [jt.PrismaticX, jt.PrismaticY, jt.RevoluteZ] + [jt.RevoluteZ] * (n_seg + 1)
-        parents = list(range(-1, self.n - 1))
-        eye = np.eye(3)
-        transforms = [eye, eye, eye]
-        offsets = [np.zeros(3)] * 3
-        masses = [0.0, 0.0, p.foot.mass_M]
-        coms = [np.zeros(3)] * 3
-        inertias = [np.zeros((3, 3)), np.zeros((3, 3)), np.diag([0.0, 0.0, p.foot.pitch_inertia])]
-        for i in range(n_seg):
-            transforms.append(_rot_z(b.rest_angles[i]))
-            offsets.append(np.zeros(3) if i == 0 else np.array([b.lengths[i - 1], 0.0, 0.0]))
-            m, inertia = b.masses[i], b.inertias[i]
-            if i == n_seg - 1:  # the head mass M_top, distributed on the top element
-                m = m + p.head.mass_top_M
-                inertia = inertia + p.head.mass_top_M * b.lengths[i] ** 2 / 12.0
-            masses.append(m)
-            coms.append(np.array([0.5 * b.lengths[i], 0.0, 0.0]))
-            inertias.append(np.diag([0.0, inertia, inertia]))
-        m_rot, c_rot, i_rot = rotor_properties(p)
-        transforms.append(_rot_z(p.head.initial_angle))
-        offsets.append(np.array([0.5 * b.lengths[-1], 0.0, 0.0]))
-        masses.append(m_rot)
-        coms.append(np.array([c_rot, 0.0, 0.0]))
-        inertias.append(np.diag([0.0, i_rot, i_rot]))
+def rotor_outputs(p: HopperParams, head: np.ndarray, head_v: np.ndarray, r_ang: np.ndarray,
+                  r_om: np.ndarray) -> dict[str, np.ndarray]:
+    """Rotor mass position, rotor centre of mass and its velocity from the head and rotor angle."""
+    _, c_rot, _ = rotor_properties(p)
+    er = np.stack([np.cos(r_ang), np.sin(r_ang)], axis=-1)
+    erp = np.stack([-np.sin(r_ang), np.cos(r_ang)], axis=-1)
+    return {"rotor": head + p.head.rotor_radius_r * er, "rotor_com": head + c_rot * er,
+            "rotor_com_v": head_v + c_rot * r_om[:, None] * erp}
 
-        k = np.zeros(self.n)
-        d = np.zeros(self.n)
-        k[self.i_beam:self.i_rotor] = b.stiffness
-        d[self.i_beam:self.i_rotor] = b.damping
-        d[self.i_rotor] = p.head.gain_k_ctrl
-        v_off = np.zeros(self.n)
-        v_off[self.i_rotor] = p.head.direction * p.design.omega
 
-        v0 = np.zeros(self.n)
-        v0[self.i_rotor] = p.head.direction * p.head.initial_speed
-        self.node = mbs.AddNode(eii.NodeGenericODE2(
-            referenceCoordinates=[0.0] * self.n, initialCoordinates=[0.0] * self.n,
-            initialCoordinates_t=list(v0), numberOfODE2Coordinates=self.n))
-        self.tree = mbs.AddObject(eii.ObjectKinematicTree(
-            nodeNumber=self.node, jointTypes=joint_types, linkParents=parents,
-            jointTransformations=exu.Matrix3DList(transforms),
-            jointOffsets=exu.Vector3DList(offsets),
-            linkInertiasCOM=exu.Matrix3DList(inertias), linkCOMs=exu.Vector3DList(coms),
-            linkMasses=masses, gravity=[0.0, -p.sim.gravity_g, 0.0],
-            jointPControlVector=list(k), jointDControlVector=list(d),
-            jointPositionOffsetVector=[0.0] * self.n, jointVelocityOffsetVector=list(v_off),
-            visualization=eii.VObjectKinematicTree(show=False)))
-        self._force = np.zeros(self.n)  # returned by the contact function (entries 3.. stay 0)
-        self._zero_force = np.zeros(self.n)
-        pc = p.contact
-        self._contact_consts = (-pc.k_z, pc.d_z, pc.stickyness, -pc.mu_slide, -pc.k_xy, pc.d_xy)
+def chain_energy(p: HopperParams, beam: ChainBeam, kin: dict[str, np.ndarray]
+                 ) -> dict[str, np.ndarray]:
+    """Kinetic, gravitational and elastic energy [J] of a chain robot from its kinematics.
+
+    Uses only :meth:`Robot.kinematics` keys (foot pose and rates, segment centres, absolute
+    segment angles and rates, rotor centre of mass and absolute rate), so every chain formulation
+    shares it; the joint deviations are the differences of the absolute angles minus the rest
+    angles.
+    """
+    g = p.sim.gravity_g
+    foot, foot_v = kin["foot"], kin["foot_v"]
+    m_seg = beam.masses.copy()
+    i_seg = beam.inertias.copy()
+    m_seg[-1] += p.head.mass_top_M
+    i_seg[-1] += p.head.mass_top_M * beam.lengths[-1] ** 2 / 12.0
+    m_rot, _, i_rot = rotor_properties(p)
+    ke = 0.5 * p.foot.mass_M * (foot_v[:, 0] ** 2 + foot_v[:, 1] ** 2)
+    ke += 0.5 * p.foot.pitch_inertia * foot_v[:, 2] ** 2
+    ke += 0.5 * np.sum(m_seg * np.sum(kin["com_v"] ** 2, axis=-1) + i_seg * kin["omegas"] ** 2,
+                       axis=1)
+    ke += 0.5 * m_rot * np.sum(kin["rotor_com_v"] ** 2, axis=-1)
+    ke += 0.5 * i_rot * kin["rotor_abs_omega"] ** 2
+    pe = g * (p.foot.mass_M * foot[:, 1] + np.sum(m_seg * kin["com"][..., 1], axis=1)
+              + m_rot * kin["rotor_com"][:, 1])
+    dev = np.diff(np.concatenate([foot[:, 2:3], kin["angles"]], axis=1), axis=1)
+    dev -= beam.rest_angles[None, :]
+    el = 0.5 * np.sum(beam.stiffness * dev**2, axis=1)
+    return {"kinetic": ke, "potential": pe, "elastic": el, "total": ke + pe + el}
+
+
+class FootContactRobot:
+    """The ground contact of a robot whose ``q[0:3]`` are the foot's x, z, pitch (reference 0).
+
+    Shared by the chain formulations (:class:`Robot`, :class:`cbh_exu.robot_bodies.BodyChainRobot`):
+    the contact points and their states, the inlined generalized contact load on the foot's three
+    coordinates (:meth:`_contact_user_function`), the per-step state update and the contact
+    forces. Subclasses set ``p``, ``beam``, ``points``, ``n`` and call :meth:`_init_contact`.
+    """
+
+    p: HopperParams
+    beam: ChainBeam
+    points: list[ContactPoint]
+    n: int
+
+    def _init_contact(self, n_force: int) -> None:
+        self._force = np.zeros(n_force)  # returned by the contact function (entries 3.. stay 0)
+        self._zero_force = np.zeros(n_force)
+        self._contact_consts = contact_constants(self.p)
         self.symbolic_contact = None
-        if p.contact.backend == "symbolic":  # C++-evaluated contact connectors, same law
+        if self.p.contact.backend == "symbolic":  # C++-evaluated contact connectors, same law
             from .contact_symbolic import SymbolicContact
 
             self.symbolic_contact = SymbolicContact(self)
         else:
-            mbs.SetObjectParameter(self.tree, "forceUserFunction", self._contact_user_function)
+            self._add_contact_load()
 
-    # ----------------------------------------------------------------------------------------
+    def _add_contact_load(self) -> None:
+        """Register :meth:`_contact_user_function` as a generalized load on the foot coordinates."""
+        raise NotImplementedError
+
+    def foot_marker(self, local_x: float) -> int:
+        """A position marker at ``local_x`` on the foot plate's underside (symbolic contact)."""
+        raise NotImplementedError
+
+    def total_mass(self) -> float:
+        """Mass of the whole robot [kg]."""
+        m_rot, _, _ = rotor_properties(self.p)
+        return float(self.p.foot.mass_M + self.beam.masses.sum() + self.p.head.mass_top_M + m_rot)
+
+    def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
+        """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n)."""
+        return chain_energy(self.p, self.beam, self.kinematics(q, qt))
+
+    def adjust_settings(self, ss: exu.SimulationSettings) -> None:
+        """Settings this formulation needs on top of :func:`cbh_exu.simulation.solver_settings`."""
+
     def point_kinematics(self, q: np.ndarray, qt: np.ndarray, local_x: float
                          ) -> tuple[float, float, float, float]:
         """Position (x, z) and velocity (vx, vz) of a foot point from the foot's coordinates."""
@@ -228,6 +243,93 @@ class Robot:
         if self.symbolic_contact is not None:
             self.symbolic_contact.set_states(self.points)
 
+
+class Robot(FootContactRobot):
+    """One hopper as an Exudyn system; holds the contact states and the kinematics of its q."""
+
+    def __init__(self, p: HopperParams, beam: ChainBeam | None = None):
+        self.p = p
+        self.beam = beam if beam is not None else rigid_chain(p)
+        self.points = foot_contact_points(p)
+        self.SC = exu.SystemContainer()
+        self.mbs = self.SC.AddSystem()
+        n_seg = self.beam.n_segments
+        self.i_beam = N_BASE
+        self.i_rotor = N_BASE + n_seg
+        self.n = self.i_rotor + 1
+        self._build()
+
+    # ----------------------------------------------------------------------------------------
+    def _build(self) -> None:
+        p, b, mbs = self.p, self.beam, self.mbs
+        n_seg = b.n_segments
+        jt = exu.JointType
+        joint_types = [jt.PrismaticX, jt.PrismaticY, jt.RevoluteZ] + [jt.RevoluteZ] * (n_seg + 1)
+        parents = list(range(-1, self.n - 1))
+        eye = np.eye(3)
+        transforms = [eye, eye, eye]
+        offsets = [np.zeros(3)] * 3
+        masses = [0.0, 0.0, p.foot.mass_M]
+        coms = [np.zeros(3)] * 3
+        inertias = [np.zeros((3, 3)), np.zeros((3, 3)), np.diag([0.0, 0.0, p.foot.pitch_inertia])]
+        for i in range(n_seg):
+            transforms.append(_rot_z(b.rest_angles[i]))
+            offsets.append(np.zeros(3) if i == 0 else np.array([b.lengths[i - 1], 0.0, 0.0]))
+            m, inertia = b.masses[i], b.inertias[i]
+            if i == n_seg - 1:  # the head mass M_top, distributed on the top element
+                m = m + p.head.mass_top_M
+                inertia = inertia + p.head.mass_top_M * b.lengths[i] ** 2 / 12.0
+            masses.append(m)
+            coms.append(np.array([0.5 * b.lengths[i], 0.0, 0.0]))
+            inertias.append(np.diag([0.0, inertia, inertia]))
+        m_rot, c_rot, i_rot = rotor_properties(p)
+        transforms.append(_rot_z(p.head.initial_angle))
+        offsets.append(np.array([0.5 * b.lengths[-1], 0.0, 0.0]))
+        masses.append(m_rot)
+        coms.append(np.array([c_rot, 0.0, 0.0]))
+        inertias.append(np.diag([0.0, i_rot, i_rot]))
+
+        k = np.zeros(self.n)
+        d = np.zeros(self.n)
+        k[self.i_beam:self.i_rotor] = b.stiffness
+        d[self.i_beam:self.i_rotor] = b.damping
+        d[self.i_rotor] = p.head.gain_k_ctrl
+        v_off = np.zeros(self.n)
+        v_off[self.i_rotor] = p.head.direction * p.design.omega
+
+        v0 = np.zeros(self.n)
+        v0[self.i_rotor] = p.head.direction * p.head.initial_speed
+        self.node = mbs.AddNode(eii.NodeGenericODE2(
+            referenceCoordinates=[0.0] * self.n, initialCoordinates=[0.0] * self.n,
+            initialCoordinates_t=list(v0), numberOfODE2Coordinates=self.n))
+        self.tree = mbs.AddObject(eii.ObjectKinematicTree(
+            nodeNumber=self.node, jointTypes=joint_types, linkParents=parents,
+            jointTransformations=exu.Matrix3DList(transforms),
+            jointOffsets=exu.Vector3DList(offsets),
+            linkInertiasCOM=exu.Matrix3DList(inertias), linkCOMs=exu.Vector3DList(coms),
+            linkMasses=masses, gravity=[0.0, -p.sim.gravity_g, 0.0],
+            jointPControlVector=list(k), jointDControlVector=list(d),
+            jointPositionOffsetVector=[0.0] * self.n, jointVelocityOffsetVector=list(v_off),
+            visualization=eii.VObjectKinematicTree(show=False)))
+        self._init_contact(self.n)
+
+    def _add_contact_load(self) -> None:
+        self.mbs.SetObjectParameter(self.tree, "forceUserFunction", self._contact_user_function)
+
+    def foot_marker(self, local_x: float) -> int:
+        from .contact_symbolic import FOOT_LINK
+
+        return self.mbs.AddMarker(eii.MarkerKinematicTreeRigid(
+            objectNumber=self.tree, linkNumber=FOOT_LINK, localPosition=[local_x, 0.0, 0.0],
+            visualization=eii.VMarkerKinematicTreeRigid(show=False)))
+
+    def set_omega_command(self, omega: float) -> None:
+        """Commanded rotor speed ω_des [rad/s] (magnitude; ``head.direction`` gives the sense)."""
+        mbs = self.mbs
+        v_off = np.array(mbs.GetObjectParameter(self.tree, "jointVelocityOffsetVector"))
+        v_off[self.i_rotor] = self.p.head.direction * float(omega)
+        mbs.SetObjectParameter(self.tree, "jointVelocityOffsetVector", list(v_off))
+
     # ----------------------------------------------------------------------------------------
     def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
         """Positions and velocities of the robot's parts for samples q, qt of shape (T, n).
@@ -256,70 +358,53 @@ class Robot:
         com = nodes[:, :-1] + 0.5 * seg
         com_v = nodes_v[:, :-1] + 0.5 * seg_v
         head = com[:, -1]
-        _, c_rot, _ = rotor_properties(self.p)
+        head_v = com_v[:, -1]
         r_ang = ang[:, -1] + self.p.head.initial_angle + q[:, self.i_rotor]
         r_om = om[:, -1] + qt[:, self.i_rotor]
-        er = np.stack([np.cos(r_ang), np.sin(r_ang)], axis=-1)
-        erp = np.stack([-np.sin(r_ang), np.cos(r_ang)], axis=-1)
-        head_v = com_v[:, -1]
         return {
             "foot": q[:, 0:3], "foot_v": qt[:, 0:3],
             "rotor_rel_angle": q[:, self.i_rotor], "rotor_rel_omega": qt[:, self.i_rotor],
             "nodes": nodes, "angles": ang, "omegas": om, "com": com, "com_v": com_v,
-            "head": head, "head_v": head_v,
-            "rotor": head + self.p.head.rotor_radius_r * er,
-            "rotor_com": head + c_rot * er, "rotor_com_v": head_v + c_rot * r_om[:, None] * erp,
+            "head": head, "head_v": head_v, **rotor_outputs(self.p, head, head_v, r_ang, r_om),
             "rotor_abs_angle": r_ang, "rotor_abs_omega": r_om, "n_segments": np.array(n_seg),
         }
 
-    def total_mass(self) -> float:
-        """Mass of the whole robot [kg]."""
-        m_rot, _, _ = rotor_properties(self.p)
-        return float(self.p.foot.mass_M + self.beam.masses.sum() + self.p.head.mass_top_M + m_rot)
-
-    def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
-        """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n)."""
-        kin = self.kinematics(q, qt)
-        p, b, g = self.p, self.beam, self.p.sim.gravity_g
-        qt2 = np.atleast_2d(qt)
-        q2 = np.atleast_2d(q)
-        m_seg = b.masses.copy()
-        i_seg = b.inertias.copy()
-        m_seg[-1] += p.head.mass_top_M
-        i_seg[-1] += p.head.mass_top_M * b.lengths[-1] ** 2 / 12.0
-        m_rot, _, i_rot = rotor_properties(p)
-        ke = 0.5 * p.foot.mass_M * (qt2[:, 0] ** 2 + qt2[:, 1] ** 2)
-        ke += 0.5 * p.foot.pitch_inertia * qt2[:, 2] ** 2
-        ke += 0.5 * np.sum(m_seg * np.sum(kin["com_v"] ** 2, axis=-1) + i_seg * kin["omegas"] ** 2,
-                           axis=1)
-        ke += 0.5 * m_rot * np.sum(kin["rotor_com_v"] ** 2, axis=-1)
-        ke += 0.5 * i_rot * kin["rotor_abs_omega"] ** 2
-        pe = g * (p.foot.mass_M * q2[:, 1] + np.sum(m_seg * kin["com"][..., 1], axis=1)
-                  + m_rot * kin["rotor_com"][:, 1])
-        el = 0.5 * np.sum(b.stiffness * q2[:, self.i_beam:self.i_rotor] ** 2, axis=1)
-        return {"kinetic": ke, "potential": pe, "elastic": el, "total": ke + pe + el}
-
 
 def build_robot(p: HopperParams):
-    """The robot for ``beam.kind``: a kinematic tree for chain models, bodies for ANCF.
+    """The robot for ``beam.kind`` and ``beam.formulation``.
+
+    Chain models (rigid_chain, hencky_chain) are a minimal-coordinate kinematic tree
+    (:class:`Robot`, formulation "tree") or rigid bodies with joints in redundant coordinates
+    (:class:`cbh_exu.robot_bodies.BodyChainRobot`, formulation "bodies"); ANCF is always bodies.
 
     Every robot offers the interface the simulation, metrics and FMU rely on: ``mbs``, ``n``,
     ``points`` (contact points with their states), ``contact_forces(q, qt)``,
     ``update_contact_states(q, qt)``, ``reset_contact_states(q)``, ``kinematics(q, qt)``,
-    ``energy(q, qt)`` and ``total_mass()``.
+    ``energy(q, qt)``, ``total_mass()``, ``set_omega_command(omega)`` and optionally
+    ``adjust_settings(ss)`` (solver settings the formulation needs).
     """
     kind = p.beam.kind
-    if kind == "rigid_chain":
-        return Robot(p, rigid_chain(p))
-    if kind == "hencky_chain":
-        from .beams.hencky import hencky_chain
-
-        return Robot(p, hencky_chain(p))
     if kind == "ancf":
         from .robot_ancf import AncfRobot
 
         return AncfRobot(p)
-    raise ValueError(f"beam.kind '{kind}' is unknown (allowed: rigid_chain, hencky_chain, ancf)")
+    if kind == "rigid_chain":
+        beam = rigid_chain(p)
+    elif kind == "hencky_chain":
+        from .beams.hencky import hencky_chain
+
+        beam = hencky_chain(p)
+    else:
+        raise ValueError(f"beam.kind '{kind}' is unknown"
+                         " (allowed: rigid_chain, hencky_chain, ancf)")
+    formulation = getattr(p.beam, "formulation", "tree")
+    if formulation == "tree":
+        return Robot(p, beam)
+    if formulation == "bodies":
+        from .robot_bodies import BodyChainRobot
+
+        return BodyChainRobot(p, beam)
+    raise ValueError(f"beam.formulation '{formulation}' is unknown (allowed: tree, bodies)")
 
 
 def _rot_z(angle: float) -> np.ndarray:

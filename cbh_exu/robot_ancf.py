@@ -164,6 +164,13 @@ class AncfRobot:
             self._contact_index[int(o)] = j
             self.contacts.append(o)
 
+    def set_omega_command(self, omega: float) -> None:
+        """Commanded rotor speed ω_des [rad/s] (magnitude; ``head.direction`` gives the sense)."""
+        if not self.with_head:
+            raise RuntimeError("this ANCF robot has no head and no rotor")
+        self.mbs.SetObjectParameter(self.motor, "velocityOffset",
+                                    self.p.head.direction * float(omega))
+
     def _weight(self, body: int, grav: list[float]) -> None:
         m = self.mbs.AddMarker(eii.MarkerBodyMass(bodyNumber=body))
         self.mbs.AddLoad(eii.LoadMassProportional(markerNumber=m, loadVector=grav))

@@ -5,7 +5,9 @@ Integration settings that matter (measured, see ``bench/``):
 - implicit generalized-α (``sim.spectral_radius`` = ρ∞) at a **fixed** step ``sim.dt``; Exudyn's
   automatic step size is switched off so that runs are reproducible and timings comparable;
 - modified Newton (the Jacobian is reused while it converges) with relative tolerance
-  ``sim.newton_rel_tol``; the dense linear solver (20-odd minimal coordinates);
+  ``sim.newton_rel_tol``; the dense linear solver for the kinematic tree (20-odd minimal
+  coordinates), sparse LU with the constant mass matrix reused for body assemblies (the robot's
+  ``adjust_settings`` hook);
 - the contact's discrete state advances in a post-step function, after each accepted step.
 
 A solver failure or a non-finite state ends the run as a failed :class:`Result` carrying the reason;
@@ -53,8 +55,12 @@ class Result:
     metrics: dict[str, Any] = field(default_factory=dict)
 
 
-def solver_settings(p: HopperParams, n_steps: int) -> exu.SimulationSettings:
-    """Exudyn settings for a fixed-step implicit run of ``n_steps`` steps of ``sim.dt``."""
+def solver_settings(p: HopperParams, n_steps: int, robot: Any = None) -> exu.SimulationSettings:
+    """Exudyn settings for a fixed-step implicit run of ``n_steps`` steps of ``sim.dt``.
+
+    With a ``robot`` that has an ``adjust_settings(ss)`` hook, the hook then adapts them to its
+    formulation (e.g. the body chain's sparse solver and reused constant mass matrix).
+    """
     s = p.sim
     ss = exu.SimulationSettings()
     ti = ss.timeIntegration
@@ -76,6 +82,9 @@ def solver_settings(p: HopperParams, n_steps: int) -> exu.SimulationSettings:
     ss.show.computationTime = False
     ss.show.statistics = False
     ss.show.globalTimers = False
+    adjust = getattr(robot, "adjust_settings", None)
+    if adjust is not None:
+        adjust(ss)
     return ss
 
 
@@ -163,7 +172,7 @@ class Simulation:
     def run(self) -> Result:
         """Integrate to ``sim.t_end``; failures become a failed :class:`Result`."""
         p = self.p
-        settings = solver_settings(p, self.n_steps)
+        settings = solver_settings(p, self.n_steps, self.robot)
         solver = exu.MainSolverImplicitSecondOrder()
         t0 = time.perf_counter()
         reason = ""

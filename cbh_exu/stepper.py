@@ -100,7 +100,7 @@ class Stepper:
         self.close()
         self.sim = Simulation(self.p, record=self.record)
         self.robot = self.sim.robot
-        self.settings = solver_settings(self.p, self.sim.n_steps)
+        self.settings = solver_settings(self.p, self.sim.n_steps, self.robot)
         self.solver = exu.MainSolverImplicitSecondOrder()
         self.robot.mbs.SetPostStepUserFunction(self._post_step)
         if not self.solver.InitializeSolver(self.robot.mbs, self.settings):
@@ -263,14 +263,7 @@ class Stepper:
         self._pending_omega = w  # applied in the solver thread when it resumes
 
     def _apply_omega(self, w: float) -> None:
-        robot = self.robot
-        if hasattr(robot, "set_omega_command"):  # robots that are not a kinematic tree
-            robot.set_omega_command(w)
-            return
-        mbs = robot.mbs
-        v_off = np.array(mbs.GetObjectParameter(robot.tree, "jointVelocityOffsetVector"))
-        v_off[robot.i_rotor] = self.p.head.direction * w
-        mbs.SetObjectParameter(robot.tree, "jointVelocityOffsetVector", list(v_off))
+        self.robot.set_omega_command(w)
 
     # ----------------------------------------------------------------------------------------
     def state_vectors(self) -> tuple[np.ndarray, np.ndarray]:

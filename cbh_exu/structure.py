@@ -80,7 +80,8 @@ def clamped(p: HopperParams, *, head: bool = True) -> Structure:
         from .robot_ancf import AncfRobot
 
         robot = AncfRobot(q, with_head=head)
-    else:
+    else:  # static analyses of the chains use the kinematic tree (same physics as "bodies")
+        q = q.replace(beam={"formulation": "tree"})
         robot = build_robot(q)
     mbs = robot.mbs
     ng = mbs.AddNode(eii.NodePointGround(visualization=eii.VNodePointGround(show=False)))
