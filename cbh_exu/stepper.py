@@ -45,8 +45,10 @@ Other details
 
 from __future__ import annotations
 
+import atexit
 import math
 import threading
+import weakref
 from typing import Any
 
 import exudyn as exu
@@ -63,6 +65,20 @@ OUTPUT_NAMES = ("foot_x", "foot_z", "foot_pitch", "head_x", "head_z", "rotor_ang
 def contact_output_names(n_points: int) -> list[str]:
     """``contact{j}_fn``, ``contact{j}_ft``, ``contact{j}_state`` for j = 0 … n_points-1."""
     return [f"contact{j}_{k}" for j in range(n_points) for k in ("fn", "ft", "state")]
+
+
+_LIVE: weakref.WeakSet = weakref.WeakSet()
+
+
+@atexit.register
+def _close_live_steppers() -> None:
+    """End paused solver threads before the interpreter finalizes (a thread parked inside
+    Exudyn's SolveSteps at exit can corrupt the heap while Python tears down)."""
+    for stepper in list(_LIVE):
+        try:
+            stepper.close()
+        except Exception:  # noqa: BLE001 -- best effort at exit
+            pass
 
 
 class StepperError(RuntimeError):
@@ -241,6 +257,7 @@ class Stepper:
             self._thread = threading.Thread(target=self._solver_thread, daemon=True,
                                             name="cbh_exu-stepper")
             self._thread.start()
+            _LIVE.add(self)
         self._paused.clear()
         self._go.set()
         self._paused.wait()
