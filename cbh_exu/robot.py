@@ -229,11 +229,21 @@ class FootContactRobot:
 
     def update_contact_states(self, q: np.ndarray, qt: np.ndarray) -> None:
         """Advance every contact point's state machine (once per accepted step)."""
+        self.step_contact(q, qt)
+
+    def step_contact(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float, int]]:
+        """:meth:`update_contact_states`, returning (F_x [N], F_z [N], state code) of every point
+        for its new state (what the recorder stores), from one evaluation of the kinematics."""
         pc = self.p.contact
+        out = []
         for pt, x, z, vx, vz in self._points_kinematics(q, qt):
-            pt.state = cl.update_state(x, z, vx, vz, pt.state, pc)
+            st = cl.update_state(x, z, vx, vz, pt.state, pc)
+            pt.state = st
+            fx, fz = cl.force(x, z, vx, vz, st, pc)
+            out.append((pt.corners * fx, pt.corners * fz, st.code))
         if self.symbolic_contact is not None:
             self.symbolic_contact.set_states(self.points)
+        return out
 
     def reset_contact_states(self, q: np.ndarray) -> None:
         """Initial contact states: airborne, anchored where each point is."""

@@ -129,39 +129,52 @@ class Simulation:
             setattr(self, name, new)
 
     def _record(self, t: float, q: np.ndarray, qt: np.ndarray) -> None:
+        forces = [(fx, fz, pt.state.code) for (fx, fz), pt in
+                  zip(self.robot.contact_forces(q, qt), self.robot.points, strict=True)]
+        self._store(t, q, qt, forces)
+
+    def _store(self, t: float, q: np.ndarray, qt: np.ndarray,
+               forces: list[tuple[float, float, int]]) -> None:
         k = self._k
         if k >= self._cap:
             self._grow()
         self._t[k] = t
         self._q[k] = q
         self._qt[k] = qt
-        for j, (fx, fz) in enumerate(self.robot.contact_forces(q, qt)):
+        for j, (fx, fz, code) in enumerate(forces):
             self._fx[k, j] = fx
             self._fz[k, j] = fz
-            self._state[k, j] = self.robot.points[j].state.code
+            self._state[k, j] = code
         self._k = k + 1
+
+    def _step_contact(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float, int]]:
+        step = getattr(self.robot, "step_contact", None)
+        if step is not None:
+            return step(q, qt)
+        self.robot.update_contact_states(q, qt)
+        return [(fx, fz, pt.state.code) for (fx, fz), pt in
+                zip(self.robot.contact_forces(q, qt), self.robot.points, strict=True)]
 
     def _post_step(self, mbs: exu.MainSystem, t: float) -> bool:
         if t <= self._t_last:  # Exudyn also calls it once at t = 0: not a step
             return True
         self._t_last = t
         sd = mbs.systemData
-        q = np.asarray(sd.GetODE2Coordinates())
-        qt = np.asarray(sd.GetODE2Coordinates_t())
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qt))):
+        q = sd.GetODE2Coordinates()
+        qt = sd.GetODE2Coordinates_t()
+        if not math.isfinite(float(q.sum()) + float(qt.sum())):  # NaN or inf anywhere
             self.failure = f"non-finite state at t = {t:.6g} s"
             return False
-        if np.max(np.abs(q[:2])) > 1e3:
+        if abs(q[0]) > 1e3 or abs(q[1]) > 1e3:
             self.failure = f"foot left the domain (|x| or |z| > 1 km) at t = {t:.6g} s"
             return False
         self._step += 1
-        self.robot.update_contact_states(q, qt)
+        forces = self._step_contact(q, qt)
+        if not math.isfinite(sum(fx + fz for fx, fz, _ in forces)):
+            self.failure = f"non-finite contact force at t = {t:.6g} s"
+            return False
         if self.record and self._step % self.p.sim.record_every == 0:
-            self._record(t, q, qt)
-            k = self._k - 1
-            if not (np.all(np.isfinite(self._fx[k])) and np.all(np.isfinite(self._fz[k]))):
-                self.failure = f"non-finite contact force at t = {t:.6g} s"
-                return False
+            self._store(t, q, qt, forces)
         return True
 
     def trajectory(self) -> Trajectory:
