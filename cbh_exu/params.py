@@ -180,10 +180,11 @@ class BeamModel:
     kind: str = "rigid_chain"
     n_elements: int = 16  # N
     joint_damping_d: float = 0.003  # d_elem [N·m·s/rad]
-    # chain models' assembly: "tree" (one minimal-coordinate ObjectKinematicTree, robot.py) or
-    # "bodies" (rigid bodies + revolute joints, redundant coordinates, robot_bodies.py); same
-    # physics. Ignored for ancf (always bodies).
-    formulation: str = "tree"
+    # chain models' assembly: "bodies" (rigid bodies + revolute joints, redundant coordinates,
+    # robot_bodies.py; ~1.5x faster: analytic joint Jacobians, constant mass matrix) or "tree"
+    # (one minimal-coordinate ObjectKinematicTree, robot.py); the same equations of motion
+    # (tests/test_robot_bodies.py). Ignored for ancf (always bodies).
+    formulation: str = "bodies"
 
 
 @dataclass(frozen=True)
@@ -335,6 +336,11 @@ def problems(p: HopperParams) -> list[str]:
                    f" (allowed: {', '.join(FORMULATIONS)})")
 
     s = p.sim
+    constrained = b.kind == "ancf" or b.formulation == "bodies"
+    if constrained and isinstance(s.spectral_radius, (int, float)) and s.spectral_radius >= 1:
+        out.append(f"sim.spectral_radius must be < 1 with beam.formulation=bodies or beam=ancf"
+                   f" (got {s.spectral_radius!r}): generalized-alpha needs numerical damping for"
+                   " their joint constraints; use beam.formulation=tree for rho_inf = 1")
     _positive(out, "sim.t_end", s.t_end, "[s]")
     _positive(out, "sim.dt", s.dt, "[s]")
     if isinstance(s.dt, (int, float)) and isinstance(s.t_end, (int, float)) and s.dt > s.t_end:

@@ -45,7 +45,9 @@ def tiny_fmu(tmp_path_factory) -> str:
 def direct():
     res = simulate(P, with_metrics=False)
     assert res.ok
-    return res.trajectory
+    tr = res.trajectory
+    tr.rotor_rel_omega = res.robot.kinematics(tr.q, tr.qt)["rotor_rel_omega"]
+    return tr
 
 
 def at(tr, times):
@@ -88,7 +90,8 @@ def test_fmpy_matches_direct_run(fmu, direct, h):
     assert np.max(np.abs(res["foot_z"][1:] - q[:, 1])) < TOL
     assert np.max(np.abs(res["foot_pitch"][1:] - q[:, 2])) < TOL
     assert np.max(np.abs(res["forward_speed"][1:] - qt[:, 0])) < 1e3 * TOL
-    assert np.max(np.abs(res["rotor_speed"][1:] + qt[:, -1])) < 1e3 * TOL  # direction = -1
+    rotor = direct.rotor_rel_omega[idx]
+    assert np.max(np.abs(res["rotor_speed"][1:] + rotor)) < 1e3 * TOL  # direction = -1
     assert np.max(np.abs(res["contact0_fn"][1:] - direct.contact_fz[idx, 0])) < 1e3 * TOL
     assert np.array_equal(res["contact1_state"][1:], direct.contact_state[idx, 1])
 

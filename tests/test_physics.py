@@ -36,12 +36,19 @@ def run(p: HopperParams, metrics: bool = True) -> Result:
     return res
 
 
+# These tests read the minimal coordinates of the kinematic-tree formulation directly (q = foot
+# x, z, pitch, joint deviations, rotor angle) and compare with references computed from them
+# independently; tests/test_robot_bodies.py shows the default "bodies" formulation gives the same
+# trajectories (1e-7 m at dt = 1e-4).
+TREE = HopperParams().replace(beam={"formulation": "tree"})
+
+
 def hopping(dt: float = 1e-3, **groups) -> HopperParams:
     """Table 4.1 at ω = 20 rad/s: hops forward at ~0.1 m/s."""
     groups.setdefault("design", {})
     groups["design"] = {"omega": 20.0, **groups["design"]}
     groups["sim"] = {"dt": dt, **groups.get("sim", {})}
-    return HopperParams().replace(**groups)
+    return TREE.replace(**groups)
 
 
 # ================================================================== statics
@@ -57,7 +64,7 @@ def test_statics_sink_pitch_and_joint_moments() -> None:
     """
     offset = 0.1
     ref = h.static_equilibrium(offset)
-    p = HopperParams().replace(
+    p = TREE.replace(
         design={"omega": 1e-6, "offset_angle": offset},
         head={"initial_speed": 0.0, "initial_angle": -math.pi / 2 - ref.top_angle},
         beam={"joint_damping_d": 0.3}, sim={"t_end": 3.0})
@@ -87,7 +94,7 @@ def free_flight(*, rho: float = 1.0, d: float = 0.0, gain: float = 0.0, v0: floa
 
     Newton is converged tightly: these tests measure the integrator, not the Newton tolerance.
     """
-    return HopperParams().replace(
+    return TREE.replace(
         contact=NO_CONTACT, head={"gain_k_ctrl": gain, "initial_speed": v0},
         beam={"joint_damping_d": d},
         sim={"t_end": t_end, "dt": dt, "spectral_radius": rho, "newton_rel_tol": 1e-10,

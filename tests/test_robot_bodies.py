@@ -67,6 +67,18 @@ def test_invalid_formulation_names_the_key():
                         with_metrics=False).ok
 
 
+def test_undamped_generalized_alpha_is_refused_for_constrained_models():
+    """rho_inf = 1 with index-3 joint constraints stalls Newton (measured: free flight at
+    dt = 5e-4 failed to converge with bodies and with ANCF, ran with the tree); validation says
+    so up front."""
+    for beam in ({"formulation": "bodies"}, {"kind": "ancf", "n_elements": 4}):
+        with pytest.raises(ParameterError, match="sim.spectral_radius"):
+            validate(HopperParams().replace(beam=beam, sim={"spectral_radius": 1.0}))
+    validate(HopperParams().replace(beam={"formulation": "tree"}, sim={"spectral_radius": 1.0}))
+    validate(HopperParams().replace(beam={"formulation": "bodies"},
+                                    sim={"spectral_radius": 0.99}))
+
+
 def test_fine_step_trajectories_agree(fine_pair):
     a, b = (r.trajectory for r in fine_pair)
     assert np.array_equal(a.t, b.t)

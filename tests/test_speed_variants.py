@@ -75,7 +75,8 @@ def _run(p: HopperParams, reference_hook: bool = False):
 
 
 def test_python_fast_path_gives_the_reference_trajectory_bitwise():
-    p = HopperParams().replace(design={"omega": 20.0}, sim={"t_end": 1.0})
+    p = HopperParams().replace(design={"omega": 20.0}, sim={"t_end": 1.0},
+                               beam={"formulation": "tree"})
     a = _run(p, reference_hook=True).trajectory
     b = _run(p).trajectory
     assert np.array_equal(a.q, b.q)

@@ -18,7 +18,9 @@ TOL = 1e-12  # measured: 7e-15 in q for h = 1e-3, 1e-2, 5e-2
 def reference():
     res = simulate(P, with_metrics=False)
     assert res.ok, res.reason
-    return res.trajectory
+    tr = res.trajectory
+    tr.rotor_rel_omega = res.robot.kinematics(tr.q, tr.qt)["rotor_rel_omega"]
+    return tr
 
 
 def run(p: HopperParams, h: float, t_end: float, **kw) -> Stepper:
@@ -49,7 +51,7 @@ def test_outputs_and_record_off(reference):
     q_end = reference.q[-1]
     assert out["foot_x"] == pytest.approx(q_end[0], abs=TOL)
     assert out["forward_speed"] == pytest.approx(reference.qt[-1, 0], abs=1e-9)
-    assert out["rotor_speed"] == pytest.approx(-reference.qt[-1, st.robot.i_rotor], abs=1e-9)
+    assert out["rotor_speed"] == pytest.approx(-reference.rotor_rel_omega[-1], abs=1e-9)
     assert out["contact0_state"] == reference.contact_state[-1, 0]
     st.close()
 
