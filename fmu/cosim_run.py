@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 
 
 def run(fmu: str, stop: float, step: float, omega: list[tuple[float, float]] | None = None,
@@ -60,6 +62,12 @@ def main() -> None:
     omega = [tuple(float(x) for x in s.split(":")) for s in a.omega]
     sv = {s.split("=")[0]: float(s.split("=")[1]) for s in a.set}
     print(json.dumps(run(a.fmu, a.stop, a.step, omega, sv)))
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # libcosim unloads the FMU's native wrapper during interpreter teardown while Python objects
+    # it created still exist; under load this aborted now and then ("corrupted double-linked
+    # list") after all results were out. The results are complete here: skip that teardown.
+    os._exit(0)
 
 
 if __name__ == "__main__":
