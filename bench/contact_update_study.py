@@ -1,0 +1,271 @@
+"""Where the contact state machine advances: once per step after it (now) vs event-consistent steps.
+
+Question: can a larger fixed step (2e-3 … 5e-3 s) keep the 10 s forward speed of the Table 4.1
+design (design.omega = 20, default formulation and tolerances) within 1 % of the converged
+reference, without changing the contact law of :mod:`cbh_exu.contact`?
+
+Variants (all keep :func:`cbh_exu.contact.force` / :func:`cbh_exu.contact.update_state` as they are;
+the state is constant during every Newton solve):
+
+- ``lag``: the current :class:`cbh_exu.simulation.Simulation` (state advanced in the post-step
+  function, from the accepted step's end: the step that crosses a switching condition is solved
+  with the old state, the new one acts from the next step on).
+- ``event``: event-consistent steps. A PostNewton user function evaluates
+  ``s' = update_state(end of step, s_n)`` (``s_n``: state accepted at the step's start) on the
+  converged step; if ``s'`` changes the contact force at the step's end (a stance/stick/slide/
+  direction switch that matters; the airborne anchor that follows the point does not), it applies
+  ``s'`` and returns a discontinuous error > tolerance, so Exudyn resets the step and re-solves it
+  with ``s'``. Guards against chattering: at most ``--max-disc`` solves per step, and a candidate
+  that flips back to an already tried state ends the iteration; then the step is accepted as in
+  ``lag``. The post-step function sets the next step's state to ``update_state(end, s_n)``
+  (keeping the anchor of a stick state applied in this step).
+- ``refine``: the lagged update, but a step in which a state switch is detected is rejected and
+  retried with ``--h-min`` (PostNewton ``recommendedStepSize``); the step size recovers after
+  ``adaptiveStepRecoverySteps`` steps (x ``adaptiveStepIncrease``), so the switch is located to
+  within ``h_min``.
+- ``event+refine``: both (refine to ``h_min``, then an event-consistent step there).
+
+    PYTHONPATH=. python bench/contact_update_study.py [--dts 1e-3 2e-3 3e-3 5e-3] [--repeats 3]
+        [--variants lag event refine event+refine]
+
+Speed error against the Richardson reference of ``bench/convergence_results.json`` (dt 1e-4 and
+5e-5, tight Newton): 0.102456 m/s.
+
+Measured (2-core shared machine, omega = 20, default tolerances, median of 3 CPU s incl. build):
+
+    dt     lag            event          refine (h_min 1e-4)
+    1e-3   -0.83 % 0.75   +0.13 % 0.94   -0.08 % 1.07
+    2e-3   -1.88 % 0.46   +0.75 % 0.51   +0.35 % 0.89
+    3e-3   -3.98 % 0.50   +0.55 % 0.41   +0.36 % 0.73
+    4e-3   -6.61 % 0.33   +0.71 % 0.32   +0.24 % 0.71
+    5e-3  -10.45 % 0.27   +0.70 % 0.35   +0.99 % 0.72
+
+event: ~190 re-solved steps per 10 s (one per switch), <= 12 accepted by the chattering guard;
+at dt 1e-4 it gives -0.02 % (lag -0.11 %), so it converges to the same limit. With
+newton_rel_tol 1e-8: event +0.21 / +0.78 / +0.98 % at 1e-3 / 3e-3 / 5e-3. omega = 19.45 (1 mm/s
+rule): event within 0.73 mm/s at 1e-3 … 5e-3, lag 3 mm/s off at 5e-3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import exudyn as exu
+
+from cbh_exu import contact as cl
+from cbh_exu.metrics import compute_metrics
+from cbh_exu.params import HopperParams
+from cbh_exu.simulation import Result, Simulation, solver_settings
+
+HERE = Path(__file__).resolve().parent
+VARIANTS = ("lag", "event", "refine", "event+refine")
+V_FLOOR = 0.1  # [m/s] error scale as in convergence_study (1 % rule: 1 mm/s at omega 19.45)
+FORCE_TOL = 1e-6  # [N] force jump at the step end that counts as a switch (discontinuous error)
+
+
+def reference_speed(omega: float = 20.0) -> float:
+    """2·v(5e-5) − v(1e-4) of the reference runs at ``omega`` in convergence_results.json."""
+    cache = json.loads((HERE / "convergence_results.json").read_text())
+    v = {}
+    for k, r in cache.items():
+        f = dict(item.split("=", 1) for item in k.split("|"))
+        if float(f["omega"]) == omega and f["rel"] == "1e-10" and float(f["dt"]) in (1e-4, 5e-5):
+            v[float(f["dt"])] = r["speed"]
+    return 2.0 * v[5e-5] - v[1e-4]
+
+
+def params(dt: float, omega: float = 20.0, rel: float | None = None) -> HopperParams:
+    sim = {"dt": dt, "t_end": 10.0}
+    if rel is not None:
+        sim["newton_rel_tol"] = rel
+    return HopperParams().replace(design={"omega": omega}, sim=sim)
+
+
+def _key(s: cl.ContactState) -> tuple:
+    return (s.stance, s.sliding, s.slide_dir)
+
+
+class StudySimulation(Simulation):
+    """:class:`Simulation` with the contact update moved to a PostNewton function (see doc)."""
+
+    def __init__(self, p: HopperParams, variant: str = "lag", *, h_min: float = 1e-4,
+                 max_disc: int = 3, recovery_steps: int = 2, increase: float = 2.0):
+        super().__init__(p)
+        self.variant = variant
+        self.consistent = variant in ("event", "event+refine")
+        self.refine = variant in ("refine", "event+refine")
+        self.h_min = h_min
+        self.max_disc = max_disc
+        self.recovery_steps = recovery_steps
+        self.increase = increase
+        self._accepted = [pt.state for pt in self.robot.points]  # s_n of the current step
+        self._tried: list[list[tuple]] = []
+        self._changed: set[int] = set()
+        self._solves = 0
+        self.n_switch_resolves = 0  # re-solves requested for a state switch (event)
+        self.n_refine_rejects = 0  # steps rejected for a smaller step (refine)
+        self.n_unresolved = 0  # steps accepted with an inconsistent state (guards)
+        if variant != "lag":
+            mbs = self.robot.mbs
+            mbs.SetPreStepUserFunction(self._pre_step)
+            mbs.SetPostNewtonUserFunction(self._post_newton)
+
+    # -- step attempt start: every try of a step (also after a step reduction) starts from s_n --
+    def _pre_step(self, mbs, t: float) -> bool:
+        for pt, st in zip(self.robot.points, self._accepted, strict=True):
+            pt.state = st
+        self._tried = [[_key(st)] for st in self._accepted]
+        self._changed = set()
+        self._solves = 0
+        return True
+
+    def _post_newton(self, mbs, t: float) -> list[float]:
+        self._solves += 1
+        sd = mbs.systemData
+        q = sd.GetODE2Coordinates()
+        qt = sd.GetODE2Coordinates_t()
+        pc = self.p.contact
+        h = t - self._t_last
+        jump_total = 0.0
+        proposals = []
+        for j, (pt, x, z, vx, vz) in enumerate(self.robot._points_kinematics(q, qt)):
+            new = cl.update_state(x, z, vx, vz, self._accepted[j], pc)
+            if _key(new) == _key(pt.state):
+                continue
+            f_old = cl.force(x, z, vx, vz, pt.state, pc)
+            f_new = cl.force(x, z, vx, vz, new, pc)
+            jump = pt.corners * (abs(f_new[0] - f_old[0]) + abs(f_new[1] - f_old[1]))
+            if jump > FORCE_TOL:
+                proposals.append((j, new))
+                jump_total += jump
+        if not proposals:
+            return [0.0, -1.0]
+        if self.refine and h > self.h_min * (1.0 + 1e-9):
+            self.n_refine_rejects += 1
+            return [max(jump_total, 2.0 * FORCE_TOL), self.h_min]
+        if not self.consistent:
+            return [0.0, -1.0]  # lagged update in the post-step function
+        if self._solves >= self.max_disc or any(
+                _key(new) in self._tried[j] for j, new in proposals):
+            self.n_unresolved += 1  # accept; the post-step sets update_state(end, s_n)
+            return [0.0, -1.0]
+        pts = self.robot.points
+        for j, new in proposals:
+            pts[j].state = new
+            self._tried[j].append(_key(new))
+            self._changed.add(j)
+        self.n_switch_resolves += 1
+        return [max(jump_total, 2.0 * FORCE_TOL), -1.0]
+
+    # -- accepted step: next step's state --
+    def _step_contact(self, q, qt) -> list[tuple[float, float, int]]:
+        if self.variant == "lag":
+            return super()._step_contact(q, qt)
+        pc = self.p.contact
+        out = []
+        for j, (pt, x, z, vx, vz) in enumerate(self.robot._points_kinematics(q, qt)):
+            if self.consistent:
+                new = cl.update_state(x, z, vx, vz, self._accepted[j], pc)
+                if j in self._changed and _key(new) == _key(pt.state):
+                    new = pt.state  # keep the anchor the re-solved step used
+            else:
+                new = cl.update_state(x, z, vx, vz, pt.state, pc)
+            pt.state = new
+            fx, fz = cl.force(x, z, vx, vz, new, pc)
+            out.append((pt.corners * fx, pt.corners * fz, new.code))
+        self._accepted = [pt.state for pt in self.robot.points]
+        return out
+
+    def run(self) -> tuple[Result, exu.MainSolverImplicitSecondOrder]:  # type: ignore[override]
+        p = self.p
+        ss = solver_settings(p, self.n_steps, self.robot)
+        dc = ss.timeIntegration.discontinuous
+        dc.iterationTolerance = FORCE_TOL
+        dc.maxIterations = self.max_disc + 1  # the guard in _post_newton ends it earlier
+        dc.ignoreMaxIterations = True
+        dc.useRecommendedStepSize = True
+        if self.refine:
+            ss.timeIntegration.minimumStepSize = min(self.h_min, p.sim.dt) * 0.5
+            ss.timeIntegration.adaptiveStepRecoverySteps = self.recovery_steps
+            ss.timeIntegration.adaptiveStepIncrease = self.increase
+        solver = exu.MainSolverImplicitSecondOrder()
+        t0 = time.perf_counter()
+        ok = solver.SolveSystem(self.robot.mbs, ss)
+        wall = time.perf_counter() - t0
+        reason = "" if ok else "solver did not converge"
+        if self.failure:
+            ok, reason = False, self.failure
+        newton = int(solver.it.newtonStepsCount)
+        res = Result(p, ok, reason, self.trajectory(), self.robot, wall, newton, self._step)
+        return res, solver
+
+
+def run_once(variant: str, dt: float, omega: float = 20.0, rel: float | None = None,
+             **kw) -> dict:
+    c0, t0 = time.process_time(), time.perf_counter()
+    sim = StudySimulation(params(dt, omega, rel), variant, **kw)
+    res, solver = sim.run()
+    m = compute_metrics(res)
+    return {"ok": res.ok, "reason": res.reason, "speed": m["speed"],
+            "fallen": m["fallen"], "wall": time.perf_counter() - t0,
+            "cpu": time.process_time() - c0, "solve": res.wall_time, "steps": res.steps,
+            "newton": res.newton_iterations,
+            "disc": int(solver.it.discontinuousIterationsCount),
+            "resolves": sim.n_switch_resolves, "rejects": sim.n_refine_rejects,
+            "unresolved": sim.n_unresolved}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dts", type=float, nargs="*", default=[1e-3, 2e-3, 3e-3, 5e-3])
+    ap.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=VARIANTS)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--omega", type=float, default=20.0, help="design.omega (20 or 19.45)")
+    ap.add_argument("--rel", type=float, default=None, help="sim.newton_rel_tol (default: 1e-4)")
+    ap.add_argument("--h-min", type=float, default=1e-4, help="refine: step at a switch [s]")
+    ap.add_argument("--max-disc", type=int, default=3, help="event: solves per step at most")
+    ap.add_argument("--json", type=Path, default=None, help="write the rows here")
+    a = ap.parse_args(argv)
+    v_ref = reference_speed(a.omega)
+    scale = max(abs(v_ref), V_FLOOR)
+    kw = {"omega": a.omega, "rel": a.rel, "h_min": a.h_min, "max_disc": a.max_disc}
+    rows = []
+    for dt in a.dts:
+        for var in a.variants:
+            runs = []
+            for _ in range(a.repeats):
+                runs.append(run_once(var, dt, **kw))
+            r = dict(runs[-1])
+            for k in ("wall", "cpu", "solve"):
+                r[k] = statistics.median(x[k] for x in runs)
+            r.update(variant=var, dt=dt, err=(r["speed"] - v_ref) / scale)
+            rows.append(r)
+            print(f"  {var:<12} dt={dt:.1e} speed={r['speed']:.6f} err={100 * r['err']:+.2f}%"
+                  f" cpu={r['cpu']:.3f}s", file=sys.stderr, flush=True)
+    print(f"10 s hop, Table 4.1 design, design.omega = {a.omega:g}, default formulation; v_ref"
+          f" = {v_ref:.6f} m/s, err = (v - v_ref)/max(|v_ref|, {V_FLOOR} m/s); median of"
+          f" {a.repeats} (cpu/wall: build + solve + metrics)")
+    hdr = (f"{'variant':<12} {'dt':>7} {'speed':>9} {'err':>7} {'cpu[s]':>7} {'wall[s]':>7}"
+           f" {'steps':>6} {'newton':>7} {'N/step':>6} {'disc':>6} {'resolve':>7}"
+           f" {'reject':>6} {'unres':>5}")
+    print(hdr)
+    print("-" * len(hdr))
+    for r in rows:
+        flag = "" if r["ok"] and not r["fallen"] else f"  FAILED {r['reason']}"
+        print(f"{r['variant']:<12} {r['dt']:7.1e} {r['speed']:9.6f} {100 * r['err']:+6.2f}%"
+              f" {r['cpu']:7.3f} {r['wall']:7.3f} {r['steps']:6d} {r['newton']:7d}"
+              f" {r['newton'] / max(1, r['steps']):6.2f} {r['disc']:6d} {r['resolves']:7d}"
+              f" {r['rejects']:6d} {r['unresolved']:5d}{flag}")
+    if a.json:
+        a.json.write_text(json.dumps(rows, indent=1))
+    return 0 if all(math.isfinite(r["speed"]) for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
