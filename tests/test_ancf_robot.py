@@ -105,3 +105,16 @@ def test_short_run_agrees_with_hencky_chain() -> None:
         hz = np.interp(t_a, t_h, head_h[:, j])
         assert np.max(np.abs(hz - head_a[:, j])) < 5e-3  # head motion within 5 mm over 1 s
     assert np.max(np.abs(np.interp(t_a, t_h, foot_h[:, 0]) - foot_a[:, 0])) < 5e-3
+
+
+@pytest.mark.parametrize(("depth", "thickness", "n"), [(0.12, 0.7e-3, 16), (0.09, 0.7e-3, 16),
+                                                       (0.15, 1.1e-3, 32)])
+def test_slender_designs_run_without_solver_failure(depth, thickness, n) -> None:
+    """Designs the tasks reach from Table 4.1 (t down to 0.7 mm, depth/half-height down to 0.6,
+    up to 32 elements) must integrate; whether they stand up is physics (these thin ones fall)."""
+    p = HopperParams().replace(beam={"kind": "ancf", "n_elements": n},
+                               design={"depth": depth, "thickness": thickness},
+                               sim={"t_end": 1.5})
+    res = simulate(p)
+    assert res.ok, res.reason
+    assert res.steps >= 1500
