@@ -23,6 +23,7 @@ Frames and coordinates (decided here, used everywhere):
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
 import exudyn as exu
@@ -110,19 +111,23 @@ def chain_energy(p: HopperParams, beam: ChainBeam, kin: dict[str, np.ndarray]
     return {"kinetic": ke, "potential": pe, "elastic": el, "total": ke + pe + el}
 
 
-class FootContactRobot:
+class FootContactRobot(ABC):
     """The ground contact of a robot whose ``q[0:3]`` are the foot's x, z, pitch (reference 0).
 
     Shared by the chain formulations (:class:`Robot`, :class:`cbh_exu.robot_bodies.BodyChainRobot`):
     the contact points and their states, the inlined generalized contact load on the foot's three
     coordinates (:meth:`_contact_user_function`), the per-step state update and the contact
-    forces. Subclasses set ``p``, ``beam``, ``points``, ``n`` and call :meth:`_init_contact`.
+    forces. Subclasses set ``n``, build their items and call :meth:`_init_contact`.
     """
 
-    p: HopperParams
-    beam: ChainBeam
-    points: list[ContactPoint]
     n: int
+
+    def __init__(self, p: HopperParams, beam: ChainBeam | None = None):
+        self.p = p
+        self.beam = beam if beam is not None else rigid_chain(p)
+        self.points = foot_contact_points(p)
+        self.SC = exu.SystemContainer()
+        self.mbs = self.SC.AddSystem()
 
     def _init_contact(self, n_force: int) -> None:
         self._force = np.zeros(n_force)  # returned by the contact function (entries 3.. stay 0)
@@ -136,13 +141,13 @@ class FootContactRobot:
         else:
             self._add_contact_load()
 
+    @abstractmethod
     def _add_contact_load(self) -> None:
         """Register :meth:`_contact_user_function` as a generalized load on the foot coordinates."""
-        raise NotImplementedError
 
+    @abstractmethod
     def foot_marker(self, local_x: float) -> int:
         """A position marker at ``local_x`` on the foot plate's underside (symbolic contact)."""
-        raise NotImplementedError
 
     def total_mass(self) -> float:
         """Mass of the whole robot [kg]."""
@@ -153,8 +158,9 @@ class FootContactRobot:
         """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n)."""
         return chain_energy(self.p, self.beam, self.kinematics(q, qt))
 
-    def adjust_settings(self, ss: exu.SimulationSettings) -> None:
-        """Settings this formulation needs on top of :func:`cbh_exu.simulation.solver_settings`."""
+    def adjust_settings(self, ss: exu.SimulationSettings) -> None:  # noqa: B027 -- optional hook
+        """Settings this formulation needs on top of :func:`cbh_exu.simulation.solver_settings`
+        (none by default)."""
 
     def point_kinematics(self, q: np.ndarray, qt: np.ndarray, local_x: float
                          ) -> tuple[float, float, float, float]:
@@ -258,11 +264,7 @@ class Robot(FootContactRobot):
     """One hopper as an Exudyn system; holds the contact states and the kinematics of its q."""
 
     def __init__(self, p: HopperParams, beam: ChainBeam | None = None):
-        self.p = p
-        self.beam = beam if beam is not None else rigid_chain(p)
-        self.points = foot_contact_points(p)
-        self.SC = exu.SystemContainer()
-        self.mbs = self.SC.AddSystem()
+        super().__init__(p, beam)
         n_seg = self.beam.n_segments
         self.i_beam = N_BASE
         self.i_rotor = N_BASE + n_seg

@@ -36,20 +36,16 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from .beams.chain import ChainBeam, rigid_chain
+from .beams.chain import ChainBeam
 from .params import HopperParams
-from .robot import FootContactRobot, foot_contact_points, rotor_properties
+from .robot import FootContactRobot, rotor_properties
 
 
 class BodyChainRobot(FootContactRobot):
     """One chain hopper as rigid bodies + joints; the interface of :class:`cbh_exu.robot.Robot`."""
 
     def __init__(self, p: HopperParams, beam: ChainBeam | None = None):
-        self.p = p
-        self.beam = beam if beam is not None else rigid_chain(p)
-        self.points = foot_contact_points(p)
-        self.SC = exu.SystemContainer()
-        self.mbs = self.SC.AddSystem()
+        super().__init__(p, beam)
         n_seg = self.beam.n_segments
         self.i_beam = 3  # segment i: q[3 + 3i : 6 + 3i]
         self.i_rotor = 3 + 3 * n_seg  # rotor: q[i_rotor : i_rotor + 3]
