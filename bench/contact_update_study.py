@@ -44,6 +44,13 @@ event: ~190 re-solved steps per 10 s (one per switch), <= 12 accepted by the cha
 at dt 1e-4 it gives -0.02 % (lag -0.11 %), so it converges to the same limit. With
 newton_rel_tol 1e-8: event +0.21 / +0.78 / +0.98 % at 1e-3 / 3e-3 / 5e-3. omega = 19.45 (1 mm/s
 rule): event within 0.73 mm/s at 1e-3 … 5e-3, lag 3 mm/s off at 5e-3.
+
+The ``event`` variant is now the opt-in ``sim.contact_update = "event"`` of
+:class:`cbh_exu.simulation.Simulation` (``lag`` = the default ``"step"``), with one change: the
+force-jump threshold is per foot corner (contact.points 2 and 4 decide alike); same speeds here.
+Measured through :func:`cbh_exu.simulation.simulate` (median of 5 interleaved, CPU s incl. build
+and metrics): step 1e-3 0.851 s (-0.83 %), event 3e-3 0.439 s (+0.55 %, 208 re-solves, 3 guarded
+steps), step 3e-3 0.350 s (-3.98 %), event 1e-3 0.955 s (+0.13 %).
 """
 
 from __future__ import annotations

@@ -11,16 +11,21 @@ One contact point at height z (ground at z = 0) and forward position x, with vel
 - **slide**: Coulomb friction against the sliding velocity, ``F_x = -μ_slide·F_z·sign(vx)``;
   it switches back to *stick*, re-anchored where the point is, when ``μ_slide·F_z > d_xy·|vx|``.
 
-The discrete state (stance flag, stick/slide mode, anchor) advances once per accepted time step in
-:func:`update_state`; the force law :func:`force` is a smooth-in-time function of the kinematics
-and that frozen state, so Newton iterations see one consistent law inside a step. Decisions where
-the report is silent:
+The discrete state (stance flag, stick/slide mode, anchor) is frozen during every Newton solve;
+the force law :func:`force` is a smooth-in-time function of the kinematics and that frozen state,
+so Newton iterations see one consistent law. :func:`update_state` advances it once per accepted
+step, ``s_{n+1} = update_state(end of step, s_n)``; ``sim.contact_update`` decides which state
+the step itself is solved with (:mod:`cbh_exu.simulation`): ``"step"`` (default) solves step n+1
+with ``s_n`` (a switch acts from the next step on), ``"event"`` re-solves a step whose end state
+would switch the force law with ``update_state(end, s_n)`` until it is consistent (or a
+chattering guard accepts it). Decisions where the report is silent:
 
 - While airborne the anchor follows the point (it is set at every step end), so the touchdown step
   sticks to where the point was at the last airborne step end, and a new stance always starts in
   stick. Lift-off resets the mode (the report's isGC block resets the x-y block).
 - In the plane the report's 2D magnitude/angle projection reduces to the component form above.
-- At most one stick/slide transition per step, checked on the state at the step's end.
+- At most one stick/slide transition per step, checked on the state at the step's end (from
+  the step's start state s_n, also in the ``"event"`` re-solves).
 - The sliding direction sign(vx) is part of the discrete state: taken at each step end and held
   during the next step. A sliding point whose velocity reverses inside a step passes |vx| below
   μ_slide·F_z/d_xy on the way and sticks at the next step end; freezing the sign keeps Coulomb's
@@ -76,7 +81,9 @@ def force(x: float, z: float, vx: float, vz: float, state: ContactState,
 
 def update_state(x: float, z: float, vx: float, vz: float, state: ContactState,
                  p: Contact) -> ContactState:
-    """Advance the state machine once, at the end of an accepted step."""
+    """Advance the state machine once: the state after a step ending at (x, z, vx, vz) that
+    started in ``state`` (applied after the accepted step; with ``sim.contact_update=event`` also
+    evaluated on each converged solve of a step, to decide a re-solve)."""
     if not in_stance(z, state, p):
         return ContactState(stance=False, sliding=False, anchor_x=x)
     fz = normal_force(z, vz, p)

@@ -29,6 +29,7 @@ SHAPES = ("ellipse", "circle", "ellipse_trim", "triangle", "polyline")
 BEAM_KINDS = ("rigid_chain", "hencky_chain", "ancf")
 CONTACT_BACKENDS = ("python", "symbolic")
 FORMULATIONS = ("tree", "bodies")
+CONTACT_UPDATES = ("step", "event")
 
 
 class ParameterError(ValueError):
@@ -200,6 +201,10 @@ class Sim:
     gravity_g: float = 9.81  # [m/s²]
     speed_window: float = 8.0  # speed = distance over the last `speed_window` seconds [s]
     record_every: int = 1  # trajectory sample every n steps
+    # where the contact state advances (see simulation.py): "step" = once after each accepted
+    # step (a switch acts from the next step on); "event" = event-consistent steps (a step whose
+    # end state switches the contact force is re-solved with the new state; chain robots only)
+    contact_update: str = "step"
 
 
 @dataclass(frozen=True)
@@ -355,6 +360,12 @@ def problems(p: HopperParams) -> list[str]:
     _positive(out, "sim.speed_window", s.speed_window, "[s]")
     if not isinstance(s.record_every, int) or s.record_every < 1:
         out.append(f"sim.record_every must be an integer >= 1 (got {s.record_every!r})")
+    if s.contact_update not in CONTACT_UPDATES:
+        out.append(f"sim.contact_update {s.contact_update!r} is unknown"
+                   f" (allowed: {', '.join(CONTACT_UPDATES)})")
+    elif s.contact_update == "event" and b.kind == "ancf":
+        out.append("sim.contact_update=event is not available for beam.kind=ancf"
+                   " (allowed there: step)")
     return out
 
 

@@ -12,7 +12,8 @@ Frames and coordinates (decided here, used everywhere):
 - Beam joint springs/dampers and the rotor's P speed controller T = k_ctrl·(ω_des − ω) are the
   tree's joint P/D terms (evaluated in C++); the ground contact is the tree's Python force user
   function (a generalized load), evaluated from q and q̇ directly, for the report's law in
-  :mod:`cbh_exu.contact`. Its discrete state advances in a post-step function.
+  :mod:`cbh_exu.contact`. Its discrete state advances in a post-step function (see
+  ``sim.contact_update`` in :mod:`cbh_exu.simulation` for the event-consistent option).
 - This is ``beam.formulation = "tree"``; :mod:`cbh_exu.robot_bodies` assembles the same chain from
   rigid bodies and joints in redundant coordinates ("bodies"). Both share the contact
   (:class:`FootContactRobot`), the rotor properties and the energy (:func:`chain_energy`).

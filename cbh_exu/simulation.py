@@ -8,7 +8,28 @@ Integration settings that matter (measured, see ``bench/``):
   ``sim.newton_rel_tol``; the dense linear solver for the kinematic tree (20-odd minimal
   coordinates), sparse LU with the constant mass matrix reused for body assemblies (the robot's
   ``adjust_settings`` hook);
-- the contact's discrete state advances in a post-step function, after each accepted step.
+- the contact's discrete state (:mod:`cbh_exu.contact`) is constant during every Newton solve;
+  ``sim.contact_update`` decides where it advances:
+
+  - ``"step"`` (default): in the post-step function, ``s_{n+1} = update_state(end of step n+1,
+    s_n)``. The step that crosses a switching condition (touchdown, lift-off, stick/slide, slide
+    direction) is solved with the old state; the new one acts from the next step on (a lag of
+    one step: -0.8 % forward speed at dt = 1e-3, -4 % at 3e-3, bench/contact_update_study.py).
+  - ``"event"``: event-consistent steps (chain robots; refused for beam.kind=ancf). A pre-step
+    function restores the step's start state ``s_n`` on every attempt of a step. After each
+    converged Newton solve a PostNewton function evaluates ``s' = update_state(end, s_n)``; if
+    ``s'`` changes some point's contact force at the step end by more than
+    :data:`EVENT_FORCE_TOL` per foot corner (the airborne anchor that follows the point does not
+    count), it applies ``s'`` and returns a discontinuous error, so Exudyn solves the step again
+    with it.
+    Guards against chattering: at most :data:`EVENT_MAX_SOLVES` solves per step, and a candidate
+    that flips back to a state already tried in the step ends the iteration; the step is then
+    accepted with the state of its last solve (counted in ``Simulation.n_event_guarded``). The
+    post-step function sets ``s_{n+1} = update_state(end, s_n)`` (keeping the stick anchor of a
+    state applied in a re-solve). An accepted step's end is thus a fixed point of
+    ``update_state`` from ``s_n`` (up to the force tolerance) except at guarded steps. Within 1 %
+    of the converged speed up to dt = 5e-3 (+0.55 % at 3e-3, ~200 re-solves and 3 guarded steps
+    per 10 s; 0.44 s CPU vs 0.85 s for "step" at 1e-3).
 
 A solver failure or a non-finite state ends the run as a failed :class:`Result` carrying the reason;
 it never escapes as an exception.
@@ -24,8 +45,16 @@ from typing import Any
 import exudyn as exu
 import numpy as np
 
+from . import contact as cl
 from .params import HopperParams, validate
 from .robot import Robot, build_robot
+
+#: [N] change of a contact point's force per foot corner, |ΔF_x| + |ΔF_z| at the step end, that
+#: makes ``contact_update=event`` re-solve the step (per corner: contact.points 2 and 4 decide
+#: alike; also the discontinuous-iteration tolerance)
+EVENT_FORCE_TOL = 1e-6
+#: Newton solves per step at most with ``contact_update=event`` (the first one included)
+EVENT_MAX_SOLVES = 3
 
 
 @dataclass
@@ -82,6 +111,12 @@ def solver_settings(p: HopperParams, n_steps: int, robot: Any = None) -> exu.Sim
     ss.show.computationTime = False
     ss.show.statistics = False
     ss.show.globalTimers = False
+    if s.contact_update == "event":
+        dc = ti.discontinuous
+        dc.iterationTolerance = EVENT_FORCE_TOL
+        dc.maxIterations = EVENT_MAX_SOLVES + 1  # Simulation._post_newton ends it earlier
+        dc.ignoreMaxIterations = True
+        dc.useRecommendedStepSize = True
     adjust = getattr(robot, "adjust_settings", None)
     if adjust is not None:
         adjust(ss)
@@ -93,6 +128,10 @@ class Simulation:
 
     ``record=False`` keeps only the checks and the contact state machine in the post-step
     function (constant memory, e.g. for long FMU runs); the physics is the same.
+
+    With ``sim.contact_update = "event"`` it also sets a pre-step and a PostNewton user function
+    (see the module doc); ``n_event_resolves`` counts the re-solves requested for a contact
+    switch, ``n_event_guarded`` the steps accepted by the chattering guard.
     """
 
     def __init__(self, p: HopperParams, *, record: bool = True):
@@ -113,10 +152,23 @@ class Simulation:
         self._k = 0
         self._step = 0
         self.failure = ""
-        self.robot.mbs.SetPostStepUserFunction(self._post_step)
+        self.event = p.sim.contact_update == "event"
+        self.n_event_resolves = 0
+        self.n_event_guarded = 0
+        mbs = self.robot.mbs
+        mbs.SetPostStepUserFunction(self._post_step)
+        if self.event:
+            if not hasattr(self.robot, "_points_kinematics"):  # validate() refuses it for ANCF
+                raise ValueError("sim.contact_update=event needs a chain robot")
+            mbs.SetPreStepUserFunction(self._pre_step)
+            mbs.SetPostNewtonUserFunction(self._post_newton)
         self.robot.mbs.Assemble()
         q0 = np.array(self.robot.mbs.systemData.GetODE2Coordinates())
         self.robot.reset_contact_states(q0)
+        self._accepted = [pt.state for pt in self.robot.points]  # s_n of the current step
+        self._tried: list[list[tuple]] = []
+        self._changed: set[int] = set()
+        self._solves = 0
         self._record(0.0, q0, np.array(self.robot.mbs.systemData.GetODE2Coordinates_t()))
         self._t_last = 0.0
 
@@ -147,7 +199,77 @@ class Simulation:
             self._state[k, j] = code
         self._k = k + 1
 
+    # -- contact_update = "event" -----------------------------------------------------------
+    def _set_states(self, states) -> None:
+        for pt, st in zip(self.robot.points, states, strict=True):
+            pt.state = st
+        sym = getattr(self.robot, "symbolic_contact", None)
+        if sym is not None:
+            sym.set_states(self.robot.points)
+
+    def _pre_step(self, mbs: exu.MainSystem, t: float) -> bool:
+        """Every attempt of a step (also after a step reduction) starts from s_n."""
+        self._set_states(self._accepted)
+        self._tried = [[_key(st)] for st in self._accepted]
+        self._changed = set()
+        self._solves = 0
+        return True
+
+    def _post_newton(self, mbs: exu.MainSystem, t: float) -> list[float]:
+        """[discontinuous error, recommended step]: > 0 re-solves the step with the new state."""
+        self._solves += 1
+        sd = mbs.systemData
+        pc = self.p.contact
+        jump_total = 0.0
+        proposals = []
+        for j, (pt, x, z, vx, vz) in enumerate(
+                self.robot._points_kinematics(sd.GetODE2Coordinates(),
+                                              sd.GetODE2Coordinates_t())):
+            new = cl.update_state(x, z, vx, vz, self._accepted[j], pc)
+            if _key(new) == _key(pt.state):
+                continue
+            f_old = cl.force(x, z, vx, vz, pt.state, pc)
+            f_new = cl.force(x, z, vx, vz, new, pc)
+            jump = abs(f_new[0] - f_old[0]) + abs(f_new[1] - f_old[1])  # per corner
+            if jump > EVENT_FORCE_TOL:
+                proposals.append((j, new))
+                jump_total += jump
+        if not proposals:
+            return [0.0, -1.0]
+        if self._solves >= EVENT_MAX_SOLVES or any(
+                _key(new) in self._tried[j] for j, new in proposals):
+            self.n_event_guarded += 1  # accepted; the post-step sets update_state(end, s_n)
+            return [0.0, -1.0]
+        states = [pt.state for pt in self.robot.points]
+        for j, new in proposals:
+            states[j] = new
+            self._tried[j].append(_key(new))
+            self._changed.add(j)
+        self._set_states(states)
+        self.n_event_resolves += 1
+        return [max(jump_total, 2.0 * EVENT_FORCE_TOL), -1.0]
+
+    def _step_contact_event(self, q, qt) -> list[tuple[float, float, int]]:
+        """Accepted step: s_{n+1} = update_state(end, s_n), keeping a re-solve's stick anchor."""
+        pc = self.p.contact
+        out = []
+        states = []
+        for j, (pt, x, z, vx, vz) in enumerate(self.robot._points_kinematics(q, qt)):
+            new = cl.update_state(x, z, vx, vz, self._accepted[j], pc)
+            if j in self._changed and _key(new) == _key(pt.state):
+                new = pt.state  # keep the anchor the re-solved step used
+            states.append(new)
+            fx, fz = cl.force(x, z, vx, vz, new, pc)
+            out.append((pt.corners * fx, pt.corners * fz, new.code))
+        self._set_states(states)
+        self._accepted = states
+        self._changed = set()
+        return out
+
+    # ------------------------------------------------------------------------------------------
     def _step_contact(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float, int]]:
+        if self.event:
+            return self._step_contact_event(q, qt)
         step = getattr(self.robot, "step_contact", None)
         if step is not None:
             return step(q, qt)
@@ -204,6 +326,11 @@ class Simulation:
             ok, reason = False, f"stopped after {self._step} of {self.n_steps} steps"
         newton = int(getattr(solver.it, "newtonStepsCount", 0))
         return Result(p, ok, reason, self.trajectory(), self.robot, wall, newton, self._step)
+
+
+def _key(s: cl.ContactState) -> tuple:
+    """The part of a contact state that decides the force law (not the airborne anchor)."""
+    return (s.stance, s.sliding, s.slide_dir)
 
 
 def simulate(p: HopperParams, *, with_metrics: bool = True) -> Result:

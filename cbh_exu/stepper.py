@@ -6,7 +6,9 @@ worker thread for the whole run. The post-step function pauses that thread at ev
 communication point (it waits on an event while the master works) and, when released, moves
 ``solver.it.endTime`` on to the next communication point, so Exudyn never leaves ``SolveSteps``.
 The stepper reuses the simulation's robot, its post-step recorder and :func:`solver_settings`, so
-the physics is exactly that of :func:`cbh_exu.simulation.simulate`.
+the physics is exactly that of :func:`cbh_exu.simulation.simulate` (with
+``sim.contact_update = "event"`` also the simulation's pre-step and PostNewton functions, which
+the stepper leaves in place: the paused post-step runs after the step's re-solves).
 
 Why not one ``SolveSteps`` call per communication step
 ------------------------------------------------------
@@ -153,6 +155,9 @@ class Stepper:
         if self.robot is not None:
             try:
                 self.robot.mbs.SetPostStepUserFunction(0)
+                if self.sim is not None and self.sim.event:
+                    self.robot.mbs.SetPreStepUserFunction(0)
+                    self.robot.mbs.SetPostNewtonUserFunction(0)
                 self.robot.SC.Reset()
             except Exception:  # noqa: BLE001
                 pass

@@ -1,0 +1,179 @@
+"""sim.contact_update = "event" (event-consistent contact steps) against "step" and the reference.
+
+The reference speed is the Richardson extrapolation 2·v(5e-5) − v(1e-4) of the tight-Newton runs
+stored in bench/convergence_results.json (computed with the default "step" update, which has the
+same limit as dt → 0): an independent number, not re-derived from the mode under test.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cbh_exu import contact as cl
+from cbh_exu.metrics import compute_metrics
+from cbh_exu.params import HopperParams, ParameterError, validate
+from cbh_exu.simulation import EVENT_FORCE_TOL, Simulation, simulate
+from cbh_exu.stepper import Stepper
+
+ROOT = Path(__file__).resolve().parent.parent
+DT = 3e-3
+
+
+def reference_speed(omega: float = 20.0) -> float:
+    cache = json.loads((ROOT / "bench" / "convergence_results.json").read_text())
+    v = {}
+    for key, r in cache.items():
+        f = dict(item.split("=", 1) for item in key.split("|"))
+        if (float(f["omega"]) == omega and f["rel"] == "1e-10" and f["points"] == "2"
+                and f["backend"] == "python" and float(f["dt"]) in (1e-4, 5e-5)):
+            v[float(f["dt"])] = r["speed"]
+    return 2.0 * v[5e-5] - v[1e-4]
+
+
+V_REF = reference_speed()
+
+
+def hop(mode: str, dt: float = DT, t_end: float = 10.0, **groups) -> HopperParams:
+    sim = {"dt": dt, "t_end": t_end, "contact_update": mode, **groups.pop("sim", {})}
+    return HopperParams().replace(design={"omega": 20.0}, sim=sim, **groups)
+
+
+class CheckedSimulation(Simulation):
+    """Records, for every accepted step, whether its solve state is consistent with its end."""
+
+    def __init__(self, p: HopperParams):
+        super().__init__(p)
+        self.inconsistent = 0
+        self.switches = 0  # accepted steps whose state differs from s_n in the force law
+
+    def _step_contact(self, q, qt):
+        pc = self.p.contact
+        bad = False
+        for pt, s_n in zip(self.robot.points, self._accepted, strict=True):
+            x, z, vx, vz = self.robot.point_kinematics(q, qt, pt.local_x)
+            used = pt.state  # the state the accepted solve used
+            again = cl.update_state(x, z, vx, vz, s_n, pc)
+            f_used = cl.force(x, z, vx, vz, used, pc)
+            f_again = cl.force(x, z, vx, vz, again, pc)
+            if (used.stance, used.sliding) != (s_n.stance, s_n.sliding):
+                self.switches += 1
+            jump = abs(f_again[0] - f_used[0]) + abs(f_again[1] - f_used[1])
+            same_law = (again.stance, again.sliding, again.slide_dir) == (
+                used.stance, used.sliding, used.slide_dir)
+            if not same_law and jump > EVENT_FORCE_TOL:
+                bad = True
+        self.inconsistent += bad
+        return super()._step_contact(q, qt)
+
+
+@pytest.fixture(scope="module")
+def event_run():
+    sim = CheckedSimulation(hop("event"))
+    res = sim.run()
+    assert res.ok, res.reason
+    res.metrics = compute_metrics(res)
+    return sim, res
+
+
+def test_event_mode_is_within_one_percent_at_dt_3e_3(event_run):
+    _, res = event_run
+    assert V_REF == pytest.approx(0.102456, abs=5e-7)
+    err = (res.metrics["speed"] - V_REF) / V_REF
+    assert abs(err) < 0.01, f"event: {100 * err:+.2f} %"  # measured +0.55 %
+
+
+def test_step_mode_is_not_within_one_percent_at_dt_3e_3():
+    res = simulate(hop("step"))
+    assert res.ok, res.reason
+    err = (res.metrics["speed"] - V_REF) / V_REF
+    assert abs(err) > 0.01, f"step: {100 * err:+.2f} %"  # measured -4 %
+
+
+def test_accepted_steps_are_fixed_points_of_update_state(event_run):
+    sim, res = event_run
+    assert sim.n_event_resolves > 50  # it does re-solve (~200 switches in 10 s)
+    assert sim.switches > 50  # and the re-solved state is the one accepted
+    # the only steps whose end state would switch the force law again are the guarded ones
+    assert sim.inconsistent == sim.n_event_guarded
+    assert sim.n_event_guarded <= 0.05 * sim.n_event_resolves
+
+
+def test_event_mode_is_deterministic(event_run):
+    _, a = event_run
+    b = simulate(hop("event"))
+    for name in ("t", "q", "qt", "contact_fx", "contact_fz", "contact_state"):
+        assert np.array_equal(getattr(a.trajectory, name), getattr(b.trajectory, name)), name
+    assert a.newton_iterations == b.newton_iterations and a.steps == b.steps
+    assert a.metrics["speed"] == b.metrics["speed"]
+
+
+def test_event_mode_two_points_equal_four_points():
+    tight = {"newton_rel_tol": 1e-10, "newton_abs_tol": 1e-12}
+    two = Simulation(hop("event", t_end=2.0, sim=tight))
+    four = Simulation(hop("event", t_end=2.0, sim=tight, contact={"points": 4}))
+    ra, rb = two.run(), four.run()
+    assert ra.ok and rb.ok
+    assert two.n_event_resolves > 0 and two.n_event_resolves == four.n_event_resolves
+    a, b = ra.trajectory, rb.trajectory
+    assert np.array_equal(a.t, b.t)
+    np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(b.qt, a.qt, rtol=0, atol=1e-7)
+    for j2, (j4a, j4b) in ((0, (0, 1)), (1, (2, 3))):
+        np.testing.assert_allclose(b.contact_fz[:, j4a] + b.contact_fz[:, j4b],
+                                   a.contact_fz[:, j2], rtol=0, atol=1e-8)
+        assert np.array_equal(b.contact_state[:, j4a], a.contact_state[:, j2])
+        assert np.array_equal(b.contact_state[:, j4b], a.contact_state[:, j2])
+
+
+def test_stepper_runs_event_mode_like_simulate():
+    p = hop("event", dt=1e-3, t_end=0.5, beam={"n_elements": 4})
+    sim = Simulation(p)
+    ref = sim.run()
+    assert ref.ok and sim.n_event_resolves > 0
+    st = Stepper(p).initialize()
+    t = 0.0
+    for _ in range(50):
+        assert st.do_step(t, 1e-2), st.failure
+        t += 1e-2
+    tr = st.trajectory()
+    assert st.sim.n_event_resolves == sim.n_event_resolves
+    assert tr.t.shape == ref.trajectory.t.shape
+    assert np.max(np.abs(tr.q - ref.trajectory.q)) < 1e-12
+    assert np.array_equal(tr.contact_state, ref.trajectory.contact_state)
+    st.close()
+
+
+def test_default_is_step_and_bitwise_unchanged():
+    assert HopperParams().sim.contact_update == "step"
+    p = HopperParams().replace(sim={"t_end": 0.5})
+    sim = Simulation(p)
+    a = sim.run()
+    b = simulate(p.replace(sim={"contact_update": "step"}), with_metrics=False)
+    assert sim.n_event_resolves == 0
+    assert np.array_equal(a.trajectory.q, b.trajectory.q)
+
+
+@pytest.mark.parametrize("value", ["events", "", "EVENT", 1])
+def test_invalid_value_is_refused(value):
+    with pytest.raises(ParameterError, match=r"sim\.contact_update.*allowed: step, event"):
+        validate(HopperParams().replace(sim={"contact_update": value}))
+
+
+def test_event_is_refused_for_ancf():
+    with pytest.raises(ParameterError, match=r"sim\.contact_update=event.*beam\.kind=ancf"):
+        validate(HopperParams().replace(sim={"contact_update": "event"}, beam={"kind": "ancf"}))
+    validate(HopperParams().replace(sim={"contact_update": "step"}, beam={"kind": "ancf"}))
+
+
+def test_symbolic_backend_event_mode_agrees(event_run):
+    sim_py, res_py = event_run
+    sim = Simulation(hop("event", contact={"backend": "symbolic"}))
+    res = sim.run()
+    assert res.ok, res.reason
+    v = compute_metrics(res)["speed"]
+    assert sim.n_event_resolves == sim_py.n_event_resolves
+    assert v == pytest.approx(res_py.metrics["speed"], rel=1e-7)  # measured 2e-9
