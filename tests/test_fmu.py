@@ -51,7 +51,7 @@ def direct():
 
 
 def at(tr, times):
-    """Samples of a direct trajectory at the given times (its first entry t = 0 is doubled)."""
+    """Indices of the samples of a direct trajectory at the given times (t > 0)."""
     idx = [int(np.argmin(np.abs(tr.t[1:] - t))) + 1 for t in times]
     assert np.max(np.abs(tr.t[idx] - times)) < 1e-12
     return idx
