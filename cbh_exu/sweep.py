@@ -24,6 +24,7 @@ previous best design. ``run_from_config`` / ``run_optimize_from_config`` are the
 
 from __future__ import annotations
 
+import atexit
 import csv
 import hashlib
 import json
@@ -139,6 +140,33 @@ def evaluate(p: HopperParams) -> dict[str, Any]:
 def _worker_init() -> None:
     # Ctrl-C goes to the whole process group: the parent decides, workers finish their point
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    import exudyn  # noqa: F401 -- pay the import (~1 s) once per worker, not per point
+
+
+#: Worker pools kept for the next sweep of this process (task=optimize runs several sweeps; a
+#: new pool would start every worker and import exudyn again, ~1 s each).
+_POOLS: dict[int, ProcessPoolExecutor] = {}
+
+
+def _pool(n_workers: int) -> ProcessPoolExecutor:
+    ex = _POOLS.get(n_workers)
+    if ex is None:
+        ex = ProcessPoolExecutor(max_workers=n_workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_worker_init)
+        _POOLS[n_workers] = ex
+    return ex
+
+
+def _drop_pool(n_workers: int, ex: ProcessPoolExecutor) -> None:
+    if _POOLS.get(n_workers) is ex:
+        del _POOLS[n_workers]
+
+
+@atexit.register
+def _shutdown_pools() -> None:
+    for ex in list(_POOLS.values()):
+        ex.shutdown(wait=True, cancel_futures=True)
+    _POOLS.clear()
 
 
 def _success_code(m: Mapping[str, Any]) -> int:
@@ -323,9 +351,13 @@ def read_columns(path: Path, default: Sequence[str]) -> list[str]:
 
 def _run_parallel(points: list[SweepPoint], fn: Callable, n_workers: int,
                   record: Callable[[SweepPoint, Mapping[str, Any]], None]) -> None:
-    ctx = mp.get_context("spawn")
-    ex = ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_worker_init)
-    futures = {ex.submit(fn, pt.params): pt for pt in points}
+    ex = _pool(n_workers)
+    try:
+        futures = {ex.submit(fn, pt.params): pt for pt in points}
+    except RuntimeError:  # a pool broken by a worker that died: start a new one
+        _drop_pool(n_workers, ex)
+        ex = _pool(n_workers)
+        futures = {ex.submit(fn, pt.params): pt for pt in points}
     pending = set(futures)
     try:
         while pending:
@@ -353,9 +385,9 @@ def _run_parallel(points: list[SweepPoint], fn: Callable, n_workers: int,
         except KeyboardInterrupt:
             for proc in list(getattr(ex, "_processes", {}).values()):
                 proc.terminate()
+        _drop_pool(n_workers, ex)
         ex.shutdown(wait=False, cancel_futures=True)
         raise SweepInterrupted() from None
-    ex.shutdown(wait=True)
 
 
 def best_row(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
