@@ -1,8 +1,8 @@
 """The chain hopper as 2D rigid bodies and joints in redundant coordinates (formulation bodies).
 
 Same physics, interface and beam (:class:`~cbh_exu.beams.chain.ChainBeam`) as the kinematic tree
-:class:`cbh_exu.robot.Robot`, different coordinates (prototyped and measured in
-``bench/proto_bodies.py``; ~1.8x faster for the Table 4.1 design):
+:class:`cbh_exu.robot.Robot`, different coordinates (measured in
+``bench/bench_formulation.py``: ~1.6x faster than the tree for the Table 4.1 design):
 
 - foot, every chain segment and the rotor (rotor + link, node at its centre of mass) are
   ``ObjectRigidBody2D`` bodies with constant mass matrices; the head mass M_top sits on the top
@@ -144,7 +144,7 @@ class BodyChainRobot(FootContactRobot):
                                     self.p.head.direction * float(omega))
 
     def adjust_settings(self, ss: exu.SimulationSettings) -> None:
-        """Sparse LU and the constant mass matrix reused (measured fastest in proto_bodies)."""
+        """Sparse LU and the constant mass matrix reused (dense LU measured ~35 % slower)."""
         ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
         ss.timeIntegration.reuseConstantMassMatrix = True
 
