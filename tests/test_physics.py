@@ -292,7 +292,7 @@ def _touching(z: float) -> bool:
     return z < -1e-5  # only once the foot has landed: inside the solver, not at build time
 
 
-def test_exception_inside_the_solver_is_a_failed_result(monkeypatch) -> None:
+def test_exception_inside_the_solver_is_a_failed_result_naming_it(monkeypatch) -> None:
     original = contact_module.force
 
     def exploding(x, z, vx, vz, state, p):
@@ -304,20 +304,9 @@ def test_exception_inside_the_solver_is_a_failed_result(monkeypatch) -> None:
     res = simulate(SHORT)
     assert res.ok is False
     assert res.reason.startswith("solver error")
+    assert "contact exploded" in res.reason
     assert 0 < res.steps < 100
     assert res.metrics["ok"] is False and res.metrics["success"] is False
-
-
-def test_solver_failure_reason_names_the_exception(monkeypatch) -> None:
-    original = contact_module.force
-
-    def exploding(x, z, vx, vz, state, p):
-        if _touching(z):
-            raise RuntimeError("contact exploded")
-        return original(x, z, vx, vz, state, p)
-
-    monkeypatch.setattr(contact_module, "force", exploding)
-    assert "contact exploded" in simulate(SHORT).reason
 
 
 def test_nan_contact_force_is_a_failed_result(monkeypatch) -> None:
