@@ -26,10 +26,10 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
-import time
+
+from timing import measure  # bench/timing.py (the script's folder is on sys.path)
 
 from cbh_exu.params import HopperParams
-from cbh_exu.simulation import simulate
 
 FORMULATIONS = ("tree", "bodies")
 
@@ -37,12 +37,6 @@ FORMULATIONS = ("tree", "bodies")
 def params(kind: str, formulation: str) -> HopperParams:
     return HopperParams().replace(design={"omega": 20.0}, sim={"t_end": 10.0},
                                   beam={"kind": kind, "formulation": formulation})
-
-
-def measure(p: HopperParams):
-    c0, t0 = time.process_time(), time.perf_counter()
-    res = simulate(p)
-    return time.perf_counter() - t0, time.process_time() - c0, res
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,15 +17,14 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from convergence_study import load_cache, reference, speed_error  # noqa: E402
+from timing import measure  # noqa: E402
 
 from cbh_exu.params import HopperParams  # noqa: E402
-from cbh_exu.simulation import simulate  # noqa: E402
 
 #: name -> (sim overrides, contact overrides, description)
 VARIANTS: dict[str, tuple[dict, dict, str]] = {
@@ -44,12 +43,6 @@ VARIANTS: dict[str, tuple[dict, dict, str]] = {
 def params(omega: float, sim: dict, contact: dict) -> HopperParams:
     return HopperParams().replace(design={"omega": omega}, sim={"t_end": 10.0, **sim},
                                   contact=contact)
-
-
-def measure(p: HopperParams) -> tuple[float, float, object]:
-    c0, t0 = time.process_time(), time.perf_counter()
-    res = simulate(p)
-    return time.perf_counter() - t0, time.process_time() - c0, res
 
 
 def main(argv: list[str] | None = None) -> int:
