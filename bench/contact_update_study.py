@@ -1,5 +1,9 @@
 """Where the contact state machine advances: once per step after it (now) vs event-consistent steps.
 
+The event variant is now the product's ``sim.contact_update=event`` (cbh_exu/simulation.py,
+tests/test_contact_update.py); this script keeps the three variants side by side as the record of
+the study that chose it.
+
 Question: can a larger fixed step (2e-3 … 5e-3 s) keep the 10 s forward speed of the Table 4.1
 design (design.omega = 20, default formulation and tolerances) within 1 % of the converged
 reference, without changing the contact law of :mod:`cbh_exu.contact`?
