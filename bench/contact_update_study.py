@@ -145,7 +145,7 @@ class StudySimulation(Simulation):
         h = t - self._t_last
         jump_total = 0.0
         proposals = []
-        for j, (pt, x, z, vx, vz) in enumerate(self.robot._points_kinematics(q, qt)):
+        for j, (pt, x, z, vx, vz) in enumerate(self.robot.points_kinematics(q, qt)):
             new = cl.update_state(x, z, vx, vz, self._accepted[j], pc)
             if _key(new) == _key(pt.state):
                 continue
@@ -180,7 +180,7 @@ class StudySimulation(Simulation):
             return super()._step_contact(q, qt)
         pc = self.p.contact
         out = []
-        for j, (pt, x, z, vx, vz) in enumerate(self.robot._points_kinematics(q, qt)):
+        for j, (pt, x, z, vx, vz) in enumerate(self.robot.points_kinematics(q, qt)):
             if self.consistent:
                 new = cl.update_state(x, z, vx, vz, self._accepted[j], pc)
                 if j in self._changed and _key(new) == _key(pt.state):

@@ -203,7 +203,7 @@ class Sim:
     record_every: int = 1  # trajectory sample every n steps
     # where the contact state advances (see simulation.py): "step" = once after each accepted
     # step (a switch acts from the next step on); "event" = event-consistent steps (a step whose
-    # end state switches the contact force is re-solved with the new state; chain robots only)
+    # end state switches the contact force is re-solved with the new state; every beam kind)
     contact_update: str = "step"
 
 
@@ -363,9 +363,6 @@ def problems(p: HopperParams) -> list[str]:
     if s.contact_update not in CONTACT_UPDATES:
         out.append(f"sim.contact_update {s.contact_update!r} is unknown"
                    f" (allowed: {', '.join(CONTACT_UPDATES)})")
-    elif s.contact_update == "event" and b.kind == "ancf":
-        out.append("sim.contact_update=event is not available for beam.kind=ancf"
-                   " (allowed there: step)")
     return out
 
 

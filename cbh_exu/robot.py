@@ -56,6 +56,20 @@ def foot_contact_points(p: HopperParams) -> list[ContactPoint]:
             ContactPoint(half, 1)]
 
 
+def foot_points_kinematics(points: list[ContactPoint], q, qt
+                           ) -> list[tuple[ContactPoint, float, float, float, float]]:
+    """(point, x [m], z [m], vx [m/s], vz [m/s]) of every foot contact point.
+
+    ``q[0:3]``, ``qt[0:3]`` are the foot's (x, z, pitch) and their rates, as in every robot of
+    :func:`build_robot`; the arithmetic is that of ``point_kinematics`` with one cos/sin.
+    """
+    q0, q1, q2 = float(q[0]), float(q[1]), float(q[2])
+    u0, u1, u2 = float(qt[0]), float(qt[1]), float(qt[2])
+    c, s = math.cos(q2), math.sin(q2)
+    return [(pt, q0 + pt.local_x * c, q1 + pt.local_x * s, u0 - pt.local_x * s * u2,
+             u1 + pt.local_x * c * u2) for pt in points]
+
+
 def rotor_properties(p: HopperParams) -> tuple[float, float, float]:
     """Mass [kg], centre-of-mass radius [m], inertia about that centre [kg·m²]: rotor + link."""
     h = p.head
@@ -173,19 +187,15 @@ class FootContactRobot(ABC):
         vz = qt[1] + local_x * c * qt[2]
         return x, z, vx, vz
 
-    def _points_kinematics(self, q, qt) -> list[tuple[ContactPoint, float, float, float, float]]:
-        """:meth:`point_kinematics` of every contact point (same arithmetic, one cos/sin)."""
-        q0, q1, q2 = float(q[0]), float(q[1]), float(q[2])
-        u0, u1, u2 = float(qt[0]), float(qt[1]), float(qt[2])
-        c, s = math.cos(q2), math.sin(q2)
-        return [(pt, q0 + pt.local_x * c, q1 + pt.local_x * s, u0 - pt.local_x * s * u2,
-                 u1 + pt.local_x * c * u2) for pt in self.points]
+    def points_kinematics(self, q, qt) -> list[tuple[ContactPoint, float, float, float, float]]:
+        """(point, x, z, vx, vz) of every contact point: :func:`foot_points_kinematics`."""
+        return foot_points_kinematics(self.points, q, qt)
 
     def contact_forces(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float]]:
         """(F_x, F_z) [N] of every contact point for the current frozen states."""
         pc = self.p.contact
         out = []
-        for pt, x, z, vx, vz in self._points_kinematics(q, qt):
+        for pt, x, z, vx, vz in self.points_kinematics(q, qt):
             fx, fz = cl.force(x, z, vx, vz, pt.state, pc)
             out.append((pt.corners * fx, pt.corners * fz))
         return out
@@ -243,7 +253,7 @@ class FootContactRobot(ABC):
         for its new state (what the recorder stores), from one evaluation of the kinematics."""
         pc = self.p.contact
         out = []
-        for pt, x, z, vx, vz in self._points_kinematics(q, qt):
+        for pt, x, z, vx, vz in self.points_kinematics(q, qt):
             st = cl.update_state(x, z, vx, vz, pt.state, pc)
             pt.state = st
             fx, fz = cl.force(x, z, vx, vz, st, pc)

@@ -41,7 +41,7 @@ import numpy as np
 from . import contact as cl
 from .beams.ancf import AncfBeam, add_ancf_beam, ancf_geometry, hermite_points, section
 from .params import HopperParams
-from .robot import ContactPoint, foot_contact_points, rotor_properties
+from .robot import ContactPoint, foot_contact_points, foot_points_kinematics, rotor_properties
 
 
 def _rot(angle: float) -> np.ndarray:
@@ -194,6 +194,11 @@ class AncfRobot:
         c, s = math.cos(q[2]), math.sin(q[2])
         return (q[0] + local_x * c, q[1] + local_x * s, qt[0] - local_x * s * qt[2],
                 qt[1] + local_x * c * qt[2])
+
+    def points_kinematics(self, q, qt) -> list[tuple[ContactPoint, float, float, float, float]]:
+        """(point, x, z, vx, vz) of every contact point (the foot is ``q[0:3]`` here too):
+        :func:`cbh_exu.robot.foot_points_kinematics`."""
+        return foot_points_kinematics(self.points, q, qt)
 
     def contact_forces(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float]]:
         """(F_x, F_z) [N] of every contact point for the current frozen states."""

@@ -15,21 +15,20 @@ Integration settings that matter (measured, see ``bench/``):
     s_n)``. The step that crosses a switching condition (touchdown, lift-off, stick/slide, slide
     direction) is solved with the old state; the new one acts from the next step on (a lag of
     one step: -0.8 % forward speed at dt = 1e-3, -4 % at 3e-3, bench/contact_update_study.py).
-  - ``"event"``: event-consistent steps (chain robots; refused for beam.kind=ancf). A pre-step
-    function restores the step's start state ``s_n`` on every attempt of a step. After each
+  - ``"event"``: event-consistent steps (every beam kind: the foot is ``q[0:3]`` in each robot). A
+    pre-step function restores the step's start state ``s_n`` on every attempt of a step. After each
     converged Newton solve a PostNewton function evaluates ``s' = update_state(end, s_n)``; if
-    ``s'`` changes some point's contact force at the step end by more than
-    :data:`EVENT_FORCE_TOL` per foot corner (the airborne anchor that follows the point does not
-    count), it applies ``s'`` and returns a discontinuous error, so Exudyn solves the step again
-    with it.
-    Guards against chattering: at most :data:`EVENT_MAX_SOLVES` solves per step, and a candidate
-    that flips back to a state already tried in the step ends the iteration; the step is then
-    accepted with the state of its last solve (counted in ``Simulation.n_event_guarded``). The
-    post-step function sets ``s_{n+1} = update_state(end, s_n)`` (keeping the stick anchor of a
-    state applied in a re-solve). An accepted step's end is thus a fixed point of
-    ``update_state`` from ``s_n`` (up to the force tolerance) except at guarded steps. Within 1 %
-    of the converged speed up to dt = 5e-3 (+0.55 % at 3e-3, ~200 re-solves and 3 guarded steps
-    per 10 s; 0.44 s CPU vs 0.85 s for "step" at 1e-3).
+    ``s'`` changes some point's contact force at the step end by more than :data:`EVENT_FORCE_TOL`
+    per foot corner (the airborne anchor that follows the point does not count), it applies ``s'``
+    and returns a discontinuous error, so Exudyn solves the step again with it. Guards against
+    chattering: at most :data:`EVENT_MAX_SOLVES` solves per step, and a candidate that flips back to
+    a state already tried in the step ends the iteration; the step is then accepted with the state
+    of its last solve (counted in ``Simulation.n_event_guarded``). The post-step function sets
+    ``s_{n+1} = update_state(end, s_n)`` (keeping the stick anchor of a state applied in a
+    re-solve). An accepted step's end is thus a fixed point of ``update_state`` from ``s_n`` (up to
+    the force tolerance) except at guarded steps. Within 1 % of the converged speed up to dt = 5e-3
+    (+0.55 % at 3e-3, ~200 re-solves and 3 guarded steps per 10 s; 0.44 s CPU vs 0.85 s for "step"
+    at 1e-3).
 
 A solver failure or a non-finite state ends the run as a failed :class:`Result` carrying the reason;
 it never escapes as an exception.
@@ -158,17 +157,17 @@ class Simulation:
         mbs = self.robot.mbs
         mbs.SetPostStepUserFunction(self._post_step)
         if self.event:
-            if not hasattr(self.robot, "_points_kinematics"):  # validate() refuses it for ANCF
-                raise ValueError("sim.contact_update=event needs a chain robot")
             mbs.SetPreStepUserFunction(self._pre_step)
             mbs.SetPostNewtonUserFunction(self._post_newton)
         self.robot.mbs.Assemble()
         q0 = np.array(self.robot.mbs.systemData.GetODE2Coordinates())
         self.robot.reset_contact_states(q0)
         self._accepted = [pt.state for pt in self.robot.points]  # s_n of the current step
-        self._tried: list[list[tuple]] = []
+        self._tried: list[list[tuple]] | None = None  # force-law keys tried per point (lazy)
         self._changed: set[int] = set()
         self._solves = 0
+        self._dirty = False  # a solve of this step ran with states other than s_n
+        self._end: tuple | None = None  # last accepted solve: (foot q/qt, kinematics, s')
         self._record(0.0, q0, np.array(self.robot.mbs.systemData.GetODE2Coordinates_t()))
         self._t_last = 0.0
 
@@ -209,23 +208,33 @@ class Simulation:
 
     def _pre_step(self, mbs: exu.MainSystem, t: float) -> bool:
         """Every attempt of a step (also after a step reduction) starts from s_n."""
-        self._set_states(self._accepted)
-        self._tried = [[_key(st)] for st in self._accepted]
+        if self._dirty:
+            self._set_states(self._accepted)
+            self._dirty = False
+        self._tried = None
         self._changed = set()
         self._solves = 0
+        self._end = None
         return True
 
     def _post_newton(self, mbs: exu.MainSystem, t: float) -> list[float]:
-        """[discontinuous error, recommended step]: > 0 re-solves the step with the new state."""
+        """[discontinuous error, recommended step]: > 0 re-solves the step with the new state.
+
+        A solve it accepts is remembered (foot coordinates, point kinematics and
+        ``update_state(end, s_n)``) so that the post-step function of that step reuses them.
+        """
         self._solves += 1
         sd = mbs.systemData
+        q, qt = sd.GetODE2Coordinates(), sd.GetODE2Coordinates_t()
         pc = self.p.contact
+        acc = self._accepted
+        kin = self.robot.points_kinematics(q, qt)
+        news = []
         jump_total = 0.0
         proposals = []
-        for j, (pt, x, z, vx, vz) in enumerate(
-                self.robot._points_kinematics(sd.GetODE2Coordinates(),
-                                              sd.GetODE2Coordinates_t())):
-            new = cl.update_state(x, z, vx, vz, self._accepted[j], pc)
+        for j, (pt, x, z, vx, vz) in enumerate(kin):
+            new = cl.update_state(x, z, vx, vz, acc[j], pc)
+            news.append(new)
             if _key(new) == _key(pt.state):
                 continue
             f_old = cl.force(x, z, vx, vz, pt.state, pc)
@@ -234,36 +243,50 @@ class Simulation:
             if jump > EVENT_FORCE_TOL:
                 proposals.append((j, new))
                 jump_total += jump
-        if not proposals:
-            return [0.0, -1.0]
-        if self._solves >= EVENT_MAX_SOLVES or any(
-                _key(new) in self._tried[j] for j, new in proposals):
-            self.n_event_guarded += 1  # accepted; the post-step sets update_state(end, s_n)
-            return [0.0, -1.0]
-        states = [pt.state for pt in self.robot.points]
-        for j, new in proposals:
-            states[j] = new
-            self._tried[j].append(_key(new))
-            self._changed.add(j)
-        self._set_states(states)
-        self.n_event_resolves += 1
-        return [max(jump_total, 2.0 * EVENT_FORCE_TOL), -1.0]
+        if proposals:
+            if self._tried is None:
+                self._tried = [[_key(st)] for st in acc]
+            tried = self._tried
+            if self._solves >= EVENT_MAX_SOLVES or any(
+                    _key(new) in tried[j] for j, new in proposals):
+                self.n_event_guarded += 1  # accepted; the post-step sets update_state(end, s_n)
+            else:
+                states = [pt.state for pt in self.robot.points]
+                for j, new in proposals:
+                    states[j] = new
+                    tried[j].append(_key(new))
+                    self._changed.add(j)
+                self._set_states(states)
+                self._dirty = True
+                self._end = None
+                self.n_event_resolves += 1
+                return [max(jump_total, 2.0 * EVENT_FORCE_TOL), -1.0]
+        self._end = (_foot(q, qt), kin, news)
+        return [0.0, -1.0]
 
     def _step_contact_event(self, q, qt) -> list[tuple[float, float, int]]:
         """Accepted step: s_{n+1} = update_state(end, s_n), keeping a re-solve's stick anchor."""
         pc = self.p.contact
+        end = self._end
+        if end is not None and end[0] == _foot(q, qt):  # the solve _post_newton accepted
+            _, kin, news = end
+        else:
+            kin = self.robot.points_kinematics(q, qt)
+            news = [cl.update_state(x, z, vx, vz, s_n, pc)
+                    for (_, x, z, vx, vz), s_n in zip(kin, self._accepted, strict=True)]
         out = []
         states = []
-        for j, (pt, x, z, vx, vz) in enumerate(self.robot._points_kinematics(q, qt)):
-            new = cl.update_state(x, z, vx, vz, self._accepted[j], pc)
+        for j, ((pt, x, z, vx, vz), new) in enumerate(zip(kin, news, strict=True)):
             if j in self._changed and _key(new) == _key(pt.state):
                 new = pt.state  # keep the anchor the re-solved step used
             states.append(new)
             fx, fz = cl.force(x, z, vx, vz, new, pc)
             out.append((pt.corners * fx, pt.corners * fz, new.code))
         self._set_states(states)
+        self._dirty = False
         self._accepted = states
         self._changed = set()
+        self._end = None
         return out
 
     # ------------------------------------------------------------------------------------------
@@ -326,6 +349,11 @@ class Simulation:
             ok, reason = False, f"stopped after {self._step} of {self.n_steps} steps"
         newton = int(getattr(solver.it, "newtonStepsCount", 0))
         return Result(p, ok, reason, self.trajectory(), self.robot, wall, newton, self._step)
+
+
+def _foot(q, qt) -> tuple[float, ...]:
+    """The foot's coordinates and rates (x, z, pitch): what the contact kinematics depend on."""
+    return (q[0], q[1], q[2], qt[0], qt[1], qt[2])
 
 
 def _key(s: cl.ContactState) -> tuple:

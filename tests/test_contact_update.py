@@ -163,12 +163,6 @@ def test_invalid_value_is_refused(value):
         validate(HopperParams().replace(sim={"contact_update": value}))
 
 
-def test_event_is_refused_for_ancf():
-    with pytest.raises(ParameterError, match=r"sim\.contact_update=event.*beam\.kind=ancf"):
-        validate(HopperParams().replace(sim={"contact_update": "event"}, beam={"kind": "ancf"}))
-    validate(HopperParams().replace(sim={"contact_update": "step"}, beam={"kind": "ancf"}))
-
-
 def test_symbolic_backend_event_mode_agrees(event_run):
     sim_py, res_py = event_run
     sim = Simulation(hop("event", contact={"backend": "symbolic"}))
