@@ -78,7 +78,7 @@ class _PointVariables:
 
 
 class SymbolicContact:
-    """C++-evaluated contact forces for a chain robot (tree or bodies; see module doc)."""
+    """C++-evaluated contact forces of a robot's foot (tree, bodies or ANCF; see module doc)."""
 
     def __init__(self, robot: Robot):
         mbs = robot.mbs

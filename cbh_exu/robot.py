@@ -16,7 +16,8 @@ Frames and coordinates (decided here, used everywhere):
   ``sim.contact_update`` in :mod:`cbh_exu.simulation` for the event-consistent option).
 - This is ``beam.formulation = "tree"``; :mod:`cbh_exu.robot_bodies` assembles the same chain from
   rigid bodies and joints in redundant coordinates ("bodies"). Both share the contact
-  (:class:`FootContactRobot`), the rotor properties and the energy (:func:`chain_energy`).
+  (:class:`FootContact`, also used by the ANCF robot), the rotor properties and the energy
+  (:func:`chain_energy`).
 - Initial state: the undeformed robot at rest with the foot plate on the ground (z = 0), the
   rotor at ``head.initial_speed``.
 """
@@ -126,23 +127,21 @@ def chain_energy(p: HopperParams, beam: ChainBeam, kin: dict[str, np.ndarray]
     return {"kinetic": ke, "potential": pe, "elastic": el, "total": ke + pe + el}
 
 
-class FootContactRobot(ABC):
+class FootContact(ABC):
     """The ground contact of a robot whose ``q[0:3]`` are the foot's x, z, pitch (reference 0).
 
-    Shared by the chain formulations (:class:`Robot`, :class:`cbh_exu.robot_bodies.BodyChainRobot`):
-    the contact points and their states, the inlined generalized contact load on the foot's three
-    coordinates (:meth:`_contact_user_function`), the per-step state update and the contact
-    forces. Subclasses set ``n``, build their items and call :meth:`_init_contact`.
+    Shared by every robot (the chain formulations :class:`Robot` and
+    :class:`cbh_exu.robot_bodies.BodyChainRobot`, and :class:`cbh_exu.robot_ancf.AncfRobot`): the
+    contact points and their states, the inlined generalized contact load on the foot's three
+    coordinates (:meth:`_contact_user_function`) or its symbolic (C++) counterpart, the per-step
+    state update and the contact forces. Subclasses set ``p``, ``points``, ``mbs`` and ``n``,
+    build their items and call :meth:`_init_contact`.
     """
 
+    p: HopperParams
+    points: list[ContactPoint]
+    mbs: exu.MainSystem
     n: int
-
-    def __init__(self, p: HopperParams, beam: ChainBeam | None = None):
-        self.p = p
-        self.beam = beam if beam is not None else rigid_chain(p)
-        self.points = foot_contact_points(p)
-        self.SC = exu.SystemContainer()
-        self.mbs = self.SC.AddSystem()
 
     def _init_contact(self, n_force: int) -> None:
         self._force = np.zeros(n_force)  # returned by the contact function (entries 3.. stay 0)
@@ -163,19 +162,6 @@ class FootContactRobot(ABC):
     @abstractmethod
     def foot_marker(self, local_x: float) -> int:
         """A position marker at ``local_x`` on the foot plate's underside (symbolic contact)."""
-
-    def total_mass(self) -> float:
-        """Mass of the whole robot [kg]."""
-        m_rot, _, _ = rotor_properties(self.p)
-        return float(self.p.foot.mass_M + self.beam.masses.sum() + self.p.head.mass_top_M + m_rot)
-
-    def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
-        """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n)."""
-        return chain_energy(self.p, self.beam, self.kinematics(q, qt))
-
-    def adjust_settings(self, ss: exu.SimulationSettings) -> None:  # noqa: B027 -- optional hook
-        """Settings this formulation needs on top of :func:`cbh_exu.simulation.solver_settings`
-        (none by default)."""
 
     def point_kinematics(self, q: np.ndarray, qt: np.ndarray, local_x: float
                          ) -> tuple[float, float, float, float]:
@@ -269,6 +255,34 @@ class FootContactRobot(ABC):
             pt.state = cl.ContactState(False, False, x)
         if self.symbolic_contact is not None:
             self.symbolic_contact.set_states(self.points)
+
+
+class FootContactRobot(FootContact):
+    """A chain hopper (rigid or Hencky chain): the contact of :class:`FootContact` and the chain.
+
+    Base of the chain formulations :class:`Robot` (kinematic tree) and
+    :class:`cbh_exu.robot_bodies.BodyChainRobot` (bodies and joints).
+    """
+
+    def __init__(self, p: HopperParams, beam: ChainBeam | None = None):
+        self.p = p
+        self.beam = beam if beam is not None else rigid_chain(p)
+        self.points = foot_contact_points(p)
+        self.SC = exu.SystemContainer()
+        self.mbs = self.SC.AddSystem()
+
+    def total_mass(self) -> float:
+        """Mass of the whole robot [kg]."""
+        m_rot, _, _ = rotor_properties(self.p)
+        return float(self.p.foot.mass_M + self.beam.masses.sum() + self.p.head.mass_top_M + m_rot)
+
+    def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
+        """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n)."""
+        return chain_energy(self.p, self.beam, self.kinematics(q, qt))
+
+    def adjust_settings(self, ss: exu.SimulationSettings) -> None:  # noqa: B027 -- optional hook
+        """Settings this formulation needs on top of :func:`cbh_exu.simulation.solver_settings`
+        (none by default)."""
 
 
 class Robot(FootContactRobot):

@@ -19,10 +19,11 @@ Same physics and interface as :class:`cbh_exu.robot.Robot` (the chain models), d
   ``RevoluteJoint2D`` at the head's centre; the P speed controller T = k_ctrl·(ω_des − ω_rel)
   is an ``ObjectConnectorCoordinateSpringDamperExt`` on the two rotation coordinates with
   damping k_ctrl and velocity offset ω_des (C++; ω_rel relative to the head);
-- **contact**: one ``ObjectConnectorCartesianSpringDamper`` from the ground to each foot contact
-  point whose ``springForceUserFunction`` receives the point's position and velocity directly and
-  evaluates :func:`cbh_exu.contact.force` for the point's frozen state (``contact.backend`` =
-  symbolic is served by this Python law too). Connector Jacobians are differentiated by Exudyn.
+- **contact**: :class:`cbh_exu.robot.FootContact`, as for the chain models: the report's law
+  (:mod:`cbh_exu.contact`) inlined in the force user function of an ``ObjectGenericODE2`` on the
+  foot node (one Python call per evaluation, from the foot's x, z, pitch), or with
+  ``contact.backend = symbolic`` C++-evaluated connectors on foot-body markers
+  (:mod:`cbh_exu.contact_symbolic`).
 
 Coordinates ``q`` as Exudyn stores them (displacements from the reference), in this order: foot
 (x, z, φ) [0:3]; beam node j (x, z, x', z') [3+4j : 7+4j]; head (x, z, φ); rotor (x, z, φ).
@@ -38,10 +39,9 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from . import contact as cl
 from .beams.ancf import AncfBeam, add_ancf_beam, ancf_geometry, hermite_points, section
 from .params import HopperParams
-from .robot import ContactPoint, foot_contact_points, foot_points_kinematics, rotor_properties
+from .robot import FootContact, foot_contact_points, rotor_properties
 
 
 def _rot(angle: float) -> np.ndarray:
@@ -49,13 +49,13 @@ def _rot(angle: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-class AncfRobot:
+class AncfRobot(FootContact):
     """One hopper with an ANCF beam; the interface of :class:`cbh_exu.robot.Robot`."""
 
     def __init__(self, p: HopperParams, *, with_head: bool = True):
         self.p = p
         self.with_head = with_head
-        self.points: list[ContactPoint] = foot_contact_points(p)
+        self.points = foot_contact_points(p)
         self.SC = exu.SystemContainer()
         self.mbs = self.SC.AddSystem()
         self.geometry = ancf_geometry(p)
@@ -73,9 +73,6 @@ class AncfRobot:
         p, mbs, geom = self.p, self.mbs, self.geometry
         g = p.sim.gravity_g
         grav = [0.0, -g, 0.0]
-        self.ground = mbs.AddObject(eii.ObjectGround(visualization=eii.VObjectGround(show=False)))
-        m_ground = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=self.ground,
-                                                        localPosition=[0.0, 0.0, 0.0]))
         q_ref = [0.0, 0.0, 0.0]
         self.foot_node = mbs.AddNode(eii.NodeRigidBody2D(
             referenceCoordinates=[0.0, 0.0, 0.0], visualization=eii.VNodeRigidBody2D(show=False)))
@@ -152,17 +149,7 @@ class AncfRobot:
 
         self.q_ref = np.asarray(q_ref, dtype=float)
         assert len(self.q_ref) == self.n
-        self.contacts = []
-        self._contact_index: dict[int, int] = {}
-        for j, pt in enumerate(self.points):
-            m_pt = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=self.foot,
-                                                        localPosition=[pt.local_x, 0.0, 0.0]))
-            o = mbs.AddObject(eii.ObjectConnectorCartesianSpringDamper(
-                markerNumbers=[m_ground, m_pt], stiffness=[0.0] * 3, damping=[0.0] * 3,
-                springForceUserFunction=self._contact_user_function,
-                visualization=eii.VObjectConnectorCartesianSpringDamper(show=False)))
-            self._contact_index[int(o)] = j
-            self.contacts.append(o)
+        self._init_contact(3)
 
     def set_omega_command(self, omega: float) -> None:
         """Commanded rotor speed ω_des [rad/s] (magnitude; ``head.direction`` gives the sense)."""
@@ -179,47 +166,16 @@ class AncfRobot:
         m = self.mbs.AddMarker(eii.MarkerBodyMass(bodyNumber=body))
         self.mbs.AddLoad(eii.LoadMassProportional(markerNumber=m, loadVector=grav))
 
-    # ----------------------------------------------------------------------------------------
-    def _contact_user_function(self, mbs, t, itemNumber, displacement, velocity,  # noqa: N803
-                               stiffness, damping, offset):
-        pt = self.points[self._contact_index[itemNumber]]
-        fx, fz = cl.force(displacement[0], displacement[1], velocity[0], velocity[1], pt.state,
-                          self.p.contact)
-        # the connector applies -f to its second marker (the foot point)
-        return [-pt.corners * fx, -pt.corners * fz, 0.0]
+    def _add_contact_load(self) -> None:
+        """The inlined contact law as the force user function of a generalized load on the foot."""
+        self.contact_object = self.mbs.AddObject(eii.ObjectGenericODE2(
+            nodeNumbers=[self.foot_node], forceUserFunction=self._contact_user_function,
+            visualization=eii.VObjectGenericODE2(show=False)))
 
-    def point_kinematics(self, q: np.ndarray, qt: np.ndarray, local_x: float
-                         ) -> tuple[float, float, float, float]:
-        """Position (x, z) and velocity (vx, vz) of a foot point (foot reference is 0)."""
-        c, s = math.cos(q[2]), math.sin(q[2])
-        return (q[0] + local_x * c, q[1] + local_x * s, qt[0] - local_x * s * qt[2],
-                qt[1] + local_x * c * qt[2])
-
-    def points_kinematics(self, q, qt) -> list[tuple[ContactPoint, float, float, float, float]]:
-        """(point, x, z, vx, vz) of every contact point (the foot is ``q[0:3]`` here too):
-        :func:`cbh_exu.robot.foot_points_kinematics`."""
-        return foot_points_kinematics(self.points, q, qt)
-
-    def contact_forces(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float]]:
-        """(F_x, F_z) [N] of every contact point for the current frozen states."""
-        out = []
-        for pt in self.points:
-            x, z, vx, vz = self.point_kinematics(q, qt, pt.local_x)
-            fx, fz = cl.force(x, z, vx, vz, pt.state, self.p.contact)
-            out.append((pt.corners * fx, pt.corners * fz))
-        return out
-
-    def update_contact_states(self, q: np.ndarray, qt: np.ndarray) -> None:
-        """Advance every contact point's state machine (once per accepted step)."""
-        for pt in self.points:
-            x, z, vx, vz = self.point_kinematics(q, qt, pt.local_x)
-            pt.state = cl.update_state(x, z, vx, vz, pt.state, self.p.contact)
-
-    def reset_contact_states(self, q: np.ndarray) -> None:
-        """Initial contact states: airborne, anchored where each point is."""
-        for pt in self.points:
-            x, _, _, _ = self.point_kinematics(q, np.zeros(self.n), pt.local_x)
-            pt.state = cl.ContactState(False, False, x)
+    def foot_marker(self, local_x: float) -> int:
+        return self.mbs.AddMarker(eii.MarkerBodyPosition(
+            bodyNumber=self.foot, localPosition=[float(local_x), 0.0, 0.0],
+            visualization=eii.VMarkerBodyPosition(show=False)))
 
     # ----------------------------------------------------------------------------------------
     def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:

@@ -111,3 +111,21 @@ def test_symbolic_variables_follow_the_contact_states():
         assert var.sliding.Evaluate() == float(st.sliding)
         assert var.anchor_x.Evaluate() == st.anchor_x
         assert var.slide_dir.Evaluate() == st.slide_dir
+
+
+@pytest.mark.parametrize("mode", ["step", "event"])
+def test_ancf_symbolic_backend_matches_python(mode):
+    """The ANCF robot shares the chain's contact (FootContact): both backends, both updates.
+
+    Newton tolerances 1e-9 (the stiff axial ANCF terms do not converge to 1e-10 and below).
+    """
+    tight = {"newton_rel_tol": 1e-9, "newton_abs_tol": 1e-9}
+    base = HopperParams().replace(design={"omega": 20.0}, beam={"kind": "ancf", "n_elements": 4},
+                                  sim={"t_end": 1.5, "dt": 2e-3, "contact_update": mode, **tight})
+    py = _run(base).trajectory
+    sy = _run(base.replace(contact={"backend": "symbolic"})).trajectory
+    assert py.q.shape == sy.q.shape
+    assert np.max(np.abs(py.q - sy.q)) < 1e-9
+    assert np.array_equal(py.contact_state, sy.contact_state)
+    assert np.any(py.contact_state == 1) and np.any(py.contact_state == 0)
+    np.testing.assert_allclose(sy.contact_fz, py.contact_fz, rtol=0, atol=1e-8)
