@@ -256,6 +256,23 @@ class FootContact(ABC):
         if self.symbolic_contact is not None:
             self.symbolic_contact.set_states(self.points)
 
+    def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
+        """Head centre x, z [m] and the rotor's angle [rad] and speed [rad/s] relative to the head
+        (``kinematics`` keys ``head``, ``rotor_rel_angle``, ``rotor_rel_omega``) of one state."""
+        kin = self.kinematics(q, qt)
+        return (float(kin["head"][0, 0]), float(kin["head"][0, 1]),
+                float(np.ravel(kin["rotor_rel_angle"])[0]),
+                float(np.ravel(kin["rotor_rel_omega"])[0]))
+
+    def _head_rotor_at(self, ih: int, ir: int, q: np.ndarray, qt: np.ndarray
+                       ) -> tuple[float, float, float, float]:
+        """:meth:`head_rotor` for robots whose head and rotor are rigid-body nodes (x, z, φ) at
+        coordinate indices ``ih``, ``ir`` (displacements from :attr:`q_ref`): no kinematics pass."""
+        r = self.q_ref
+        rel = (r[ir + 2] + q[ir + 2]) - (r[ih + 2] + q[ih + 2]) - self.p.head.initial_angle
+        return (float(r[ih] + q[ih]), float(r[ih + 1] + q[ih + 1]), float(rel),
+                float(qt[ir + 2] - qt[ih + 2]))
+
 
 class FootContactRobot(FootContact):
     """A chain hopper (rigid or Hencky chain): the contact of :class:`FootContact` and the chain.

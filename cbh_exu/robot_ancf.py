@@ -178,6 +178,12 @@ class AncfRobot(FootContact):
             visualization=eii.VMarkerBodyPosition(show=False)))
 
     # ----------------------------------------------------------------------------------------
+    def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
+        """:meth:`~cbh_exu.robot.FootContact.head_rotor` from the head and rotor nodes."""
+        if not self.with_head:
+            raise RuntimeError("this ANCF robot has no head and no rotor")
+        return self._head_rotor_at(self.i_head, self.i_rotor, q, qt)
+
     def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
         """The keys of :meth:`cbh_exu.robot.Robot.kinematics` for samples q, qt (T, n).
 

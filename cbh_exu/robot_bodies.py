@@ -149,6 +149,10 @@ class BodyChainRobot(FootContactRobot):
         ss.timeIntegration.reuseConstantMassMatrix = True
 
     # ----------------------------------------------------------------------------------------
+    def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
+        """:meth:`~cbh_exu.robot.FootContact.head_rotor` from the top segment and rotor nodes."""
+        return self._head_rotor_at(self.i_rotor - 3, self.i_rotor, q, qt)
+
     def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
         """The keys and meanings of :meth:`cbh_exu.robot.Robot.kinematics` for samples (T, n).
 

@@ -302,15 +302,13 @@ class Stepper:
         ``contact{j}_state`` its code (0 air, 1 stick, 2 slide).
         """
         q, qt = self.state_vectors()
-        kin = self.robot.kinematics(q, qt)
+        head_x, head_z, rotor_angle, rotor_speed = self.robot.head_rotor(q, qt)
         d = self.p.head.direction
-        out = {
-            "foot_x": float(kin["foot"][0, 0]), "foot_z": float(kin["foot"][0, 1]),
-            "foot_pitch": float(kin["foot"][0, 2]),
-            "head_x": float(kin["head"][0, 0]), "head_z": float(kin["head"][0, 1]),
-            "rotor_angle": float(d * np.ravel(kin["rotor_rel_angle"])[0]),
-            "rotor_speed": float(d * np.ravel(kin["rotor_rel_omega"])[0]),
-            "forward_speed": float(kin["foot_v"][0, 0]),
+        out = {  # the foot is q[0:3] (reference 0) in every robot
+            "foot_x": float(q[0]), "foot_z": float(q[1]), "foot_pitch": float(q[2]),
+            "head_x": head_x, "head_z": head_z,
+            "rotor_angle": d * rotor_angle, "rotor_speed": d * rotor_speed,
+            "forward_speed": float(qt[0]),
         }
         for j, (fx, fz) in enumerate(self.robot.contact_forces(q, qt)):
             out[f"contact{j}_fn"] = float(fz)

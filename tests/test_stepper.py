@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cbh_exu.params import HopperParams
-from cbh_exu.simulation import simulate
+from cbh_exu.simulation import Simulation, simulate
 from cbh_exu.stepper import OUTPUT_NAMES, Stepper, contact_output_names
 
 # small model, short run: no step-size halving happens in it, so the runs must agree to round-off
@@ -96,3 +96,20 @@ def test_get_set_state_rerun_identical():
         t += 1e-2
         assert st.outputs() == first[k]
     st.close()
+
+
+@pytest.mark.parametrize("beam", [{"formulation": "tree"}, {"formulation": "bodies"},
+                                  {"kind": "ancf", "n_elements": 4}])
+def test_head_rotor_outputs_equal_the_kinematics(beam):
+    """The outputs' shortcut (robot.head_rotor) reads what robot.kinematics computes."""
+    p = HopperParams().replace(design={"omega": 20.0}, beam=beam, sim={"t_end": 0.6})
+    res = Simulation(p).run()
+    assert res.ok, res.reason
+    tr, robot = res.trajectory, res.robot
+    for k in (len(tr.t) // 3, len(tr.t) - 1):
+        kin = robot.kinematics(tr.q[k], tr.qt[k])
+        expected = (kin["head"][0, 0], kin["head"][0, 1], np.ravel(kin["rotor_rel_angle"])[0],
+                    np.ravel(kin["rotor_rel_omega"])[0])
+        np.testing.assert_allclose(robot.head_rotor(tr.q[k], tr.qt[k]), expected,
+                                   rtol=0, atol=1e-14)
+    assert abs(expected[3]) > 10.0  # the rotor spins: the relative speed is compared, not zeros
