@@ -1,48 +1,78 @@
-"""Wall time of a 10 s hop (Table 4.1 design, rigid chain, 16 elements) for solver/contact variants.
+"""Wall time of a 10 s hop (Table 4.1 design, 16 elements) for every solver/contact/beam variant.
 
-Prints ONE table: per variant the median wall time over ``--repeats`` runs (one process, runs in
-sequence), the real-time factor, Newton iterations per step, Jacobian updates, steps taken (more
-than t_end/dt means adaptive step halving was triggered), the speed error versus the converged
-reference (``bench/convergence_study.py``: Richardson extrapolation of dt = 1e-4 / 5e-5 with tight
-Newton tolerances; error scale max(|v_ref|, 0.1 m/s)), for ω = 20 (timed) and ω = 19.45 (one run,
-accuracy only), and the time ratio against the plain Python-contact rigid chain (the current
-defaults, variant ``baseline``) measured in the same run. Median CPU time is printed too: the
-machine is shared and wall time is noisy.
+Prints ONE table (issue 6's evidence): per variant the median wall and CPU time over
+``--repeats`` runs of :func:`cbh_exu.simulation.simulate` (one process, build + solve + metrics,
+runs in sequence), the real-time factor, Newton iterations per step, steps taken (more than
+t_end/dt means adaptive step halving), the forward speed at ω = 20 rad/s and its error against
+the converged reference **of the same model** (rigid chain: ``bench/convergence_study.py``,
+Richardson extrapolation of dt = 1e-4 / 5e-5, v_ref = 0.102456 m/s; ANCF:
+``bench/ancf_reference.py``), the ω = 19.45 rad/s speed and its error in mm/s (rigid chain only:
+that design hops in place at ~1 mm/s, the rule there is 1 mm/s absolute), and the time ratio
+against the plain Python-contact rigid chain (variant ``plain``: kinematic tree, step update,
+1 ms) measured in the same run. The machine is shared: CPU time is printed too.
 
-    PYTHONPATH=. python bench/bench_speed.py [--repeats 5] [--variants baseline tuned ...]
+    PYTHONPATH=. python bench/bench_speed.py [--repeats 5] [--variants plain bodies fast ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from convergence_study import load_cache, reference, speed_error  # noqa: E402
+from convergence_study import load_cache, reference  # noqa: E402
 from timing import measure  # noqa: E402
 
 from cbh_exu.params import HopperParams  # noqa: E402
 
-#: name -> (sim overrides, contact overrides, description)
-VARIANTS: dict[str, tuple[dict, dict, str]] = {
-    "baseline": ({}, {}, "current defaults: python contact, dt 1e-3, rel 1e-8"),
-    "rel1e-4": ({"newton_rel_tol": 1e-4}, {}, "python, dt 1e-3, newton_rel_tol 1e-4"),
-    "rel1e-4_dt8e-4": ({"newton_rel_tol": 1e-4, "dt": 8e-4}, {},
-                       "python, dt 8e-4, newton_rel_tol 1e-4"),
-    "rel1e-4_dt2e-3": ({"newton_rel_tol": 1e-4, "dt": 2e-3}, {},
-                       "python, dt 2e-3, rel 1e-4 (fails the 1 % rule)"),
-    "symbolic": ({}, {"backend": "symbolic"}, "symbolic contact, dt 1e-3, rel 1e-8"),
-    "symbolic_rel1e-4": ({"newton_rel_tol": 1e-4}, {"backend": "symbolic"},
-                         "symbolic contact, dt 1e-3, rel 1e-4"),
+ANCF_REFERENCE = Path(__file__).resolve().parent / "ancf_reference.json"
+EVENT = {"contact_update": "event"}
+SYM = {"backend": "symbolic"}
+TREE = {"formulation": "tree"}
+
+#: name -> (group overrides, description); every variant runs the report's contact law
+VARIANTS: dict[str, tuple[dict, str]] = {
+    "plain": ({"beam": TREE}, "tree, Python contact, step update, 1 ms (the plain reference)"),
+    "tree_symbolic": ({"beam": TREE, "contact": SYM}, "tree, symbolic (C++) contact, 1 ms"),
+    "bodies": ({}, "bodies + joints, Python contact, 1 ms (the default)"),
+    "bodies_symbolic": ({"contact": SYM}, "bodies, symbolic contact, 1 ms"),
+    "fast": ({"sim": {"dt": 2.5e-3, **EVENT}}, "bodies, event update, 2.5 ms (sim=fast)"),
+    "fast_symbolic": ({"sim": {"dt": 2.5e-3, **EVENT}, "contact": SYM},
+                      "sim=fast + contact.backend=symbolic"),
+    "event_4ms": ({"sim": {"dt": 4e-3, **EVENT}, "contact": SYM},
+                  "bodies, event, 4 ms, symbolic (passes on Table 4.1 only)"),
+    "ancf16": ({"beam": {"kind": "ancf"}}, "ANCF 16, step update, 1 ms (beam=ancf)"),
+    "ancf16_fast": ({"beam": {"kind": "ancf"}, "sim": {"dt": 2.5e-3, **EVENT}},
+                    "ANCF 16, event update, 2.5 ms (beam=ancf sim=fast)"),
+    "ancf16_fast_symbolic": ({"beam": {"kind": "ancf"}, "sim": {"dt": 2.5e-3, **EVENT},
+                              "contact": SYM}, "ANCF 16, sim=fast, symbolic contact"),
+    "ancf8_fast": ({"beam": {"kind": "ancf", "n_elements": 8}, "sim": {"dt": 2.5e-3, **EVENT}},
+                   "ANCF 8, event update, 2.5 ms"),
 }
 
 
-def params(omega: float, sim: dict, contact: dict) -> HopperParams:
-    return HopperParams().replace(design={"omega": omega}, sim={"t_end": 10.0, **sim},
-                                  contact=contact)
+def params(omega: float, groups: dict) -> HopperParams:
+    g = {k: dict(v) for k, v in groups.items()}
+    g.setdefault("sim", {})["t_end"] = 10.0
+    g.setdefault("design", {})["omega"] = omega
+    return HopperParams().replace(**g)
+
+
+def model_key(p: HopperParams) -> str:
+    return "rigid" if p.beam.kind == "rigid_chain" else f"{p.beam.kind}:{p.beam.n_elements}"
+
+
+def references() -> dict[str, float]:
+    """Converged ω = 20 speeds [m/s] per model: rigid chain and the ANCF models that exist."""
+    refs = {"rigid": reference(20.0, load_cache(), verbose=False)["v_ref"]}
+    if ANCF_REFERENCE.exists():
+        for key, r in json.loads(ANCF_REFERENCE.read_text())["references"].items():
+            refs[key] = r["v_ref"]
+    return refs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,41 +80,46 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--variants", nargs="*", default=list(VARIANTS))
     a = ap.parse_args(argv)
-    names = ["baseline"] + [v for v in a.variants if v != "baseline"]
-    cache = load_cache()
-    refs = {om: reference(om, cache, verbose=False)["v_ref"] for om in (20.0, 19.45)}
+    names = ["plain"] + [v for v in a.variants if v != "plain"]
+    refs = references()
+    ref1945 = reference(19.45, load_cache(), verbose=False)["v_ref"]
     rows = []
     for name in names:
-        sim, contact, desc = VARIANTS[name]
-        walls, cpus, res = [], [], None
+        groups, desc = VARIANTS[name]
+        walls, cpus = [], []
         for _ in range(a.repeats):
-            w, c, res = measure(params(20.0, sim, contact))
+            w, c, res = measure(params(20.0, groups))
             walls.append(w)
             cpus.append(c)
-        _, _, res2 = measure(params(19.45, sim, contact))
         p = res.params
-        rows.append({
-            "name": name, "desc": desc, "wall": statistics.median(walls),
-            "cpu": statistics.median(cpus), "rtf": p.sim.t_end / statistics.median(walls),
-            "newton": res.newton_iterations / max(1, res.steps), "steps": res.steps,
-            "nominal": round(p.sim.t_end / p.sim.dt), "ok": res.ok and res2.ok,
-            "err20": speed_error(res.metrics["speed"], refs[20.0]),
-            "err1945": speed_error(res2.metrics["speed"], refs[19.45]),
-            "v20": res.metrics["speed"], "v1945": res2.metrics["speed"]})
-        print(f"  {name}: {rows[-1]['wall']:.3f} s", file=sys.stderr, flush=True)
+        v_ref = refs.get(model_key(p), float("nan"))
+        row = {"name": name, "desc": desc, "wall": statistics.median(walls),
+               "cpu": statistics.median(cpus), "newton": res.newton_iterations / max(1, res.steps),
+               "steps": res.steps, "nominal": round(p.sim.t_end / p.sim.dt), "ok": res.ok,
+               "v20": res.metrics["speed"], "err20": res.metrics["speed"] / v_ref - 1.0,
+               "v1945": float("nan"), "err1945": float("nan")}
+        if p.beam.kind == "rigid_chain":
+            _, _, res2 = measure(params(19.45, groups))
+            row["ok"] = row["ok"] and res2.ok
+            row["v1945"] = res2.metrics["speed"]
+            row["err1945"] = res2.metrics["speed"] - ref1945
+        row["rtf"] = p.sim.t_end / row["wall"]
+        rows.append(row)
+        print(f"  {name}: {row['wall']:.3f} s", file=sys.stderr, flush=True)
     base = rows[0]
-    print(f"reference speeds: omega=20: {refs[20.0]:.6f} m/s, omega=19.45: {refs[19.45]:.6f} m/s;"
-          f" {a.repeats} repeats, median")
-    hdr = (f"{'variant':<18} {'wall[s]':>8} {'cpu[s]':>7} {'RTF':>6} {'newton/step':>11}"
-           f" {'steps':>11} {'v(20)':>9} {'err20':>7} {'v(19.45)':>9} {'err19.45':>8}"
-           f" {'t/base':>7}  description")
+    print("converged references (omega = 20): "
+          + ", ".join(f"{k} {v:.6f} m/s" for k, v in refs.items())
+          + f"; rigid omega = 19.45: {ref1945:.6f} m/s; {a.repeats} repeats, median")
+    hdr = (f"{'variant':<21} {'wall[s]':>7} {'cpu[s]':>6} {'RTF':>5} {'it/step':>7}"
+           f" {'steps':>11} {'v(20)':>8} {'err20':>7} {'err19.45':>9} {'t/plain':>7}  description")
     print(hdr)
     print("-" * len(hdr))
     for r in rows:
-        print(f"{r['name']:<18} {r['wall']:8.3f} {r['cpu']:7.3f} {r['rtf']:6.1f}"
-              f" {r['newton']:11.2f} {r['steps']:>5}/{r['nominal']:<5} {r['v20']:9.5f}"
-              f" {100 * r['err20']:6.2f}% {r['v1945']:9.5f} {100 * r['err1945']:7.2f}%"
-              f" {r['wall'] / base['wall']:7.2f}  {r['desc']}{'' if r['ok'] else ' (FAILED)'}")
+        e1945 = "" if r["err1945"] != r["err1945"] else f"{1e3 * r['err1945']:+.2f}mm/s"
+        print(f"{r['name']:<21} {r['wall']:7.3f} {r['cpu']:6.3f} {r['rtf']:5.1f}"
+              f" {r['newton']:7.2f} {r['steps']:>5}/{r['nominal']:<5} {r['v20']:8.5f}"
+              f" {100 * r['err20']:+6.2f}% {e1945:>9} {r['wall'] / base['wall']:7.2f}"
+              f"  {r['desc']}{'' if r['ok'] else ' (FAILED)'}")
     return 0
 
 
