@@ -70,19 +70,21 @@ ANCF_REFERENCE = Path(__file__).resolve().parent / "ancf_reference.json"
 OMEGA = 20.0  # [rad/s]
 T_END = 10.0  # [s]
 RULE = 0.01  # issue 6: |v − v_ref| ≤ 1 % of v_ref
-#: (contact_update, dt [s]) of every model; EXTRA adds variants to single models
-VARIANTS: tuple[tuple[str, float], ...] = (("step", 1e-3), ("event", 2e-3), ("event", 2.5e-3),
-                                           ("event", 3e-3))
-EXTRA: dict[str, tuple[tuple[str, float], ...]] = {"ancf:16": (("event", 4e-3),)}
-BASE = ("rigid_chain:16", "step", 1e-3)  # the row every time is compared with
+#: (contact_update, dt [s], newton_rel_tol) of every model; EXTRA adds variants to single models
+VARIANTS: tuple[tuple[str, float, float], ...] = (
+    ("step", 1e-3, 1e-4), ("event", 1e-3, 1e-4), ("event", 2e-3, 1e-4), ("event", 2e-3, 1e-3),
+    ("event", 2.5e-3, 1e-4), ("event", 3e-3, 1e-4))
+EXTRA: dict[str, tuple[tuple[str, float, float], ...]] = {"ancf:16": (("event", 4e-3, 1e-4),)}
+BASE = ("rigid_chain:16", "step", 1e-3, 1e-4)  # the row every time is compared with
 
 
-def params(model: str, mode: str, dt: float) -> HopperParams:
+def params(model: str, mode: str, dt: float, rel: float = 1e-4) -> HopperParams:
     """The 10 s Table 4.1 hop at ω = 20 rad/s for ``model`` = "kind:n_elements"."""
     kind, n = model.split(":")
     return HopperParams().replace(design={"omega": OMEGA},
                                   beam={"kind": kind, "n_elements": int(n)},
-                                  sim={"t_end": T_END, "dt": dt, "contact_update": mode})
+                                  sim={"t_end": T_END, "dt": dt, "contact_update": mode,
+                                       "newton_rel_tol": rel})
 
 
 def references() -> dict[str, float]:
@@ -102,24 +104,26 @@ def main(argv: list[str] | None = None) -> int:
     refs = references()
     rows: list[dict[str, Any]] = []
     for model in a.models:
-        for mode, dt in VARIANTS + EXTRA.get(model, ()):
-            rows.append({"model": model, "mode": mode, "dt": dt, "walls": [], "cpus": []})
-    if not any((r["model"], r["mode"], r["dt"]) == BASE for r in rows):
-        rows.append({"model": BASE[0], "mode": BASE[1], "dt": BASE[2], "walls": [], "cpus": []})
+        for mode, dt, rel in VARIANTS + EXTRA.get(model, ()):
+            rows.append({"model": model, "mode": mode, "dt": dt, "rel": rel, "walls": [],
+                         "cpus": []})
+    key = ("model", "mode", "dt", "rel")
+    if not any(tuple(r[k] for k in key) == BASE for r in rows):
+        rows.append({**dict(zip(key, BASE, strict=True)), "walls": [], "cpus": []})
     for rep in range(a.repeats):
         for r in rows:
-            wall, cpu, res = measure(params(r["model"], r["mode"], r["dt"]))
+            wall, cpu, res = measure(params(r["model"], r["mode"], r["dt"], r["rel"]))
             r["walls"].append(wall)
             r["cpus"].append(cpu)
             r["res"] = res
             print(f"  [{rep + 1}/{a.repeats}] {r['model']} {r['mode']} {r['dt']:g}: "
                   f"{wall:.2f} s {'ok' if res.ok else res.reason}", file=sys.stderr, flush=True)
-    base = next(r for r in rows if (r["model"], r["mode"], r["dt"]) == BASE)
+    base = next(r for r in rows if tuple(r[k] for k in key) == BASE)
     base_wall = statistics.median(base["walls"])
     print(f"Table 4.1, omega = {OMEGA:g} rad/s, {T_END:g} s; median of {a.repeats}; references: "
           + ", ".join(f"{k} {v:.6f} m/s" for k, v in refs.items()))
-    hdr = (f"{'model':<14} {'upd.':<5} {'dt/ms':>5} {'wall/s':>6} {'cpu/s':>6} {'RTF':>5}"
-           f" {'it/st':>5} {'steps':>11} {'v m/s':>7} {'err':>7} {'1%':>4} {'t/rig':>5}")
+    hdr = (f"{'model':<14} {'upd.':<5} {'dt/ms':>5} {'rel':>5} {'wall/s':>6} {'cpu/s':>6}"
+           f" {'RTF':>5} {'it/st':>5} {'steps':>11} {'v m/s':>7} {'err':>7} {'1%':>4} {'t/rig':>5}")
     print(hdr)
     print("-" * len(hdr))
     notes = []
@@ -134,7 +138,8 @@ def main(argv: list[str] | None = None) -> int:
         if not res.ok:
             notes.append(f"{r['model']} {r['mode']} {1e3 * r['dt']:g} ms: {res.reason}"
                          f" after {res.steps} steps")
-        print(f"{r['model']:<14} {r['mode']:<5} {1e3 * r['dt']:5.2f} {wall:6.3f} {cpu:6.3f}"
+        print(f"{r['model']:<14} {r['mode']:<5} {1e3 * r['dt']:5.2f} {r['rel']:5.0e}"
+              f" {wall:6.3f} {cpu:6.3f}"
               f" {T_END / wall:5.1f} {res.newton_iterations / max(1, res.steps):5.2f}"
               f" {res.steps:>5}/{nominal:<5} {v:7.5f} {100 * err:+6.2f}% {rule:>4}"
               f" {wall / base_wall:5.2f}")

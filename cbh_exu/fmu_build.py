@@ -75,8 +75,9 @@ PARAMETER_INFO: dict[str, tuple[str, str]] = {
     "sim.gravity_g": ("m/s2", "gravity g"),
     "sim.speed_window": ("s", "speed window of the metrics (unused by the FMU)"),
     "sim.record_every": ("", "trajectory sample interval in steps (unused by the FMU)"),
-    "sim.contact_update": ("", "contact state update: step (after each step) or event"
-                               " (a step that switches the contact is re-solved)"),
+    "sim.contact_update": ("", "contact state update: step (after each step), event (a step"
+                               " that switches the contact is re-solved) or auto (event for"
+                               " ANCF, step for chains)"),
 }
 
 #: parameters that may be None in params.py: 0 in the FMU means None

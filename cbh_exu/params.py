@@ -29,7 +29,7 @@ SHAPES = ("ellipse", "circle", "ellipse_trim", "triangle", "polyline")
 BEAM_KINDS = ("rigid_chain", "hencky_chain", "ancf")
 CONTACT_BACKENDS = ("python", "symbolic")
 FORMULATIONS = ("tree", "bodies")
-CONTACT_UPDATES = ("step", "event")
+CONTACT_UPDATES = ("auto", "step", "event")
 
 
 class ParameterError(ValueError):
@@ -203,8 +203,9 @@ class Sim:
     record_every: int = 1  # trajectory sample every n steps
     # where the contact state advances (see simulation.py): "step" = once after each accepted
     # step (a switch acts from the next step on); "event" = event-consistent steps (a step whose
-    # end state switches the contact force is re-solved with the new state; every beam kind)
-    contact_update: str = "step"
+    # end state switches the contact force is re-solved with the new state; every beam kind);
+    # "auto" = event for beam.kind ancf, step for the chains (HopperParams.contact_update_mode)
+    contact_update: str = "auto"
 
 
 @dataclass(frozen=True)
@@ -248,6 +249,20 @@ class HopperParams:
         if problems_:
             raise ParameterError("\n".join(problems_))
         return cls(**kwargs)
+
+    @property
+    def contact_update_mode(self) -> str:
+        """The contact update a run uses: ``sim.contact_update`` with ``"auto"`` resolved.
+
+        ``"auto"`` is ``"event"`` for the ANCF beam, whose step update misses the 1 % rule at the
+        default 1 ms (-2.6 % vs its converged speed; event -0.2 % at the same cost,
+        bench/bench_ancf.py), and ``"step"`` for the chains (within 1 % at 1 ms, ~25 % faster
+        than event there).
+        """
+        mode = self.sim.contact_update
+        if mode == "auto":
+            return "event" if self.beam.kind == "ancf" else "step"
+        return mode
 
     def replace(self, **groups: dict[str, Any]) -> HopperParams:
         """Copy with some fields of some groups changed: ``p.replace(design={"width": 0.04})``."""

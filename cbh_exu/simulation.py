@@ -9,7 +9,8 @@ Integration settings that matter (measured, see ``bench/``):
   coordinates), sparse LU with the constant mass matrix reused for body assemblies (the robot's
   ``adjust_settings`` hook);
 - the contact's discrete state (:mod:`cbh_exu.contact`) is constant during every Newton solve;
-  ``sim.contact_update`` decides where it advances:
+  ``sim.contact_update`` decides where it advances (``"auto"``, the default: ``"event"`` for the
+  ANCF beam, ``"step"`` for the chains; :attr:`cbh_exu.params.HopperParams.contact_update_mode`):
 
   - ``"step"`` (default): in the post-step function, ``s_{n+1} = update_state(end of step n+1,
     s_n)``. The step that crosses a switching condition (touchdown, lift-off, stick/slide, slide
@@ -110,7 +111,12 @@ def solver_settings(p: HopperParams, n_steps: int, robot: Any = None) -> exu.Sim
     ss.show.computationTime = False
     ss.show.statistics = False
     ss.show.globalTimers = False
-    if s.contact_update == "event":
+    # Exudyn's default raises the reference residual of the relative tolerance after the first
+    # iteration; with the ANCF beam that reference grew 100-1000x within steps and Newton
+    # accepted residuals of ~1e4 until the run broke down (ANCF 16, event, 2 ms). Off: the
+    # chains give bitwise the same runs, ANCF runs converge at the same cost.
+    ti.newton.adaptInitialResidual = False
+    if p.contact_update_mode == "event":
         dc = ti.discontinuous
         dc.iterationTolerance = EVENT_FORCE_TOL
         dc.maxIterations = EVENT_MAX_SOLVES + 1  # Simulation._post_newton ends it earlier
@@ -151,7 +157,7 @@ class Simulation:
         self._k = 0
         self._step = 0
         self.failure = ""
-        self.event = p.sim.contact_update == "event"
+        self.event = p.contact_update_mode == "event"
         self.n_event_resolves = 0
         self.n_event_guarded = 0
         mbs = self.robot.mbs

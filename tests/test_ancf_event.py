@@ -21,6 +21,7 @@ from pathlib import Path
 import exudyn as exu
 import numpy as np
 import pytest
+import yaml
 
 from cbh_exu import contact as cl
 from cbh_exu.metrics import compute_metrics
@@ -174,11 +175,28 @@ def test_stepper_runs_ancf_event_mode_like_simulate() -> None:
         st.close()
 
 
-@pytest.mark.xfail(strict=True, reason="ANCF 16 at event 2.5 ms is -1.2 % off its converged "
-                   "speed (bench/bench_ancf.py); sim=fast meets the 1 % rule only for ANCF 8 "
-                   "and the chains")
-def test_ancf16_sim_fast_meets_the_one_percent_rule() -> None:
-    res = simulate(hop("event", n=16))
+def preset(name: str) -> dict:
+    """The keys a conf/sim preset sets on top of conf/sim/default.yaml."""
+    data = yaml.safe_load((ROOT / "conf" / "sim" / f"{name}.yaml").read_text())
+    return {k: v for k, v in data.items() if k != "defaults"}
+
+
+def test_ancf16_sim_fast_ancf_meets_the_one_percent_rule() -> None:
+    p = HopperParams().replace(design={"omega": 20.0}, beam={"kind": "ancf", "n_elements": 16},
+                               sim={**preset("fast_ancf"), "t_end": 10.0})
+    assert p.sim.dt == 2e-3 and p.contact_update_mode == "event"
+    res = simulate(p)
     assert res.ok, res.reason
     err = res.metrics["speed"] / V_REF16 - 1.0
-    assert abs(err) < 0.01, f"ANCF 16 event 2.5 ms: {100 * err:+.2f} %"
+    assert abs(err) < 0.01, f"ANCF 16 sim=fast_ancf: {100 * err:+.2f} %"  # measured -0.54 %
+
+
+def test_ancf_default_is_event_and_meets_the_one_percent_rule() -> None:
+    """Default (auto -> event, 1 ms) on ANCF 8; the step update is -1.4 % off there."""
+    p = HopperParams().replace(design={"omega": 20.0}, beam={"kind": "ancf", "n_elements": 8},
+                               sim={"t_end": 10.0})
+    assert p.contact_update_mode == "event"
+    res = simulate(p)
+    assert res.ok, res.reason
+    err = res.metrics["speed"] / V_REF8 - 1.0
+    assert abs(err) < 0.01, f"ANCF 8 default: {100 * err:+.2f} %"

@@ -147,8 +147,8 @@ def test_stepper_runs_event_mode_like_simulate():
     st.close()
 
 
-def test_default_is_step_and_bitwise_unchanged():
-    assert HopperParams().sim.contact_update == "step"
+def test_chain_default_is_step_and_bitwise_unchanged():
+    assert HopperParams().contact_update_mode == "step"
     p = HopperParams().replace(sim={"t_end": 0.5})
     sim = Simulation(p)
     a = sim.run()
@@ -157,9 +157,22 @@ def test_default_is_step_and_bitwise_unchanged():
     assert np.array_equal(a.trajectory.q, b.trajectory.q)
 
 
+def test_auto_is_event_for_ancf_and_step_for_chains():
+    p = HopperParams()
+    assert p.sim.contact_update == "auto"
+    assert p.contact_update_mode == "step"
+    assert p.replace(beam={"kind": "hencky_chain"}).contact_update_mode == "step"
+    ancf = p.replace(beam={"kind": "ancf", "n_elements": 4})
+    assert ancf.contact_update_mode == "event"
+    assert ancf.replace(sim={"contact_update": "step"}).contact_update_mode == "step"
+    assert p.replace(sim={"contact_update": "event"}).contact_update_mode == "event"
+    assert Simulation(ancf.replace(sim={"t_end": 0.01})).event
+    assert not Simulation(p.replace(sim={"t_end": 0.01})).event
+
+
 @pytest.mark.parametrize("value", ["events", "", "EVENT", 1])
 def test_invalid_value_is_refused(value):
-    with pytest.raises(ParameterError, match=r"sim\.contact_update.*allowed: step, event"):
+    with pytest.raises(ParameterError, match=r"sim\.contact_update.*allowed: auto, step, event"):
         validate(HopperParams().replace(sim={"contact_update": value}))
 
 

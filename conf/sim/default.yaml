@@ -9,5 +9,6 @@ newton_max_iter: 25    # [-]      Newton iterations per step
 gravity_g: 9.81        # [m/s^2]  g
 speed_window: 8.0      # [s]      speed = distance over the last speed_window s (the report: last 8 of 10 s)
 record_every: 1        # [-]      keep every n-th step in the trajectory
-contact_update: step   # [-]      contact state update: step = once after each accepted step (switch acts from the next step);
-                       #          event = a step whose end switches the contact force is re-solved with the new state
+contact_update: auto   # [-]      contact state update: step = once after each accepted step (switch acts from the next step);
+                       #          event = a step whose end switches the contact force is re-solved with the new state;
+                       #          auto = event for beam=ancf (its step update is -2.6 % off at 1 ms), step for the chains
