@@ -33,6 +33,7 @@ ANCF_REFERENCE = Path(__file__).resolve().parent / "ancf_reference.json"
 EVENT = {"contact_update": "event"}
 SYM = {"backend": "symbolic"}
 TREE = {"formulation": "tree"}
+FAST_ANCF = {"dt": 2e-3, "newton_rel_tol": 1e-3, **EVENT}  # conf/sim/fast_ancf.yaml
 
 #: name -> (group overrides, description); every variant runs the report's contact law
 VARIANTS: dict[str, tuple[dict, str]] = {
@@ -44,14 +45,16 @@ VARIANTS: dict[str, tuple[dict, str]] = {
     "fast_symbolic": ({"sim": {"dt": 2.5e-3, **EVENT}, "contact": SYM},
                       "sim=fast + contact.backend=symbolic"),
     "event_4ms": ({"sim": {"dt": 4e-3, **EVENT}, "contact": SYM},
-                  "bodies, event, 4 ms, symbolic (passes on Table 4.1 only)"),
-    "ancf16": ({"beam": {"kind": "ancf"}}, "ANCF 16, step update, 1 ms (beam=ancf)"),
-    "ancf16_fast": ({"beam": {"kind": "ancf"}, "sim": {"dt": 2.5e-3, **EVENT}},
-                    "ANCF 16, event update, 2.5 ms (beam=ancf sim=fast)"),
-    "ancf16_fast_symbolic": ({"beam": {"kind": "ancf"}, "sim": {"dt": 2.5e-3, **EVENT},
-                              "contact": SYM}, "ANCF 16, sim=fast, symbolic contact"),
-    "ancf8_fast": ({"beam": {"kind": "ancf", "n_elements": 8}, "sim": {"dt": 2.5e-3, **EVENT}},
-                   "ANCF 8, event update, 2.5 ms"),
+                  "bodies, event, 4 ms, symbolic (not validated beyond Table 4.1)"),
+    "ancf16_step": ({"beam": {"kind": "ancf"}, "sim": {"contact_update": "step"}},
+                    "ANCF 16, step update, 1 ms (fails the 1 % rule)"),
+    "ancf16": ({"beam": {"kind": "ancf"}}, "ANCF 16, default (auto = event update), 1 ms"),
+    "ancf16_fast": ({"beam": {"kind": "ancf"}, "sim": FAST_ANCF},
+                    "ANCF 16, event, 2 ms, rel 1e-3 (sim=fast_ancf)"),
+    "ancf16_fast_symbolic": ({"beam": {"kind": "ancf"}, "sim": FAST_ANCF, "contact": SYM},
+                             "ANCF 16, sim=fast_ancf, symbolic contact"),
+    "ancf8_fast": ({"beam": {"kind": "ancf", "n_elements": 8}, "sim": FAST_ANCF},
+                   "ANCF 8, sim=fast_ancf"),
 }
 
 
