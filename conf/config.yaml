@@ -57,6 +57,10 @@ hydra:
         beam.n_elements      --      N, beam elements (even for ellipse/circle) (now ${beam.n_elements})
         sim.t_end            s       simulated time                             (now ${sim.t_end})
         sim.dt               s       fixed time step                            (now ${sim.dt})
+        sim                  --      numerics preset: default|fast (chains, 2.5 ms)|fast_ancf
+                                     (beam=ancf, 2 ms): bench/bench_speed.py
+        sim.contact_update   --      auto|step|event (auto: event for ancf)     (now ${sim.contact_update})
+        contact.backend      --      contact law in python|symbolic (C++)       (now ${contact.backend})
         head.direction       --      rotor sense: -1 clockwise, +1 CCW          (now ${head.direction})
         contact.points       --      2 (back/front edge) or 4 (every corner)    (now ${contact.points})
         task                 --      what to do, a file of conf/task/           (now ${task.name})
@@ -73,6 +77,7 @@ hydra:
         python -m cbh_exu beam=ancf beam.n_elements=8 animate=true
         python -m cbh_exu task=frequency eps=0.8,1.2 n=11 workers=4  # a sweep
         python -m cbh_exu task=optimize                            # writes RUN_DIR/conf/design/best.yaml
+        python -m cbh_exu task=optimize sim=fast                   # ~1.7x faster, within 1 %
         python -m cbh_exu task=fidelity
         python -m cbh_exu task=fmu
         python -m cbh_exu --config-dir RUN_DIR/conf design=best    # run that saved design
