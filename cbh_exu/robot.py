@@ -25,7 +25,6 @@ Frames and coordinates (decided here, used everywhere):
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
 import exudyn as exu
@@ -127,7 +126,7 @@ def chain_energy(p: HopperParams, beam: ChainBeam, kin: dict[str, np.ndarray]
     return {"kinetic": ke, "potential": pe, "elastic": el, "total": ke + pe + el}
 
 
-class FootContact(ABC):
+class FootContact:
     """The ground contact of a robot whose ``q[0:3]`` are the foot's x, z, pitch (reference 0).
 
     Shared by every robot (the chain formulations :class:`Robot` and
@@ -142,6 +141,8 @@ class FootContact(ABC):
     points: list[ContactPoint]
     mbs: exu.MainSystem
     n: int
+    foot: int  # the foot body and its node (robots whose foot is a body)
+    foot_node: int
 
     def _init_contact(self, n_force: int) -> None:
         self._force = np.zeros(n_force)  # returned by the contact function (entries 3.. stay 0)
@@ -155,13 +156,19 @@ class FootContact(ABC):
         else:
             self._add_contact_load()
 
-    @abstractmethod
     def _add_contact_load(self) -> None:
-        """Register :meth:`_contact_user_function` as a generalized load on the foot coordinates."""
+        """Register :meth:`_contact_user_function` as a generalized load on the foot coordinates:
+        here on the foot body's node ``foot_node`` (x, z, φ); the kinematic tree overrides it."""
+        self.contact_object = self.mbs.AddObject(eii.ObjectGenericODE2(
+            nodeNumbers=[self.foot_node], forceUserFunction=self._contact_user_function,
+            visualization=eii.VObjectGenericODE2(show=False)))
 
-    @abstractmethod
     def foot_marker(self, local_x: float) -> int:
-        """A position marker at ``local_x`` on the foot plate's underside (symbolic contact)."""
+        """A position marker at ``local_x`` on the foot plate's underside (symbolic contact):
+        here on the foot body ``foot``; the kinematic tree overrides it."""
+        return self.mbs.AddMarker(eii.MarkerBodyPosition(
+            bodyNumber=self.foot, localPosition=[float(local_x), 0.0, 0.0],
+            visualization=eii.VMarkerBodyPosition(show=False)))
 
     def point_kinematics(self, q: np.ndarray, qt: np.ndarray, local_x: float
                          ) -> tuple[float, float, float, float]:

@@ -166,17 +166,6 @@ class AncfRobot(FootContact):
         m = self.mbs.AddMarker(eii.MarkerBodyMass(bodyNumber=body))
         self.mbs.AddLoad(eii.LoadMassProportional(markerNumber=m, loadVector=grav))
 
-    def _add_contact_load(self) -> None:
-        """The inlined contact law as the force user function of a generalized load on the foot."""
-        self.contact_object = self.mbs.AddObject(eii.ObjectGenericODE2(
-            nodeNumbers=[self.foot_node], forceUserFunction=self._contact_user_function,
-            visualization=eii.VObjectGenericODE2(show=False)))
-
-    def foot_marker(self, local_x: float) -> int:
-        return self.mbs.AddMarker(eii.MarkerBodyPosition(
-            bodyNumber=self.foot, localPosition=[float(local_x), 0.0, 0.0],
-            visualization=eii.VMarkerBodyPosition(show=False)))
-
     # ----------------------------------------------------------------------------------------
     def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
         """:meth:`~cbh_exu.robot.FootContact.head_rotor` from the head and rotor nodes."""

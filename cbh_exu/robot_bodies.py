@@ -128,16 +128,6 @@ class BodyChainRobot(FootContactRobot):
         assert len(self.q_ref) == self.n
         self._init_contact(3)
 
-    def _add_contact_load(self) -> None:
-        self.contact_object = self.mbs.AddObject(eii.ObjectGenericODE2(
-            nodeNumbers=[self.foot_node], forceUserFunction=self._contact_user_function,
-            visualization=eii.VObjectGenericODE2(show=False)))
-
-    def foot_marker(self, local_x: float) -> int:
-        return self.mbs.AddMarker(eii.MarkerBodyPosition(
-            bodyNumber=self.foot, localPosition=[float(local_x), 0.0, 0.0],
-            visualization=eii.VMarkerBodyPosition(show=False)))
-
     def set_omega_command(self, omega: float) -> None:
         """Commanded rotor speed ω_des [rad/s] (magnitude; ``head.direction`` gives the sense)."""
         self.mbs.SetObjectParameter(self.motor, "velocityOffset",

@@ -18,16 +18,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import exudyn as exu
-import numpy as np
 import pytest
 import yaml
+from checks import CheckedSimulation, assert_stepper_matches_run
 
-from cbh_exu import contact as cl
 from cbh_exu.metrics import compute_metrics
 from cbh_exu.params import HopperParams, validate
-from cbh_exu.simulation import EVENT_FORCE_TOL, Result, Simulation, simulate
-from cbh_exu.stepper import Stepper
+from cbh_exu.simulation import Result, Simulation, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 REFS = json.loads((ROOT / "bench" / "ancf_reference.json").read_text())["references"]
@@ -40,49 +37,6 @@ def hop(mode: str, dt: float = DT, t_end: float = 10.0, n: int = 8) -> HopperPar
     """Table 4.1 design at ω = 20 rad/s with an ANCF beam of ``n`` elements."""
     return HopperParams().replace(design={"omega": 20.0}, beam={"kind": "ancf", "n_elements": n},
                                   sim={"dt": dt, "t_end": t_end, "contact_update": mode})
-
-
-class CheckedSimulation(Simulation):
-    """Checks every accepted step's contact state against its end (as tests/test_contact_update).
-
-    The foot points' position and velocity come from Exudyn's own body output (not from the
-    package's ``points_kinematics``, whose ``q[0:3]`` shortcut is checked against it:
-    ``kin_dev`` [m, m/s]). A step is *inconsistent* when ``update_state(end, s_n)`` has another
-    force law than the state its solve used and changes a point's force by more than
-    EVENT_FORCE_TOL (s_n: the step's start state; with the step update that is the state used).
-    """
-
-    def __init__(self, p: HopperParams):
-        super().__init__(p)
-        self.inconsistent = 0
-        self.switches = 0  # accepted steps x points whose state differs from s_n (stance/slide)
-        self.kin_dev = 0.0
-
-    def _step_contact(self, q, qt):
-        pc = self.p.contact
-        mbs, foot = self.robot.mbs, self.robot.foot
-        bad = False
-        for j, (pt, *xv) in enumerate(self.robot.points_kinematics(q, qt)):
-            s_n = self._accepted[j] if self.event else pt.state
-            local = [pt.local_x, 0.0, 0.0]
-            pos = mbs.GetObjectOutputBody(foot, exu.OutputVariableType.Position, local)
-            vel = mbs.GetObjectOutputBody(foot, exu.OutputVariableType.Velocity, local)
-            x, z, vx, vz = float(pos[0]), float(pos[1]), float(vel[0]), float(vel[1])
-            self.kin_dev = max(self.kin_dev, *(abs(a - b) for a, b in zip((x, z, vx, vz), xv,
-                                                                         strict=True)))
-            used = pt.state  # the state the accepted solve used
-            again = cl.update_state(x, z, vx, vz, s_n, pc)
-            if (used.stance, used.sliding) != (s_n.stance, s_n.sliding):
-                self.switches += 1
-            f_used = cl.force(x, z, vx, vz, used, pc)
-            f_again = cl.force(x, z, vx, vz, again, pc)
-            jump = abs(f_again[0] - f_used[0]) + abs(f_again[1] - f_used[1])
-            same_law = (again.stance, again.sliding, again.slide_dir) == (
-                used.stance, used.sliding, used.slide_dir)
-            if not same_law and jump > EVENT_FORCE_TOL:
-                bad = True
-        self.inconsistent += bad
-        return super()._step_contact(q, qt)
 
 
 def checked_run(p: HopperParams) -> tuple[CheckedSimulation, Result]:
@@ -154,25 +108,7 @@ def test_event_at_2_5_ms_meets_the_one_percent_rule_and_step_does_not(event_run,
 
 def test_stepper_runs_ancf_event_mode_like_simulate() -> None:
     """FMU path: communication steps of 4·dt give the continuous run's trajectory."""
-    p = hop("event", t_end=1.0)
-    sim = Simulation(p)
-    ref = sim.run()
-    assert ref.ok and sim.n_event_resolves > 10  # ~22 re-solves; step halvings too
-    st = Stepper(p).initialize()
-    try:
-        t = 0.0
-        for _ in range(100):
-            assert st.do_step(t, 1e-2), st.failure
-            t += 1e-2
-        tr = st.trajectory()
-        assert st.sim.n_event_resolves == sim.n_event_resolves
-        assert st.sim.n_event_guarded == sim.n_event_guarded
-        assert tr.t.shape == ref.trajectory.t.shape
-        np.testing.assert_allclose(tr.t, ref.trajectory.t, rtol=0, atol=1e-12)
-        assert np.max(np.abs(tr.q - ref.trajectory.q)) < 1e-12  # measured 0 (bitwise)
-        assert np.array_equal(tr.contact_state, ref.trajectory.contact_state)
-    finally:
-        st.close()
+    assert_stepper_matches_run(hop("event", t_end=1.0), 1e-2, 10)  # ~22 re-solves
 
 
 def preset(name: str) -> dict:

@@ -12,12 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from checks import CheckedSimulation, assert_stepper_matches_run
 
-from cbh_exu import contact as cl
 from cbh_exu.metrics import compute_metrics
 from cbh_exu.params import HopperParams, ParameterError, validate
-from cbh_exu.simulation import EVENT_FORCE_TOL, Simulation, simulate
-from cbh_exu.stepper import Stepper
+from cbh_exu.simulation import Simulation, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 DT = 3e-3
@@ -40,34 +39,6 @@ V_REF = reference_speed()
 def hop(mode: str, dt: float = DT, t_end: float = 10.0, **groups) -> HopperParams:
     sim = {"dt": dt, "t_end": t_end, "contact_update": mode, **groups.pop("sim", {})}
     return HopperParams().replace(design={"omega": 20.0}, sim=sim, **groups)
-
-
-class CheckedSimulation(Simulation):
-    """Records, for every accepted step, whether its solve state is consistent with its end."""
-
-    def __init__(self, p: HopperParams):
-        super().__init__(p)
-        self.inconsistent = 0
-        self.switches = 0  # accepted steps whose state differs from s_n in the force law
-
-    def _step_contact(self, q, qt):
-        pc = self.p.contact
-        bad = False
-        for pt, s_n in zip(self.robot.points, self._accepted, strict=True):
-            x, z, vx, vz = self.robot.point_kinematics(q, qt, pt.local_x)
-            used = pt.state  # the state the accepted solve used
-            again = cl.update_state(x, z, vx, vz, s_n, pc)
-            f_used = cl.force(x, z, vx, vz, used, pc)
-            f_again = cl.force(x, z, vx, vz, again, pc)
-            if (used.stance, used.sliding) != (s_n.stance, s_n.sliding):
-                self.switches += 1
-            jump = abs(f_again[0] - f_used[0]) + abs(f_again[1] - f_used[1])
-            same_law = (again.stance, again.sliding, again.slide_dir) == (
-                used.stance, used.sliding, used.slide_dir)
-            if not same_law and jump > EVENT_FORCE_TOL:
-                bad = True
-        self.inconsistent += bad
-        return super()._step_contact(q, qt)
 
 
 @pytest.fixture(scope="module")
@@ -130,21 +101,7 @@ def test_event_mode_two_points_equal_four_points():
 
 
 def test_stepper_runs_event_mode_like_simulate():
-    p = hop("event", dt=1e-3, t_end=0.5, beam={"n_elements": 4})
-    sim = Simulation(p)
-    ref = sim.run()
-    assert ref.ok and sim.n_event_resolves > 0
-    st = Stepper(p).initialize()
-    t = 0.0
-    for _ in range(50):
-        assert st.do_step(t, 1e-2), st.failure
-        t += 1e-2
-    tr = st.trajectory()
-    assert st.sim.n_event_resolves == sim.n_event_resolves
-    assert tr.t.shape == ref.trajectory.t.shape
-    assert np.max(np.abs(tr.q - ref.trajectory.q)) < 1e-12
-    assert np.array_equal(tr.contact_state, ref.trajectory.contact_state)
-    st.close()
+    assert_stepper_matches_run(hop("event", dt=1e-3, t_end=0.5, beam={"n_elements": 4}), 1e-2, 1)
 
 
 def test_chain_default_is_step_and_bitwise_unchanged():
