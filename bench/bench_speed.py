@@ -17,19 +17,18 @@ against the plain Python-contact rigid chain (variant ``plain``: kinematic tree,
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from bench_ancf import references  # noqa: E402
 from convergence_study import load_cache, reference  # noqa: E402
 from timing import measure  # noqa: E402
 
 from cbh_exu.params import HopperParams  # noqa: E402
 
-ANCF_REFERENCE = Path(__file__).resolve().parent / "ancf_reference.json"
 EVENT = {"contact_update": "event"}
 SYM = {"backend": "symbolic"}
 TREE = {"formulation": "tree"}
@@ -66,16 +65,8 @@ def params(omega: float, groups: dict) -> HopperParams:
 
 
 def model_key(p: HopperParams) -> str:
-    return "rigid" if p.beam.kind == "rigid_chain" else f"{p.beam.kind}:{p.beam.n_elements}"
-
-
-def references() -> dict[str, float]:
-    """Converged ω = 20 speeds [m/s] per model: rigid chain and the ANCF models that exist."""
-    refs = {"rigid": reference(20.0, load_cache(), verbose=False)["v_ref"]}
-    if ANCF_REFERENCE.exists():
-        for key, r in json.loads(ANCF_REFERENCE.read_text())["references"].items():
-            refs[key] = r["v_ref"]
-    return refs
+    """The key of :func:`bench_ancf.references`: "kind:n_elements"."""
+    return f"{p.beam.kind}:{p.beam.n_elements}"
 
 
 def main(argv: list[str] | None = None) -> int:

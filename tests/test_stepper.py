@@ -23,12 +23,19 @@ def reference():
     return tr
 
 
-def run(p: HopperParams, h: float, t_end: float, **kw) -> Stepper:
-    st = Stepper(p, **kw).initialize()
-    t = 0.0
-    for _ in range(int(round(t_end / h))):
+def advance(st: Stepper, t: float, n: int, h: float = 1e-2, each=None) -> float:
+    """``n`` communication steps of ``h`` [s] from ``t``; ``each(k)`` after step k; the new t."""
+    for k in range(n):
         assert st.do_step(t, h), st.failure
         t += h
+        if each is not None:
+            each(k)
+    return t
+
+
+def run(p: HopperParams, h: float, t_end: float, **kw) -> Stepper:
+    st = Stepper(p, **kw).initialize()
+    advance(st, 0.0, int(round(t_end / h)), h)
     return st
 
 
@@ -65,10 +72,7 @@ def test_off_grid_step_is_refused():
 
 def test_omega_command_takes_effect_at_next_step():
     st = Stepper(P, record=False).initialize()
-    t = 0.0
-    for _ in range(30):
-        st.do_step(t, 1e-2)
-        t += 1e-2
+    t = advance(st, 0.0, 30)
     st.set_omega_command(30.0)
     v_before = st.outputs()["rotor_speed"]
     st.do_step(t, 1e-2)
@@ -78,23 +82,14 @@ def test_omega_command_takes_effect_at_next_step():
 
 def test_get_set_state_rerun_identical():
     st = Stepper(P, record=False).initialize()
-    t = 0.0
-    for _ in range(10):
-        st.do_step(t, 1e-2)
-        t += 1e-2
+    t0 = advance(st, 0.0, 10)
     state = st.get_state()
-    t0 = t
     first = []
-    for _ in range(10):
-        st.do_step(t, 1e-2)
-        t += 1e-2
-        first.append(st.outputs())
+    advance(st, t0, 10, each=lambda k: first.append(st.outputs()))
     st.set_state(state)
-    t = t0
-    for k in range(10):
-        st.do_step(t, 1e-2)
-        t += 1e-2
-        assert st.outputs() == first[k]
+    again = []
+    advance(st, t0, 10, each=lambda k: again.append(st.outputs()))
+    assert again == first
     st.close()
 
 
