@@ -12,9 +12,9 @@ Integration settings that matter (measured, see ``bench/``):
   ``sim.contact_update`` decides where it advances (``"auto"``, the default: ``"event"`` for the
   ANCF beam, ``"step"`` for the chains; :attr:`cbh_exu.params.HopperParams.contact_update_mode`):
 
-  - ``"step"`` (default): in the post-step function, ``s_{n+1} = update_state(end of step n+1,
-    s_n)``. The step that crosses a switching condition (touchdown, lift-off, stick/slide, slide
-    direction) is solved with the old state; the new one acts from the next step on (a lag of
+  - ``"step"`` (the chains' default): in the post-step function, ``s_{n+1} = update_state(end of
+    step n+1, s_n)``. The step that crosses a switching condition (touchdown, lift-off, stick/slide,
+    slide direction) is solved with the old state; the new one acts from the next step on (a lag of
     one step: -0.8 % forward speed at dt = 1e-3, -4 % at 3e-3, bench/contact_update_study.py).
   - ``"event"``: event-consistent steps (every beam kind: the foot is ``q[0:3]`` in each robot). A
     pre-step function restores the step's start state ``s_n`` on every attempt of a step. After each
@@ -27,9 +27,9 @@ Integration settings that matter (measured, see ``bench/``):
     of its last solve (counted in ``Simulation.n_event_guarded``). The post-step function sets
     ``s_{n+1} = update_state(end, s_n)`` (keeping the stick anchor of a state applied in a
     re-solve). An accepted step's end is thus a fixed point of ``update_state`` from ``s_n`` (up to
-    the force tolerance) except at guarded steps. Within 1 % of the converged speed up to dt = 5e-3
-    (+0.55 % at 3e-3, ~200 re-solves and 3 guarded steps per 10 s; 0.44 s CPU vs 0.85 s for "step"
-    at 1e-3).
+    the force tolerance) except at guarded steps. Rigid chain: within 1 % of the converged speed up
+    to dt = 5e-3 on Table 4.1 (+0.55 % at 3e-3, ~200 re-solves and 3 guarded steps per 10 s), up
+    to 2.5e-3 on three designs; ANCF 16: up to 2e-3 (bench/bench_ancf.py).
 
 A solver failure or a non-finite state ends the run as a failed :class:`Result` carrying the reason;
 it never escapes as an exception.
