@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import exudyn as exu
 import numpy as np
+import yaml
 
 from cbh_exu import contact as cl
 from cbh_exu.params import HopperParams
 from cbh_exu.simulation import EVENT_FORCE_TOL, Simulation
 from cbh_exu.stepper import Stepper
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 class CheckedSimulation(Simulation):
@@ -76,3 +81,9 @@ def assert_stepper_matches_run(p: HopperParams, h: float, min_resolves: int) -> 
     finally:
         st.close()
     return sim
+
+
+def preset(name: str) -> dict:
+    """The keys a conf/sim preset sets on top of conf/sim/default.yaml."""
+    data = yaml.safe_load((ROOT / "conf" / "sim" / f"{name}.yaml").read_text())
+    return {k: v for k, v in data.items() if k != "defaults"}

@@ -19,8 +19,7 @@ import json
 from pathlib import Path
 
 import pytest
-import yaml
-from checks import CheckedSimulation, assert_stepper_matches_run
+from checks import CheckedSimulation, assert_stepper_matches_run, preset
 
 from cbh_exu.metrics import compute_metrics
 from cbh_exu.params import HopperParams, validate
@@ -109,12 +108,6 @@ def test_event_at_2_5_ms_meets_the_one_percent_rule_and_step_does_not(event_run,
 def test_stepper_runs_ancf_event_mode_like_simulate() -> None:
     """FMU path: communication steps of 4·dt give the continuous run's trajectory."""
     assert_stepper_matches_run(hop("event", t_end=1.0), 1e-2, 10)  # ~22 re-solves
-
-
-def preset(name: str) -> dict:
-    """The keys a conf/sim preset sets on top of conf/sim/default.yaml."""
-    data = yaml.safe_load((ROOT / "conf" / "sim" / f"{name}.yaml").read_text())
-    return {k: v for k, v in data.items() if k != "defaults"}
 
 
 def test_ancf16_sim_fast_ancf_meets_the_one_percent_rule() -> None:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from checks import CheckedSimulation, assert_stepper_matches_run
+from checks import CheckedSimulation, assert_stepper_matches_run, preset
 
 from cbh_exu.metrics import compute_metrics
 from cbh_exu.params import HopperParams, ParameterError, validate
@@ -55,6 +55,15 @@ def test_event_mode_is_within_one_percent_at_dt_3e_3(event_run):
     assert V_REF == pytest.approx(0.102456, abs=5e-7)
     err = (res.metrics["speed"] - V_REF) / V_REF
     assert abs(err) < 0.01, f"event: {100 * err:+.2f} %"  # measured +0.55 %
+
+
+def test_sim_fast_preset_is_within_one_percent():
+    p = HopperParams().replace(design={"omega": 20.0}, sim={**preset("fast"), "t_end": 10.0})
+    assert p.sim.dt == 2.5e-3 and p.contact_update_mode == "event"
+    res = simulate(p)
+    assert res.ok, res.reason
+    err = (res.metrics["speed"] - V_REF) / V_REF
+    assert abs(err) < 0.01, f"sim=fast: {100 * err:+.2f} %"  # measured +0.94 %
 
 
 def test_step_mode_is_not_within_one_percent_at_dt_3e_3():
