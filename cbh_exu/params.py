@@ -255,9 +255,10 @@ class HopperParams:
         """The contact update a run uses: ``sim.contact_update`` with ``"auto"`` resolved.
 
         ``"auto"`` is ``"event"`` for the ANCF beam, whose step update misses the 1 % rule at the
-        default 1 ms (-2.6 % vs its converged speed; event -0.2 % at the same cost,
-        bench/bench_ancf.py), and ``"step"`` for the chains (within 1 % at 1 ms, ~25 % faster
-        than event there).
+        default 1 ms (-2.9 % vs its converged speed; event -0.2 % at the same cost,
+        bench/bench_ancf.py), and ``"step"`` for the chains (-0.8 % at 1 ms: within the rule;
+        kept so that published chain results stay as they are; event there: +0.13 %, ~4 %
+        slower).
         """
         mode = self.sim.contact_update
         if mode == "auto":
