@@ -14,7 +14,7 @@ path uses, via :meth:`set_states`.
 The expression is :func:`cbh_exu.contact.force` operation for operation (same products and sums in
 the same order), so the force matches the Python reference to round-off; the point kinematics come
 from the robot's foot marker (``robot.foot_marker``: the tree's link frame, or the foot body of
-:class:`cbh_exu.robot_bodies.BodyChainRobot`) instead of ``Robot.point_kinematics``, which differs
+:class:`cbh_exu.robot_bodies.BodyChainRobot`) instead of ``points_kinematics``, which differs
 in round-off only.
 The stance test ``z < 0 or (stance and z < stickyness)`` is written ``z < stance·stickyness``,
 identical for ``stickyness >= 0`` (validated). The connector returns the negated contact force

@@ -61,7 +61,7 @@ def foot_points_kinematics(points: list[ContactPoint], q, qt
     """(point, x [m], z [m], vx [m/s], vz [m/s]) of every foot contact point.
 
     ``q[0:3]``, ``qt[0:3]`` are the foot's (x, z, pitch) and their rates, as in every robot of
-    :func:`build_robot`; the arithmetic is that of ``point_kinematics`` with one cos/sin.
+    :func:`build_robot`; one cos/sin for all points.
     """
     q0, q1, q2 = float(q[0]), float(q[1]), float(q[2])
     u0, u1, u2 = float(qt[0]), float(qt[1]), float(qt[2])
@@ -170,16 +170,6 @@ class FootContact:
             bodyNumber=self.foot, localPosition=[float(local_x), 0.0, 0.0],
             visualization=eii.VMarkerBodyPosition(show=False)))
 
-    def point_kinematics(self, q: np.ndarray, qt: np.ndarray, local_x: float
-                         ) -> tuple[float, float, float, float]:
-        """Position (x, z) and velocity (vx, vz) of a foot point from the foot's coordinates."""
-        c, s = math.cos(q[2]), math.sin(q[2])
-        x = q[0] + local_x * c
-        z = q[1] + local_x * s
-        vx = qt[0] - local_x * s * qt[2]
-        vz = qt[1] + local_x * c * qt[2]
-        return x, z, vx, vz
-
     def points_kinematics(self, q, qt) -> list[tuple[ContactPoint, float, float, float, float]]:
         """(point, x, z, vx, vz) of every contact point: :func:`foot_points_kinematics`."""
         return foot_points_kinematics(self.points, q, qt)
@@ -257,8 +247,7 @@ class FootContact:
 
     def reset_contact_states(self, q: np.ndarray) -> None:
         """Initial contact states: airborne, anchored where each point is."""
-        for pt in self.points:
-            x, _, _, _ = self.point_kinematics(q, np.zeros(self.n), pt.local_x)
+        for pt, x, _, _, _ in self.points_kinematics(q, np.zeros(self.n)):
             pt.state = cl.ContactState(False, False, x)
         if self.symbolic_contact is not None:
             self.symbolic_contact.set_states(self.points)
