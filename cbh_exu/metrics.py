@@ -6,7 +6,10 @@ key                    unit    meaning
 speed                  m/s     the report's criterion: forward (+x) distance of the foot's
                                middle over the last ``sim.speed_window`` s (8 s of a 10 s
                                run) divided by that window; for a fallen run, up to the fall
-success                bool    ran to the end and did not fall
+                               (the report's MATLAB); NaN when the run failed (``ok`` false:
+                               the report's -1 with NaN performance) or fell before the
+                               window opened (nothing measured: 0 would be a real speed)
+success                bool    ran to the end and did not fall (false for every failed run)
 fallen                 bool    the head touched the ground: either end of the top element
                                (the head's extent) reached z <= 0
 t_fall                 s       first time the head touched the ground (NaN if never)
@@ -19,8 +22,11 @@ omega_error_rms        rad/s   RMS of rotor speed minus command, in the window
 omega_error_max        rad/s   max |rotor speed − command| in the window
 motor_power_mean       W       mean mechanical motor power T·ω_rel, in the window
 cost_of_transport      --      motor energy / (m·g·distance) in the window (|distance|)
-distance               m       forward distance in the window
+distance               m       forward distance in the window (NaN where speed is NaN)
 =====================  ======  ==========================================================
+
+Runs shorter than the default 8 s window use their last 80 % (:func:`window_start`); a window
+set longer than the run is refused by :func:`cbh_exu.params.physical_problems`.
 """
 
 from __future__ import annotations
@@ -60,7 +66,8 @@ def compute_metrics(res: Result) -> dict[str, Any]:
     i1 = int(fallen_idx[0]) if fallen else len(t) - 1
     x = kin["foot"][:, 0]
     window = p.sim.t_end - t0
-    distance = float(x[i1] - x[i0]) if i1 > i0 else 0.0
+    # a failed run (the report's -1) or a fall before the window: no speed was measured
+    distance = float(x[i1] - x[i0]) if i1 > i0 and res.ok else math.nan
     out.update(fallen=bool(fallen), t_fall=float(t[fallen_idx[0]]) if fallen else math.nan,
                speed=distance / window, distance=distance,
                success=bool(res.ok and not fallen
@@ -103,6 +110,7 @@ def compute_metrics(res: Result) -> dict[str, Any]:
     energy = float(np.trapezoid(power, t[sl])) if dur > 0 else math.nan
     weight = robot.total_mass() * p.sim.gravity_g
     out["cost_of_transport"] = (energy / (weight * abs(distance))
-                                if abs(distance) > 1e-12 else math.inf)
+                                if abs(distance) > 1e-12 else math.inf
+                                ) if math.isfinite(distance) and weight > 0 else math.nan
     out["total_mass"] = robot.total_mass()
     return out

@@ -21,6 +21,7 @@ Report ambiguities decided here
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
@@ -286,8 +287,15 @@ def _finite(problems_: list[str], key: str, value: Any, unit: str) -> None:
         problems_.append(f"{key} must be a finite number {unit} (got {value!r})")
 
 
-def problems(p: HopperParams) -> list[str]:
-    """All problems of a parameter set, one sentence each naming the key; [] when valid."""
+def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
+    """All problems of a parameter set, one sentence each naming the key; [] when valid.
+
+    With ``physical`` (the default) a parameter set that is valid key by key is also checked for
+    a robot that cannot be (:func:`physical_problems`: a design that starts inside the ground, a
+    ground that cannot carry the robot, no gravity, a speed window longer than the run).
+    ``physical=False`` is for analyses of such systems on purpose (free flight without ground in
+    tests, the clamped structure without gravity).
+    """
     out: list[str] = []
     d = p.design
     if d.shape not in SHAPES:
@@ -379,12 +387,140 @@ def problems(p: HopperParams) -> list[str]:
     if s.contact_update not in CONTACT_UPDATES:
         out.append(f"sim.contact_update {s.contact_update!r} is unknown"
                    f" (allowed: {', '.join(CONTACT_UPDATES)})")
+    if physical and not out:  # the physics of a set that is valid key by key
+        out += physical_problems(p)
     return out
 
 
-def validate(p: HopperParams) -> HopperParams:
+def validate(p: HopperParams, *, physical: bool = True) -> HopperParams:
     """Return ``p`` unchanged, or raise :class:`ParameterError` listing every problem."""
-    found = problems(p)
+    found = problems(p, physical=physical)
     if found:
         raise ParameterError("; ".join(found))
     return p
+
+
+# ------------------------------------------------------------------------------------------------
+# a robot that cannot be
+
+#: [m] numerical tolerance of "below the ground" for the undeformed geometry (the report's
+#: OffsAngle.m sweep ends exactly where the first joint reaches z = 0: that end is allowed)
+GROUND_TOL = 1e-9
+#: foot corners that carry the robot's weight (the plane's two contact points carry two each)
+FOOT_CORNERS = 4
+#: [-] largest static sinkage of the foot m·g/(4·k_z) as a fraction of the head's initial height.
+#: The model measures everything from the undeformed ground z = 0 (a fall is the head at
+#: z <= 0, a hop a foot edge above it) and has no contact between beam and ground, so the foot must
+#: rest near that surface. Table 2.5's k_z = 140 N/m sinks the Table 4.1 robot (0.244 kg) by
+#: 4.3 mm, 1.4 % of its 0.3 m; the bound 5 % (15 mm, k_z >= 40 N/m) leaves room for softer
+#: grounds. Measured (Table 4.1 at ω = 20 rad/s, sim=fast, 10 s): the robot stops lifting off
+#: from 8.6 mm of sinkage on (k_z <= 70 N/m) and falls from 120 mm on (k_z <= 5 N/m); with
+#: k_z = 0 the foot sinks without end (-0.07 m after 3 s) while the run "succeeds".
+MAX_SINKAGE_FRACTION = 0.05
+
+
+def _undeformed(d: Design, n_elements: int) -> tuple[Any, float]:
+    """Joint positions (N+1, 2) [m] of the undeformed beam (offset applied) and its length [m].
+
+    The chains' equal-chord joints (:func:`cbh_exu.geometry.discretize`); the ANCF beam's nodes
+    lie at equal arc length on the same curve (the same points on a circle, within a fraction of
+    a millimetre on the report's ellipses). Cached: a run validates its parameters several times.
+    """
+    try:
+        return _undeformed_cached(d, n_elements)
+    except TypeError:  # unhashable field (a list instead of a tuple): not cached
+        return _undeformed_cached.__wrapped__(d, n_elements)
+
+
+@functools.lru_cache(maxsize=256)
+def _undeformed_cached(d: Design, n_elements: int) -> tuple[Any, float]:
+    from .geometry import discretize, make_curve
+
+    curve = make_curve(d.shape, **d.curve_params())
+    disc = discretize(curve, n_elements, d.offset_angle,
+                      require_even=d.shape in ("ellipse", "circle"))
+    return disc.nodes, n_elements * disc.element_length
+
+
+def _offset_range(nodes: Any, offset: float) -> tuple[float, float] | None:
+    """The offset angles [rad] that keep every joint (not the foot's) at z >= 0, or None.
+
+    A rotation about the foot keeps each joint's distance and adds to its polar angle θ_k, so
+    joint k stays above the ground for offsets in the half-circle [-θ_k, π - θ_k] (mod 2π);
+    half-circles meet in one arc, found on the real line once every start lies within π of the
+    first one. Returned with its middle in (-π, π].
+    """
+    import numpy as np
+
+    theta = np.arctan2(nodes[1:, 1], nodes[1:, 0]) - offset  # polar angles, unrotated joints
+    a = -theta
+    a = a[0] + (a - a[0] + np.pi) % (2 * np.pi) - np.pi  # starts within π of the first
+    lo, hi = float(np.max(a)), float(np.min(a) + np.pi)
+    if lo > hi:
+        return None
+    shift = 2 * np.pi * np.round(0.5 * (lo + hi) / (2 * np.pi))
+    return lo - shift, hi - shift
+
+
+def physical_problems(p: HopperParams) -> list[str]:
+    """Parameters valid key by key that make a robot that cannot be (one sentence each).
+
+    - a design that starts inside the ground: a joint of the undeformed beam below z = 0, or
+      the head (either end of the top element, what the fall check watches) at z <= 0;
+    - a ground that cannot carry the robot: static sinkage m·g/(4·k_z) above
+      :data:`MAX_SINKAGE_FRACTION` of the head's initial height;
+    - no gravity: a hopper needs it to land again (and the cost of transport divides by m·g);
+    - a speed window that does not fit the run (the speed would be measured over another one).
+    Called by :func:`problems` once every key is valid on its own.
+    """
+    out: list[str] = []
+    d, s, c = p.design, p.sim, p.contact
+    n = p.beam.n_elements
+    if not s.gravity_g > 0:
+        out.append(f"sim.gravity_g must be > 0 [m/s^2] (got {s.gravity_g!r}): without gravity a"
+                   " hopper never lands again, and the cost of transport divides by m*g")
+    default_window = Sim.__dataclass_fields__["speed_window"].default
+    if s.speed_window >= s.t_end and s.speed_window != default_window:
+        out.append(f"sim.speed_window ({s.speed_window:g} s) must be shorter than sim.t_end"
+                   f" ({s.t_end:g} s): the speed is the distance over the run's last"
+                   f" speed_window seconds (runs shorter than the default {default_window:g} s"
+                   " window use their last 80 %)")
+    elif s.speed_window < s.dt * s.record_every:
+        out.append(f"sim.speed_window ({s.speed_window:g} s) is shorter than one recorded sample"
+                   f" (sim.dt * sim.record_every = {s.dt * s.record_every:g} s)")
+    try:
+        nodes, beam_length = _undeformed(d, n)
+    except ValueError as exc:
+        out.append(f"design.shape {d.shape} with beam.n_elements={n}: {exc}")
+        return out
+    z = nodes[:, 1]
+    keys = "design.points" if d.shape == "polyline" else f"design.shape {d.shape}"
+    k_low = 1 + int(min(range(n), key=lambda k: z[k + 1]))
+    head_z = float(min(z[-2], z[-1]))
+    if head_z <= GROUND_TOL or z[k_low] < -GROUND_TOL:
+        where = (f"the head (top element end) at z = {head_z:.3g} m" if head_z <= GROUND_TOL
+                 else f"beam joint {k_low} of {n} at z = {z[k_low]:.3g} m")
+        rng = _offset_range(nodes, d.offset_angle)
+        fix = (f"offsets in [{rng[0]:.4g}, {rng[1]:.4g}] rad keep it above the ground with"
+               f" beam.n_elements = {n}" if rng else "no offset lifts it out")
+        out.append(f"design starts inside the ground: {where} at t = 0 ({keys},"
+                   f" design.offset_angle = {d.offset_angle:.4g} rad; {fix})")
+    if out:
+        return out
+    mass = (p.foot.mass_M + d.rho * d.width * d.thickness * beam_length + p.head.mass_top_M
+            + p.head.rotor_mass_m + p.head.link_mass_m)
+    weight = mass * s.gravity_g
+    head_height = 0.5 * float(z[-2] + z[-1])
+    bound = MAX_SINKAGE_FRACTION * head_height
+    sink = weight / (FOOT_CORNERS * c.k_z) if c.k_z > 0 else math.inf
+    if c.k_z == 0:
+        out.append(f"contact.k_z = 0 N/m cannot carry the robot: nothing holds its"
+                   f" {mass:.3g} kg up, the foot sinks without end; use contact.k_z >="
+                   f" {weight / (FOOT_CORNERS * bound):.3g} N/m (static sinkage at most"
+                   f" {MAX_SINKAGE_FRACTION:.0%} of the head's height {head_height * 1e3:.0f} mm)")
+    elif sink > bound:
+        out.append(f"contact.k_z = {c.k_z:g} N/m cannot carry the robot: its {mass:.3g} kg would"
+                   f" rest {sink * 1e3:.3g} mm deep in the ground (m*g/(4*k_z)), more than"
+                   f" {MAX_SINKAGE_FRACTION:.0%} of the head's height {head_height * 1e3:.0f} mm;"
+                   f" use contact.k_z >= {weight / (FOOT_CORNERS * bound):.3g} N/m")
+    return out

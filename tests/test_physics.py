@@ -25,13 +25,14 @@ NO_CONTACT = {"k_z": 0.0, "d_z": 0.0, "k_xy": 0.0, "d_xy": 0.0}  # every contact
 
 
 @functools.cache
-def run(p: HopperParams, metrics: bool = True) -> Result:
+def run(p: HopperParams, metrics: bool = True, physical: bool = True) -> Result:
     """One simulation per parameter set for the whole module (HopperParams is frozen/hashable).
 
     Free-flight runs skip the metrics: the head is below z = 0 at once, which metrics.py cannot
-    handle yet (see test_early_fall_is_a_result_not_an_exception).
+    handle yet (see test_early_fall_is_a_result_not_an_exception). They have no ground on
+    purpose (``physical=False``: params.physical_problems would refuse k_z = 0).
     """
-    res = simulate(p, with_metrics=metrics)
+    res = simulate(p, with_metrics=metrics, physical=physical)
     assert res.ok, res.reason
     return res
 
@@ -57,12 +58,13 @@ def test_statics_sink_pitch_and_joint_moments() -> None:
 
     The reference (helpers.static_equilibrium) solves the equilibrium independently: mean sink
     W/(4·k_z), pitch from the contact springs' moment k_z·L²·sinθcosθ = −W·(x_com − x_foot), and
-    each joint's k·β_i = gravity moment of everything above it. The beam is offset by 0.1 rad so
-    that the centre of mass is well off the foot middle and the foot pitches. The joint damping
+    each joint's k·β_i = gravity moment of everything above it. The beam is offset by 0.09 rad so
+    that the centre of mass is well off the foot middle and the foot pitches (beyond π/32 =
+    0.098 rad its first joint would start below the ground, which is refused). The joint damping
     is raised to 0.3 N·m·s/rad only so that the light beam modes settle within 3 s (equilibria do
     not depend on dampers).
     """
-    offset = 0.1
+    offset = 0.09
     ref = h.static_equilibrium(offset)
     p = TREE.replace(
         design={"omega": 1e-6, "offset_angle": offset},
@@ -110,7 +112,7 @@ def balance(p: HopperParams) -> dict[str, np.ndarray]:
     generalized-α is the trapezoidal rule, whose discrete energy balance for a linear damper
     d·v is exactly Σ dt·d·v_mid².
     """
-    res = run(p, metrics=False)
+    res = run(p, metrics=False, physical=False)
     tr, robot = res.trajectory, res.robot
     e = robot.energy(tr.q, tr.qt)["total"]
     b = h.bodies(tr.q, tr.qt, p.head.initial_angle)
@@ -199,7 +201,7 @@ def test_energy_balance_with_the_speed_controller() -> None:
 
 
 def res_omega(p: HopperParams) -> float:
-    return float(run(p, metrics=False).trajectory.qt[-1, -1])
+    return float(run(p, metrics=False, physical=False).trajectory.qt[-1, -1])
 
 
 # ================================================================== convergence
