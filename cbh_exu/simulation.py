@@ -46,7 +46,7 @@ import exudyn as exu
 import numpy as np
 
 from . import contact as cl
-from .params import HopperParams, validate
+from .params import HopperParams, ParameterError, validate
 from .robot import Robot, build_robot
 
 #: [N] change of a contact point's force per foot corner, |ΔF_x| + |ΔF_z| at the step end, that
@@ -55,6 +55,13 @@ from .robot import Robot, build_robot
 EVENT_FORCE_TOL = 1e-6
 #: Newton solves per step at most with ``contact_update=event`` (the first one included)
 EVENT_MAX_SOLVES = 3
+#: [B] largest trajectory a run may record (t, q, qt and the contact data of every sample in
+#: memory; the files of ``task=simulate`` are about as large). 200 MB is ~220 s of the default
+#: rigid chain at 1 ms (906 B per sample), 22x the report's 10 s run; beyond it
+#: :func:`run_size_problems` refuses the run and names the ``sim.record_every`` that fits.
+MAX_RECORD_BYTES = 200e6
+#: [s] wall time after which a run with ``progress=True`` shows a progress bar (on stderr)
+PROGRESS_AFTER = 3.0
 
 
 @dataclass
@@ -128,25 +135,78 @@ def solver_settings(p: HopperParams, n_steps: int, robot: Any = None) -> exu.Sim
     return ss
 
 
+def record_bytes_per_sample(n_coords: int, n_points: int) -> int:
+    """[B] one recorded sample: t, q and qt (float64), contact fx, fz (float64), state (int8)."""
+    return 8 * (1 + 2 * n_coords + 2 * n_points) + n_points
+
+
+def run_size_problems(p: HopperParams, n_coords: int, n_points: int) -> list[str]:
+    """The recorded trajectory of a run with ``n_coords`` coordinates and ``n_points`` contact
+    points, estimated before it starts: [] or one sentence when above :data:`MAX_RECORD_BYTES`.
+
+    Steps = t_end/dt, samples = steps/record_every + 1 (t = 0), bytes per sample from
+    :func:`record_bytes_per_sample`.
+    """
+    s = p.sim
+    steps = max(1, int(round(s.t_end / s.dt)))
+    per = record_bytes_per_sample(n_coords, n_points)
+    samples = steps // s.record_every + 1
+    size = samples * per
+    if size <= MAX_RECORD_BYTES:
+        return []
+    every = math.ceil(steps / (MAX_RECORD_BYTES / per - 1))
+    return [f"the run would record {_bytes(size)} of trajectory ({samples} samples of"
+            f" {per} B: sim.t_end / (sim.dt * sim.record_every) = {s.t_end:g} s /"
+            f" ({s.dt:g} s * {s.record_every})), more than {MAX_RECORD_BYTES / 1e6:.0f} MB;"
+            f" set sim.record_every={every} (or larger), or a shorter sim.t_end or larger"
+            " sim.dt"]
+
+
+def _bytes(n: float) -> str:
+    return f"{n / 1e9:.3g} GB" if n >= 1e9 else f"{n / 1e6:.3g} MB"
+
+
+def check_run_size(p: HopperParams) -> None:
+    """Raise :class:`ParameterError` when a run of ``p`` would record more than
+    :data:`MAX_RECORD_BYTES` (builds the robot to count its coordinates, ~20 ms)."""
+    robot = build_robot(p)
+    found = run_size_problems(p, robot.n, len(robot.points))
+    if found:
+        raise ParameterError("; ".join(found))
+
+
 class Simulation:
     """A built robot with its recorder; :meth:`run` integrates from t = 0 to ``sim.t_end``.
 
     ``record=False`` keeps only the checks and the contact state machine in the post-step
-    function (constant memory, e.g. for long FMU runs); the physics is the same.
+    function (constant memory, e.g. for long FMU runs); the physics is the same. A recording run
+    whose trajectory would exceed :data:`MAX_RECORD_BYTES` is refused (:class:`ParameterError`).
+    ``physical=False`` skips the checks of :func:`cbh_exu.params.physical_problems` (free flight
+    without ground on purpose). ``progress=True`` shows a progress bar on stderr once the run
+    has taken :data:`PROGRESS_AFTER` seconds (single runs of the CLI; never in sweep workers).
 
     With ``sim.contact_update = "event"`` it also sets a pre-step and a PostNewton user function
     (see the module doc); ``n_event_resolves`` counts the re-solves requested for a contact
     switch, ``n_event_guarded`` the steps accepted by the chattering guard.
     """
 
-    def __init__(self, p: HopperParams, *, record: bool = True):
-        self.p = validate(p)
+    def __init__(self, p: HopperParams, *, record: bool = True, physical: bool = True,
+                 progress: bool = False):
+        self.p = validate(p, physical=physical)
         self.record = record
         self._t_last = -math.inf
         self.robot = build_robot(p)
+        if record:
+            found = run_size_problems(p, self.robot.n, len(self.robot.points))
+            if found:
+                raise ParameterError("; ".join(found))
         self.n_steps = max(1, int(round(p.sim.t_end / p.sim.dt)))
+        self.progress = progress
+        self._bar: Any = None
+        self._tick_every = max(1, self.n_steps // 200)
+        self._wall0 = time.perf_counter()
         every = p.sim.record_every
-        self._cap = self.n_steps // every + 2
+        self._cap = self.n_steps // every + 2 if record else 2  # record=False: t = 0 only
         n, npts = self.robot.n, len(self.robot.points)
         self._t = np.zeros(self._cap)
         self._q = np.zeros((self._cap, n))
@@ -326,7 +386,29 @@ class Simulation:
             return False
         if self.record and self._step % self.p.sim.record_every == 0:
             self._store(t, q, qt, forces)
+        if self.progress and self._step % self._tick_every == 0:
+            self._tick(t)
         return True
+
+    def _tick(self, t: float) -> None:
+        """Progress bar of the simulated time, shown once the run takes > PROGRESS_AFTER s."""
+        if self._bar is None:
+            if time.perf_counter() - self._wall0 < PROGRESS_AFTER:
+                return
+            import sys
+
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=float(self.p.sim.t_end), desc="simulate", unit="s",
+                             file=sys.stderr, mininterval=1.0, dynamic_ncols=True,
+                             bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.3g} of"
+                                        " {total:.3g} s simulated [{elapsed}<{remaining}]")
+        self._bar.update(float(t) - self._bar.n)
+
+    def _close_bar(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
 
     def trajectory(self) -> Trajectory:
         k = self._k
@@ -338,7 +420,7 @@ class Simulation:
         p = self.p
         settings = solver_settings(p, self.n_steps, self.robot)
         solver = exu.MainSolverImplicitSecondOrder()
-        t0 = time.perf_counter()
+        t0 = self._wall0 = time.perf_counter()
         reason = ""
         try:
             ok = solver.SolveSystem(self.robot.mbs, settings)
@@ -348,6 +430,8 @@ class Simulation:
             ok = False
             lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
             reason = "solver error: " + (" | ".join(lines[:2]) if lines else repr(exc))
+        finally:
+            self._close_bar()
         wall = time.perf_counter() - t0
         if self.failure:
             ok, reason = False, self.failure
@@ -367,11 +451,16 @@ def _key(s: cl.ContactState) -> tuple:
     return (s.stance, s.sliding, s.slide_dir)
 
 
-def simulate(p: HopperParams, *, with_metrics: bool = True) -> Result:
-    """Build and run one simulation; compute its metrics (see :mod:`cbh_exu.metrics`)."""
+def simulate(p: HopperParams, *, with_metrics: bool = True, physical: bool = True,
+             progress: bool = False) -> Result:
+    """Build and run one simulation; compute its metrics (see :mod:`cbh_exu.metrics`).
+
+    ``physical`` and ``progress`` as for :class:`Simulation`. Invalid parameters (also an absurd
+    run size) and a design that cannot be built give a failed result with the reason.
+    """
     t0 = time.perf_counter()
     try:
-        sim = Simulation(p)
+        sim = Simulation(p, physical=physical, progress=progress)
     except Exception as exc:  # noqa: BLE001 -- a design that cannot be built is a failed point
         res = Result(p, False, f"build error: {exc}", None, None, time.perf_counter() - t0)
     else:
