@@ -76,16 +76,67 @@ def compare(params: HopperParams, rigid_n: Sequence[int] = (8, 16, 32),
     """One row per (model, N) for the design of ``params`` (see :data:`FIELDS`)."""
     rows = []
     for kind, n in model_list(rigid_n, hencky_n, ancf_n):
-        groups: dict[str, dict[str, Any]] = {"beam": {"kind": kind, "n_elements": n}}
-        if t_end is not None:
-            groups["sim"] = {"t_end": float(t_end)}
-        p = params.replace(**groups)
+        p = _model_params(params, kind, n, t_end)
         row = evaluate(p, simulate_run=simulate_runs)
         if progress:
             print(f"{kind:13s} N={n:3d}  f1={row['f1_hz']:.3f} Hz  k_zz={row['k_zz']:.2f} N/m"
                   f"  speed={row['speed']:.4f} m/s  wall={row['wall_time']:.2f} s", flush=True)
         rows.append(row)
     return rows
+
+
+def check_settings(params: HopperParams, rigid_n: Any, hencky_n: Any, ancf_n: Any,
+                   t_end: Any = None, simulate_runs: Any = True) -> list[tuple[str, int]]:
+    """The models of a fidelity study, or ValueError (one line naming the ``task.`` key).
+
+    Every N must be an integer >= 1 that the model accepts for this design (the chains need an
+    even N on ellipses and circles), ``t_end`` null or a number > 0 [s], ``simulate`` a bool;
+    every model's parameters must pass :func:`cbh_exu.params.problems` (with ``t_end``) and, when
+    simulated, the run-size check: refused before the first model runs, not a row of NaN.
+    """
+    from .params import ParameterError, problems
+
+    lists = {"rigid_n": rigid_n, "hencky_n": hencky_n, "ancf_n": ancf_n}
+    for key, ns in lists.items():
+        if isinstance(ns, (str, bytes)) or not isinstance(ns, Sequence):
+            raise ValueError(f"task.{key} must be a list of element counts, e.g. [8, 16]"
+                             f" (got {ns!r})")
+        bad = [n for n in ns if isinstance(n, bool) or not isinstance(n, int) or n < 1]
+        if bad:
+            raise ValueError(f"task.{key} must hold integers >= 1 (got {list(ns)!r})")
+    if not any(lists.values()):
+        raise ValueError("task.rigid_n, task.hencky_n and task.ancf_n are all empty: no model"
+                         " to compare")
+    if t_end is not None and (isinstance(t_end, bool) or not isinstance(t_end, (int, float))
+                              or not math.isfinite(t_end) or t_end <= 0):
+        raise ValueError(f"task.t_end must be null (= sim.t_end) or a number > 0 [s]"
+                         f" (got {t_end!r})")
+    if not isinstance(simulate_runs, bool):
+        raise ValueError(f"task.simulate must be true or false (got {simulate_runs!r})")
+    models = model_list(rigid_n, hencky_n, ancf_n)
+    key_of = {"rigid_chain": "rigid_n", "hencky_chain": "hencky_n", "ancf": "ancf_n"}
+    for kind, n in models:
+        p = _model_params(params, kind, n, t_end)
+        found = problems(p)
+        if not found and simulate_runs:
+            from .simulation import check_run_size
+
+            try:
+                check_run_size(p)
+            except ParameterError as exc:
+                found = [str(exc)]
+        if found:
+            where = f"task.{key_of[kind]}: {kind} with N = {n}" + (
+                f", task.t_end = {t_end:g} s" if t_end is not None else "")
+            raise ValueError(f"{where}: {'; '.join(found)}")
+    return models
+
+
+def _model_params(params: HopperParams, kind: str, n: int, t_end: float | None) -> HopperParams:
+    groups: dict[str, dict[str, Any]] = {"beam": {"kind": kind, "n_elements": n}}
+    if t_end is not None:
+        groups["sim"] = {"t_end": float(t_end)}
+    return params.replace(**groups)
 
 
 def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
@@ -96,41 +147,134 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
             w.writerow({k: r.get(k) for k in FIELDS})
 
 
-PLOTS = (("k_zz", "static stiffness k_zz of the head [N/m]", "stiffness"),
-         ("f1_hz", "first eigenfrequency [Hz]", "frequencies"),
-         ("speed", "forward speed [m/s]", "speed"),
-         ("hop_height_mean", "mean hop height [m]", "hop_height"),
-         ("success", "success [-]", "success"),
-         ("wall_time", "wall time of the run [s]", "wall_time"))
+#: (column, y label with unit, file name suffix, title)
+PLOTS = (("k_zz", "static stiffness k_zz of the head [N/m]", "stiffness",
+          "vertical stiffness of the head (foot clamped)"),
+         ("f1_hz", "eigenfrequency [Hz]", "frequencies",
+          "eigenfrequencies of the clamped robot (head on, rotor locked)"),
+         ("speed", "forward speed [m/s]", "speed",
+          "forward speed (distance over the speed window)"),
+         ("hop_height_mean", "mean hop height of a foot edge [m]", "hop_height",
+          "mean hop height"),
+         ("success", "", "success", "outcome of each run"),
+         ("wall_time", "wall time of the run [s]", "wall_time", "wall time of each simulation"))
+MODEL_NAMES = {"rigid_chain": "rigid chain (the report's)", "hencky_chain": "Hencky chain",
+               "ancf": "ANCF cable"}
+MODEL_STYLE = {"rigid_chain": ("C0", "o"), "hencky_chain": ("C1", "s"), "ancf": ("C2", "^")}
 
 
-def plot(rows: list[dict[str, Any]], outdir: Path) -> list[Path]:
-    """One PNG per figure: the value against N for each model (log N axis)."""
+def _subtitle(params: HopperParams | None, t_end: float | None) -> str:
+    """The design (without the beam model, which varies) and the runs' length and step."""
+    from .outputs import design_label
+
+    if params is None:
+        return ""
+    run = t_end if t_end is not None else params.sim.t_end
+    return f"{design_label(params, model=False)}; {run:g} s runs, dt = {params.sim.dt:g} s"
+
+
+def _outcome(r: dict[str, Any]) -> str:
+    if _truthy(r.get("success")):
+        return "success"
+    if not _truthy(r.get("ok")):
+        return "failed"
+    return "fell"
+
+
+def _truthy(v: Any) -> bool:
+    return v is True or str(v).lower() in ("true", "1")
+
+
+def plot(rows: list[dict[str, Any]], outdir: Path, params: HopperParams | None = None,
+         t_end: float | None = None) -> list[Path]:
+    """``fidelity_<name>.png`` of every figure of :func:`figures`; returns their paths."""
+    out = []
+    for name, fig in figures(rows, params, t_end).items():
+        path = Path(outdir) / f"fidelity_{name}.png"
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        out.append(path)
+    return out
+
+
+def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
+            t_end: float | None = None) -> dict[str, Any]:
+    """One figure per quantity (file name suffix → Figure): the value against N (log2 axis)
+    for each model.
+
+    Titles name the quantity and (with ``params``) the design; the eigenfrequencies get one
+    panel each (f1 is ten times smaller than f3); the outcome plot marks every run in a row per
+    model (filled: success, open: fell, x: failed), unsuccessful runs are also marked with an x
+    on the value plots.
+    """
     from .outputs import figure
 
-    out = []
-    for key, label, name in PLOTS:
-        fig = figure(figsize=(5.5, 3.6))
-        ax = fig.subplots()
-        for model in MODELS:
+    sub = _subtitle(params, t_end)
+    out: dict[str, Any] = {}
+    models = [m for m in MODELS if any(r["model"] == m for r in rows)]
+    for key, label, name, title in PLOTS:
+        if name == "frequencies":
+            fig = figure(figsize=(6.4, 7.0))
+            axes = fig.subplots(3, 1, sharex=True)
+        else:
+            fig = figure(figsize=(6.4, 4.0 if name != "success" else 3.0))
+            axes = [fig.subplots()]
+        for model in models:
             sel = [r for r in rows if r["model"] == model]
-            if not sel:
-                continue
             n = [r["n_elements"] for r in sel]
-            if key == "f1_hz":
-                for j, mk in ((1, "o-"), (2, "s--"), (3, "^:")):
-                    ax.plot(n, [float(r[f"f{j}_hz"]) for r in sel], mk, label=f"{model} f{j}")
-            else:
-                ax.plot(n, [float(r[key]) for r in sel], "o-", label=model)
-        ax.set_xscale("log", base=2)
-        ax.set_xlabel("number of elements N")
-        ax.set_ylabel(label)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+            color, mk = MODEL_STYLE[model]
+            if name == "success":
+                y = models.index(model)
+                for r in sel:
+                    oc = _outcome(r)
+                    axes[0].plot([r["n_elements"]], [y], "x" if oc == "failed" else mk,
+                                 color=color, ms=10, mew=2,
+                                 mfc=color if oc == "success" else "none")
+                continue
+            cols = ("f1_hz", "f2_hz", "f3_hz") if name == "frequencies" else (key,)
+            for ax, col in zip(axes, cols, strict=True):
+                y = [float(r[col]) for r in sel]
+                ax.plot(n, y, "-" + mk, color=color, label=MODEL_NAMES[model])
+                bad = [(ni, yi) for ni, yi, r in zip(n, y, sel, strict=True)
+                       if name in ("speed", "hop_height") and _outcome(r) != "success"
+                       and math.isfinite(yi)]
+                if bad:
+                    ax.plot(*zip(*bad, strict=True), "x", color="C3", ms=10, mew=2)
+        if name == "success":
+            ax = axes[0]
+            ax.set_yticks(range(len(models)), [MODEL_NAMES[m] for m in models])
+            ax.set_ylim(-0.6, len(models) - 0.4)
+            from matplotlib.lines import Line2D
+
+            handles = [Line2D([], [], ls="", marker="o", color="k", label="success: ran to the"
+                              " end,\nhead never on the ground"),
+                       Line2D([], [], ls="", marker="o", mfc="none", color="k",
+                              label="fell: head touched\nthe ground"),
+                       Line2D([], [], ls="", marker="x", mew=2, color="k",
+                              label="failed: solver error\nor invalid model")]
+            ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                      frameon=False, labelspacing=1.2)
+        elif name == "frequencies":
+            for i, ax in enumerate(axes):
+                ax.set_ylabel(f"f{i + 1}, {('first', 'second', 'third')[i]} [Hz]")
+                ax.grid(True, alpha=0.3)
+            axes[0].legend(fontsize=7)
+        else:
+            ax = axes[0]
+            ax.set_ylabel(label)
+            ax.grid(True, alpha=0.3)
+            if name in ("speed", "hop_height") and any(_outcome(r) != "success" for r in rows):
+                ax.plot([], [], "x", color="C3", ms=10, mew=2,
+                        label="not successful (fell: value up to the fall)")
+            ax.legend(fontsize=7)
+        for ax in axes:
+            ax.set_xscale("log", base=2)
+            ax.set_xticks(sorted({r["n_elements"] for r in rows}),
+                          [str(v) for v in sorted({r["n_elements"] for r in rows})])
+            ax.minorticks_off()
+        axes[-1].set_xlabel("number of beam elements N")
+        fig.suptitle(f"{title}\n{sub}" if sub else title, fontsize=8)
         fig.tight_layout()
-        path = Path(outdir) / f"fidelity_{name}.png"
-        fig.savefig(path, dpi=110)
-        out.append(path)
+        out[name] = fig
     return out
 
 
@@ -146,14 +290,22 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: Path) -> int:
             v = getattr(task, key, default)
         return default if v is None else v
 
+    from omegaconf import OmegaConf
+
+    def plain(key: str, default: Any) -> Any:
+        v = get(key, default)
+        return OmegaConf.to_container(v) if OmegaConf.is_config(v) else v
+
     outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
     t_end = get("t_end", None)
-    rows = compare(params, list(get("rigid_n", [8, 16, 32])), list(get("hencky_n", [8, 16, 32])),
-                   list(get("ancf_n", [4, 8, 16])), t_end=t_end,
-                   simulate_runs=bool(get("simulate", True)), progress=True)
+    rigid_n, hencky_n = plain("rigid_n", [8, 16, 32]), plain("hencky_n", [8, 16, 32])
+    ancf_n, simulate_runs = plain("ancf_n", [4, 8, 16]), get("simulate", True)
+    check_settings(params, rigid_n, hencky_n, ancf_n, t_end, simulate_runs)
+    outdir.mkdir(parents=True, exist_ok=True)
+    rows = compare(params, rigid_n, hencky_n, ancf_n, t_end=t_end,
+                   simulate_runs=simulate_runs, progress=True)
     write_csv(rows, outdir / "fidelity.csv")
-    plot(rows, outdir)
+    plot(rows, outdir, params, t_end)
     print(f"fidelity: {len(rows)} models -> {outdir / 'fidelity.csv'}")
     return 0
 
@@ -170,4 +322,5 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["FIELDS", "compare", "evaluate", "plot", "run_from_config", "table", "write_csv"]
+__all__ = ["FIELDS", "check_settings", "compare", "evaluate", "figures", "plot", "run_from_config",
+           "table", "write_csv"]
