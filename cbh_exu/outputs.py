@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+import textwrap
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -148,6 +149,44 @@ def format_metrics(metrics: Mapping[str, Any]) -> str:
 # plots
 
 
+def design_label(p: Any, *, model: bool = True) -> str:
+    """One line naming a run's design for plot titles: shape and size, beam section, material,
+    offset, ω and (``model``) the beam model, in SI units (mm for the section)."""
+    d = p.design
+    if d.shape == "ellipse":
+        shape = f"ellipse a/2 = {d.depth:.4g} m, b = {d.height:.4g} m"
+    elif d.shape == "circle":
+        shape = f"circle R = {d.radius:.4g} m"
+    elif d.shape in ("ellipse_trim", "triangle"):
+        shape = (f"{d.shape} length {d.total_length:.4g} m to ({d.end_x:.4g}, {d.end_z:.4g}) m")
+    else:
+        shape = f"polyline of {len(d.points)} points"
+    material = (d.material if d.youngs_modulus is None and d.density is None
+                else f"E = {d.E:.3g} Pa, rho = {d.rho:.4g} kg/m^3")
+    parts = [shape, f"t = {d.thickness * 1e3:.3g} mm, w = {d.width * 1e3:.3g} mm", material]
+    if d.offset_angle:
+        parts.append(f"offset {d.offset_angle:.4g} rad")
+    parts.append(f"ω = {d.omega:.4g} rad/s")
+    if model:
+        parts.append(f"{p.beam.kind} N = {p.beam.n_elements}")
+    return ", ".join(parts)
+
+
+def contact_point_names(result: Result) -> list[str]:
+    """Names of the recorded contact points: back edge (x < 0 on the foot) first, front edge."""
+    points = getattr(result.robot, "points", None) or []
+    names = []
+    for pt in points:
+        edge = "back edge" if pt.local_x < 0 else "front edge"
+        names.append(edge if getattr(pt, "corners", 2) == 2 else f"{edge} corner")
+    if len(set(names)) < len(names):  # 4 points: two corners per edge
+        seen: dict[str, int] = {}
+        for i, n in enumerate(names):
+            seen[n] = seen.get(n, 0) + 1
+            names[i] = f"{n} {seen[n]}"
+    return names
+
+
 def figure(**kwargs: Any) -> Any:
     """A matplotlib Figure on an Agg canvas: draws without pyplot or a global backend change."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -161,6 +200,17 @@ def figure(**kwargs: Any) -> Any:
 def plot_summary(result: Result, path: str | Path) -> Path | None:
     """``summary.png``: forward position, head height, contact state per point and rotor speed
     against its command, over time. None (nothing written) when the run has no trajectory."""
+    fig = summary_figure(result)
+    if fig is None:
+        return None
+    path = Path(path)
+    fig.savefig(path, dpi=100)
+    return path
+
+
+def summary_figure(result: Result) -> Any:
+    """The figure of :func:`plot_summary` (None without trajectory). The title names the design
+    and the speed's window; the contact rows name the foot edge (back = -x, front = +x)."""
     s = series(result)
     if not s:
         return None
@@ -175,12 +225,17 @@ def plot_summary(result: Result, path: str | Path) -> Path | None:
     ax[1].set_ylabel("head height z [m]")
     states = s["contact_state"]
     npts = states.shape[1]
+    names = contact_point_names(result)
+    names += [f"point {j}" for j in range(len(names), npts)]
     for j in range(npts):
-        ax[2].step(t, states[:, j] + 3 * j, where="post", label=f"point {j}")
+        ax[2].step(t, states[:, j] + 3 * j, where="post")
     ax[2].set_yticks([3 * j + k for j in range(npts) for k in range(3)],
-                     [f"{j}:{name}" for j in range(npts) for name in ("air", "stick", "slide")],
-                     fontsize="x-small")
-    ax[2].set_ylabel("contact state")
+                     [f"{names[j]}: {name}" for j in range(npts)
+                      for name in ("air", "stick", "slide")], fontsize="x-small")
+    ax[2].set_ylim(-0.5, 3 * npts - 0.5)
+    half = 0.5 * result.params.foot.length_L
+    ax[2].set_ylabel(f"contact state\n(back edge x = {-half:.3g} m,\nfront edge x = {half:.3g} m)",
+                     fontsize="small")
     ax[3].plot(t, s["rotor_speed"], label="rotor speed (relative to head)")
     ax[3].plot(t, s["rotor_speed_cmd"], "--", label="command")
     ax[3].set_ylabel("rotor speed [rad/s]")
@@ -188,25 +243,70 @@ def plot_summary(result: Result, path: str | Path) -> Path | None:
     ax[3].legend(loc="best", fontsize="small")
     m = result.metrics or {}
     speed = m.get("speed", float("nan"))
-    fig.suptitle(f"speed {speed:.4g} m/s, success {m.get('success')}"
-                 + ("" if result.ok else f" (failed: {result.reason})"))
-    path = Path(path)
-    fig.savefig(path, dpi=100)
-    return path
+    from .metrics import window_start
+
+    sim = result.params.sim
+    t0 = window_start(sim.t_end, sim.speed_window)
+    fig.suptitle(f"{design_label(result.params)}\nspeed {speed:.4g} m/s (foot middle, t = {t0:.3g}"
+                 f" to {sim.t_end:.3g} s), success {m.get('success')}"
+                 + ("" if result.ok else f" (failed: {result.reason})"), fontsize="medium")
+    return fig
 
 
-def animate(result: Result, path: str | Path, fps: float = 25.0, dpi: int = 80) -> Path | None:
+def animate(result: Result, path: str | Path, fps: float = 25.0, dpi: int = 80,
+            progress: bool = False) -> Path | None:
     """``animation.gif`` of the run: beam nodes, foot plate, head, rotor mass, ground, time.
 
     Frames are subsampled to about ``fps`` frames per simulated second (played in real time).
-    None (nothing written) when the run has no trajectory.
+    The title names the design, a legend every mark. ``progress`` shows a bar of the rendered
+    frames on stderr. A 10 s run (250 frames) renders in ~6 s on a loaded 2-core machine, 76 s
+    with matplotlib's PillowWriter (bench/bench_outputs.py). None (nothing written) when the run
+    has no trajectory.
     """
-    import logging
+    from PIL import Image
 
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    made = animation_figure(result, fps)
+    if made is None:
+        return None
+    fig, draw, frames = made
+    path = Path(path)
+    bar = None
+    if progress:
+        import sys
 
-    logging.getLogger("matplotlib.animation").setLevel(logging.WARNING)
+        from tqdm import tqdm
 
+        bar = tqdm(total=len(frames), desc=f"rendering {path.name}", unit="frame",
+                   file=sys.stderr, mininterval=0.5, dynamic_ncols=True)
+    # blitting: the axes, legend and title are drawn once, each frame redraws only the moving
+    # artists (what matplotlib's PillowWriter redraws in full every frame, ~5x slower)
+    fig.set_dpi(dpi)
+    canvas = fig.canvas
+    for artist in draw(frames[0]):
+        artist.set_animated(True)
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    size = canvas.get_width_height()
+    images = []
+    try:
+        for k in frames:
+            canvas.restore_region(background)
+            for artist in draw(k):
+                fig.draw_artist(artist)
+            images.append(Image.frombuffer("RGBA", size, bytes(canvas.buffer_rgba()), "raw",
+                                           "RGBA", 0, 1))
+            if bar is not None:
+                bar.update(1)
+        images[0].save(path, save_all=True, append_images=images[1:],
+                       duration=int(1000 / fps), loop=0)
+    finally:
+        if bar is not None:
+            bar.close()
+    return path
+
+
+def animation_figure(result: Result, fps: float = 25.0) -> tuple[Any, Any, list[int]] | None:
+    """(figure, draw(k), frame indices) of :func:`animate`; None without trajectory."""
     tr, robot = result.trajectory, result.robot
     if tr is None or robot is None or len(tr.t) == 0:
         return None
@@ -220,20 +320,24 @@ def animate(result: Result, path: str | Path, fps: float = 25.0, dpi: int = 80) 
     xs = np.concatenate([nodes[..., 0].ravel(), foot[:, 0] - half, foot[:, 0] + half])
     zs = np.concatenate([nodes[..., 1].ravel(), rotor[:, 1]])
     pad = 0.05
-    fig = figure(figsize=(6, 4.5))
+    fig = figure(figsize=(6, 5))
     ax = fig.add_subplot()
     ax.set_xlim(xs.min() - pad, xs.max() + pad)
     ax.set_ylim(min(-0.02, zs.min() - pad), zs.max() + pad)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
-    ax.axhline(0.0, color="saddlebrown", lw=1.5)
-    (beam_line,) = ax.plot([], [], "-o", color="tab:blue", ms=2, lw=1.5)
-    (foot_line,) = ax.plot([], [], "-", color="k", lw=3)
-    (link_line,) = ax.plot([], [], "-", color="tab:gray", lw=1)
-    (head_dot,) = ax.plot([], [], "s", color="tab:red", ms=6)
-    (rotor_dot,) = ax.plot([], [], "o", color="tab:orange", ms=5)
+    ax.axhline(0.0, color="saddlebrown", lw=1.5, label="ground z = 0")
+    (beam_line,) = ax.plot([], [], "-o", color="tab:blue", ms=2, lw=1.5,
+                           label="beam (joints)")
+    (foot_line,) = ax.plot([], [], "-", color="k", lw=3, label="foot plate")
+    (link_line,) = ax.plot([], [], "-", color="tab:gray", lw=1, label="rotor link")
+    (head_dot,) = ax.plot([], [], "s", color="tab:red", ms=6, label="head (top element middle)")
+    (rotor_dot,) = ax.plot([], [], "o", color="tab:orange", ms=5, label="rotor mass")
     label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top")
+    fig.legend(loc="lower center", ncol=3, fontsize=7, frameon=False)
+    ax.set_title(textwrap.fill(design_label(result.params), 80), fontsize=7.5)
+    fig.subplots_adjust(bottom=0.24, top=0.88)
 
     def draw(k: int) -> tuple[Any, ...]:
         beam_line.set_data(nodes[k, :, 0], nodes[k, :, 1])
@@ -246,23 +350,20 @@ def animate(result: Result, path: str | Path, fps: float = 25.0, dpi: int = 80) 
         label.set_text(f"t = {t[k]:.2f} s")
         return beam_line, foot_line, link_line, head_dot, rotor_dot, label
 
-    anim = FuncAnimation(fig, draw, frames=frames, blit=False)
-    path = Path(path)
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
-    return path
+    return fig, draw, frames
 
 
 # ------------------------------------------------------------------------------------------------
 
 
-def write_run(result: Result, cfg: Any, outdir: str | Path, *, animation: bool | None = None
-              ) -> dict[str, Path]:
+def write_run(result: Result, cfg: Any, outdir: str | Path, *, animation: bool | None = None,
+              progress: bool = False) -> dict[str, Path]:
     """Write a run's files into ``outdir``; returns {name: path} of what was written.
 
     ``config.yaml`` (``cfg`` resolved; skipped when ``cfg`` is None), ``metrics.json``,
     ``trajectory.npz``, ``trajectory.csv``, ``summary.png`` and, when ``animation`` is true (by
-    default ``cfg.animate``), ``animation.gif``. A run without trajectory (build failure) writes
-    only the config and metrics.
+    default ``cfg.animate``), ``animation.gif`` (``progress``: a bar of its frames on stderr). A
+    run without trajectory (build failure) writes only the config and metrics.
     """
     from omegaconf import OmegaConf
 
@@ -291,7 +392,7 @@ def write_run(result: Result, cfg: Any, outdir: str | Path, *, animation: bool |
     if animation is None:
         animation = bool(cfg.get("animate", False)) if cfg is not None else False
     if animation:
-        gif = animate(result, outdir / "animation.gif")
+        gif = animate(result, outdir / "animation.gif", progress=progress)
         if gif is not None:
             written["animation"] = gif
     return written
