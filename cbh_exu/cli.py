@@ -78,8 +78,8 @@ def run_simulate(cfg: DictConfig, params: Any, outdir: Path) -> int:
     for key in ("eps", "n"):
         if cfg.get(key) is not None:
             print(f"note: {key} is used by sweep tasks; task=simulate ignores it", file=sys.stderr)
-    res = simulate(params)
-    outputs.write_run(res, cfg, outdir)
+    res = simulate(params, progress=_progress_enabled())
+    outputs.write_run(res, cfg, outdir, progress=_progress_enabled())
     print(outputs.format_metrics(res.metrics))
     print(f"outputs: {outdir}")
     if not res.ok:
@@ -88,13 +88,27 @@ def run_simulate(cfg: DictConfig, params: Any, outdir: Path) -> int:
     return 0
 
 
+def _progress_enabled() -> bool:
+    """Progress bars on stderr unless ``CBH_PROGRESS=0`` (the sweeps' switch too)."""
+    return os.environ.get("CBH_PROGRESS", "1") != "0"
+
+
+#: task kinds whose runs record a trajectory with the config's sim settings (size refused early)
+RECORDING_KINDS = ("simulate", "sweep", "optimize")
+
+
 def _job(cfg: DictConfig) -> int:
     from hydra.core.hydra_config import HydraConfig
 
     outdir = Path(HydraConfig.get().runtime.output_dir)
     try:
-        runner = resolve_task(cfg.task.get("kind"))
+        kind = cfg.task.get("kind")
+        runner = resolve_task(kind)
         params = to_params(cfg)
+        if kind in RECORDING_KINDS:
+            from .simulation import check_run_size
+
+            check_run_size(params)  # an absurd trajectory is refused before the run
         code = int(runner(cfg, params, outdir) or 0)
     except Exception as exc:
         # a user error of this job: one line, status 2 (a multirun goes on with its other jobs)
@@ -149,8 +163,37 @@ def _allowed_keys(full_key: str) -> str:
     return ""
 
 
+def _yaml_line(exc: BaseException) -> str | None:
+    """``<file>, line L, column C: <problem>`` of a YAML syntax error (None for other errors)."""
+    import yaml
+
+    if not isinstance(exc, yaml.YAMLError):
+        return None
+    pm, cm = getattr(exc, "problem_mark", None), getattr(exc, "context_mark", None)
+    problem, context = getattr(exc, "problem", None), getattr(exc, "context", None)
+    mark = pm or cm
+    if mark is None:
+        return _squash(f"malformed YAML: {exc}")
+    text = f"malformed YAML in {mark.name}, line {mark.line + 1}, column {mark.column + 1}:"
+    text += f" {problem or context or exc}"
+    if problem and context:
+        text += f" ({context}" + (f" at line {cm.line + 1}, column {cm.column + 1})"
+                                  if cm is not None else ")")
+    return _squash(text)
+
+
+def _os_line(exc: BaseException) -> str | None:
+    """``cannot write/read <path>: <reason>`` of a file-system error naming a path."""
+    if not isinstance(exc, OSError) or not getattr(exc, "filename", None):
+        return None
+    reason = exc.strerror or type(exc).__name__
+    return _squash(f"cannot use {exc.filename}: {reason} (check hydra.run.dir, task.dest or the"
+                   " path you gave)")
+
+
 def one_line(exc: BaseException) -> str:
-    """A one-line message for a user error from Hydra, OmegaConf or our validation."""
+    """A one-line message for a user error from Hydra, OmegaConf, YAML, the file system or our
+    validation."""
     from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
     chain: list[BaseException] = []
@@ -158,6 +201,10 @@ def one_line(exc: BaseException) -> str:
     while e is not None and e not in chain:
         chain.append(e)
         e = e.__cause__ or e.__context__
+    for x in chain:
+        text = _yaml_line(x) or _os_line(x)
+        if text:
+            return text
     omega = next((x for x in chain if isinstance(x, OmegaConfBaseException)), None)
     if omega is not None and getattr(omega, "full_key", None):
         full_key = str(omega.full_key)
@@ -226,10 +273,20 @@ def _full_error() -> bool:
 
 
 def _is_user_error(exc: BaseException) -> bool:
+    """Bad input: our validation, Hydra/OmegaConf, a malformed YAML file, a path that cannot be
+    written (an OSError naming a file: unwritable hydra.run.dir or task.dest)."""
+    import yaml
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    return isinstance(exc, (ValueError, HydraException, OmegaConfBaseException))
+    chain: list[BaseException] = []
+    e: BaseException | None = exc
+    while e is not None and e not in chain:
+        chain.append(e)
+        e = e.__cause__ or e.__context__
+    return isinstance(exc, (ValueError, HydraException, OmegaConfBaseException)) or any(
+        isinstance(x, yaml.YAMLError) or (isinstance(x, OSError) and getattr(x, "filename", None))
+        for x in chain)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -54,6 +54,7 @@ from .tasks import (
     eps_values,
     follow_range,
     get_value,
+    range_warning,
     task_from_dict,
 )
 
@@ -528,6 +529,9 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
     if task.kind != "sweep":
         raise TaskError(f"task '{task.name}' has kind '{task.kind}', not sweep")
     eps = eps_values(task, _cfg_get(cfg, "eps"), _cfg_get(cfg, "n"))
+    note = range_warning(task, eps)
+    if note:
+        print(f"warning: {note}", file=sys.stderr)
     try:
         res = run_sweep(task, params, eps, outdir, workers=_workers(cfg),
                         progress=_progress_enabled(), config_text=_config_text(cfg))

@@ -296,6 +296,36 @@ def eps_values(task: TaskSpec, eps: Any = None, n: Any = None) -> np.ndarray:
     return values
 
 
+#: a value task's point is "far outside" its range beyond this factor (positive ranges) or this
+#: many range widths from its middle (ranges reaching 0 or below)
+FAR_FACTOR = 3.0
+FAR_WIDTHS = 10.0
+
+
+def range_warning(task: TaskSpec, eps: Sequence[float]) -> str | None:
+    """One line when a value task's points lie far outside its range, else None.
+
+    A value task takes eps as the parameter's value itself (``task=frequency eps=18,21`` sweeps
+    ω from 18 to 21 rad/s); ``eps=0.8,1.2`` reads like a scale factor around the design but
+    sweeps ω = 0.8 to 1.2 rad/s. Far outside: below lo/3 or above 3·hi for a positive range
+    [lo, hi], else farther than 10 range widths from its middle.
+    """
+    if task.mode != "value" or len(eps) == 0:
+        return None
+    lo, hi = task.eps_range
+    vals = [float(v) for v in eps]
+    if lo > 0:
+        far = [v for v in vals if v < lo / FAR_FACTOR or v > hi * FAR_FACTOR]
+    else:
+        far = [v for v in vals if abs(v - 0.5 * (lo + hi)) > FAR_WIDTHS * (hi - lo)]
+    if not far:
+        return None
+    what = f" ({task.description})" if task.description else ""
+    return (f"task {task.name} takes eps as the value of {task.parameter} itself{what}, default"
+            f" range {lo:g} to {hi:g}; eps = {min(vals):g} to {max(vals):g} lies far outside it"
+            " (eps is not a scale factor around the design in this task)")
+
+
 def get_value(p: HopperParams, path: str) -> float:
     group, key = path.split(".", 1)
     v = getattr(getattr(p, group), key)

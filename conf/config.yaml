@@ -64,8 +64,10 @@ hydra:
         head.direction       --      rotor sense: -1 clockwise, +1 CCW          (now ${head.direction})
         contact.points       --      2 (back/front edge) or 4 (every corner)    (now ${contact.points})
         task                 --      what to do, a file of conf/task/           (now ${task.name})
-        eps                  --      sweeps: coupling factor(s) epsilon, a float or a list
-                                     (eps=0.8,1.2 is read as the list [0.8,1.2])  (now ${eps})
+        eps                  --      sweeps: scale factor(s) epsilon (stiffness, size, shape,
+                                     leg_weight; 1 = the design) or, for frequency and
+                                     offset_angle, the value itself (rad/s, rad); a float or a
+                                     list (eps=0.8,1.2 is read as the list [0.8,1.2])  (now ${eps})
         n                    --      sweeps: number of points                   (now ${n})
         workers              --      sweeps: parallel workers, null = all cores (now ${workers})
         animate              --      simulate: also write animation.gif         (now ${animate})
@@ -75,7 +77,8 @@ hydra:
         python -m cbh_exu                                          # Table 4.1 design, 10 s
         python -m cbh_exu design.omega=20 design.thickness=1.2e-3 sim.t_end=5
         python -m cbh_exu beam=ancf beam.n_elements=8 animate=true
-        python -m cbh_exu task=frequency eps=0.8,1.2 n=11 workers=4  # a sweep
+        python -m cbh_exu task=stiffness eps=0.8,1.2 n=11 workers=4  # a sweep: width * 0.8..1.2
+        python -m cbh_exu task=frequency eps=18,21 n=7             # omega = 18..21 rad/s itself
         python -m cbh_exu task=optimize                            # writes RUN_DIR/conf/design/best.yaml
         python -m cbh_exu task=optimize sim=fast                   # ~1.7x faster, within 1 %
         python -m cbh_exu task=fidelity

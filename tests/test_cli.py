@@ -103,6 +103,8 @@ def test_animate_writes_gif(tmp_path):
     assert res.returncode == 0, res.stderr
     with Image.open(out / "animation.gif") as gif:
         assert gif.n_frames >= 4
+    # the rendering shows its progress (frames) on stderr
+    assert "rendering animation.gif" in res.stderr and "frame" in res.stderr
 
 
 def test_saved_design_runs_with_one_override(tmp_path):
@@ -171,6 +173,21 @@ ERRORS = {
     "bad points": (["design.shape=polyline", "design.points=[[0,0],[a]]"], ["design.points"]),
     "unknown flag": (["--bogus"], ["--bogus", "--help"]),
     "override syntax": (["eps=[0.8"], ["eps", "override_grammar"]),
+    # physics that cannot be (issue 12): refused before the run
+    "no ground": (["contact.k_z=0"], ["contact.k_z", "cannot carry"]),
+    "head in the ground": (["design.offset_angle=3.14"], ["design.offset_angle", "ground"]),
+    "beam in the ground": (["design.shape=polyline", "beam.n_elements=8",
+                            "design.points=[[0,0],[-0.1,-0.05],[-0.1,0.25],[0,0.3]]"],
+                           ["design.points", "inside the ground"]),
+    "no gravity": (["sim.gravity_g=0"], ["sim.gravity_g", "> 0"]),
+    "speed window too long": (["sim.t_end=3", "sim.speed_window=20"],
+                              ["sim.speed_window", "sim.t_end"]),
+    "tiny step": (["sim.t_end=10", "sim.dt=1e-7"], ["GB", "sim.record_every=454"]),
+    "long run": (["sim.t_end=300"], ["MB", "sim.record_every=2"]),
+    "fidelity odd N": (["task=fidelity", "task.rigid_n=[7]"], ["task.rigid_n", "even"]),
+    "fidelity N = 0": (["task=fidelity", "task.ancf_n=[0]"], ["task.ancf_n"]),
+    "fidelity t_end": (["task=fidelity", "task.t_end=-1"], ["task.t_end"]),
+    "sweep of a soft ground": (["task=size", "contact.k_z=1"], ["contact.k_z"]),
 }
 
 
@@ -193,6 +210,79 @@ def test_user_error_is_one_line(error_runs, name):
     assert lines[0].startswith("error: ")
     for word in ERRORS[name][1]:
         assert word in lines[0], (word, lines[0])
+
+
+def one_error_line(res: subprocess.CompletedProcess, *words: str) -> str:
+    assert res.returncode == 2, (res.returncode, res.stderr)
+    assert "Traceback" not in res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+    return lines[0]
+
+
+def test_malformed_design_file_is_one_line_naming_it(tmp_path):
+    bad = tmp_path / "bad" / "design"
+    bad.mkdir(parents=True)
+    (bad / "broken.yaml").write_text("shape: ellipse\ndepth: [0.1\n")
+    for extra in ([], ["--help"]):
+        res = run_cli("-cd", str(tmp_path / "bad"), "design=broken", *extra, cwd=tmp_path)
+        one_error_line(res, str(bad / "broken.yaml"), "line 2", "malformed YAML")
+
+
+def test_malformed_yaml_in_conf_is_one_line_even_for_help(tmp_path):
+    import shutil
+
+    copy = tmp_path / "repo"
+    shutil.copytree(REPO / "cbh_exu", copy / "cbh_exu",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO / "conf", copy / "conf")
+    broken = copy / "conf" / "sim" / "default.yaml"
+    broken.write_text(broken.read_text() + "oops: [1, 2\n")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("HYDRA_FULL_ERROR", "CBH_EXU_FULL_ERROR")}
+    env.update(PYTHONPATH=str(copy), MPLBACKEND="Agg")
+    res = subprocess.run([sys.executable, "-m", "cbh_exu", "--help"], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=300)
+    one_error_line(res, str(broken), "malformed YAML")
+
+
+def test_unwritable_output_folder_is_one_line(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    res = run_cli("sim.t_end=0.05", f"hydra.run.dir={blocker / 'out'}", cwd=tmp_path)
+    one_error_line(res, str(blocker / "out"), "Not a directory")
+    res = run_cli("task=fmu", f"task.dest={blocker / 'fmu'}", f"hydra.run.dir={tmp_path / 'o'}",
+                  cwd=tmp_path)
+    one_error_line(res, str(blocker))
+
+
+def test_help_examples_do_not_mislead(tmp_path):
+    """A value task's eps is the value itself: its example must lie in the task's range."""
+    from cbh_exu.sweep import load_task
+
+    text = run_cli("--help", cwd=tmp_path).stdout
+    examples = [ln.split("#")[0].split() for ln in text.splitlines()
+                if "python -m cbh_exu" in ln and " eps=" in ln]
+    assert any("task=frequency" in words for words in examples)
+    for words in examples:
+        args = dict(w.split("=", 1) for w in words if "=" in w)
+        task = load_task(args["task"])
+        eps = [float(v) for v in args["eps"].split(",")]
+        lo, hi = task.eps_range
+        if task.mode == "value":  # e.g. frequency: omega [rad/s], default range 18.5..20
+            assert all(lo / 2 <= v <= 2 * hi for v in eps), (words, task.eps_range)
+        else:  # a scale factor around the design (1 = the design)
+            assert all(0.2 <= v <= 5 for v in eps), words
+
+
+def test_value_sweep_far_outside_its_range_warns(tmp_path):
+    res = run_cli("task=frequency", "eps=0.8,1.2", "n=2", "sim.t_end=0.05", "workers=1",
+                  f"hydra.run.dir={tmp_path / 'out'}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    warn = [ln for ln in res.stderr.splitlines() if ln.startswith("warning:")]
+    assert len(warn) == 1 and "design.omega" in warn[0] and "rad/s" in warn[0], res.stderr
 
 
 def test_missing_task_module_is_reported(monkeypatch):

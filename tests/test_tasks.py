@@ -166,3 +166,20 @@ def load_task_dict(name):
     from cbh_exu.sweep import CONF_DIR
 
     return yaml.safe_load((CONF_DIR / "task" / f"{name}.yaml").read_text())
+
+
+# ------------------------------------------------------------------------------------------------
+# value sweeps far outside their range
+
+
+def test_value_sweep_far_outside_its_range_is_flagged() -> None:
+    from cbh_exu.tasks import range_warning
+
+    freq = load_task("frequency")
+    msg = range_warning(freq, [0.8, 1.0, 1.2])  # reads like a scale factor: ω = 0.8 rad/s
+    assert msg and "design.omega" in msg and "rad/s" in msg and "\n" not in msg
+    assert range_warning(freq, [18.0, 21.0]) is None
+    assert range_warning(freq, [10.0, 30.0]) is None  # wider, same order: fine
+    assert range_warning(load_task("stiffness"), [0.1, 5.0]) is None  # scale tasks: no rule
+    assert range_warning(load_task("offset_angle"), [0.0, 0.05]) is None
+    assert range_warning(load_task("offset_angle"), [0.0, 3.14]) is not None
