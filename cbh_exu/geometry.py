@@ -106,10 +106,14 @@ class CenterCurve:
         length: float,
         breaks: Sequence[float] | np.ndarray = (),
         name: str = "curve",
+        arc_length: Callable[[float], float] | None = None,
     ) -> None:
         self._func = func
         self.length = float(length)  #: arc length [m]
         self.name = name
+        self._breaks = np.asarray(breaks, dtype=float)
+        # arc length from the start to parameter s [m]; default: s is proportional to arc length
+        self._arc = arc_length if arc_length is not None else (lambda s: self.length * float(s))
         grid = np.union1d(np.linspace(0.0, 1.0, _N_GRID), np.asarray(breaks, dtype=float))
         self._grid = grid[(grid >= 0.0) & (grid <= 1.0)]
         self._grid_points = self._eval(self._grid)
@@ -134,6 +138,22 @@ class CenterCurve:
     def end(self) -> np.ndarray:
         """End point (head attachment) [m]."""
         return self._eval(1.0)
+
+    def arc_length_to(self, s: float) -> float:
+        """Arc length [m] from the foot (s = 0) to the parameter ``s`` in [0, 1]."""
+        return float(self._arc(min(max(float(s), 0.0), 1.0)))
+
+    def head_part(self, s_end: float) -> CenterCurve:
+        """The part of this curve from the foot to the parameter ``s_end`` in (0, 1]
+        (reparametrized to [0, 1]; arc length and kinks carried over)."""
+        s_end = float(s_end)
+        if not 0.0 < s_end <= 1.0:
+            raise ValueError(f"s_end must lie in (0, 1], got {s_end!r}")
+        func, arc = self._func, self._arc
+        breaks = self._breaks[(self._breaks > 0.0) & (self._breaks < s_end)] / s_end
+        return CenterCurve(lambda s: func(np.asarray(s, dtype=float) * s_end), arc(s_end),
+                           breaks=breaks, name=f"{self.name}[0:{s_end:.6g}]",
+                           arc_length=lambda s: arc(float(s) * s_end))
 
     def sample(self, n: int = 200) -> np.ndarray:
         """``n`` points at uniformly spaced parameter values, shape (n, 2), e.g. for plotting."""
@@ -161,8 +181,11 @@ def ellipse(depth: float, height: float) -> CenterCurve:
     def speed(phi: float) -> float:
         return float(np.hypot(a * np.cos(phi), b * np.sin(phi)))
 
-    length = quad(speed, 0.0, np.pi, epsabs=0.0, epsrel=1e-13, limit=200)[0]
-    return CenterCurve(func, length, name=f"ellipse(depth={a:g}, height={h:g})")
+    def arc(s: float) -> float:
+        return quad(speed, 0.0, np.pi * s, epsabs=0.0, epsrel=1e-13, limit=200)[0]
+
+    return CenterCurve(func, arc(1.0), name=f"ellipse(depth={a:g}, height={h:g})",
+                       arc_length=arc)
 
 
 def circle(radius: float) -> CenterCurve:
@@ -296,6 +319,7 @@ class Discretization:
     element_angles: np.ndarray  #: (N,) unwrapped absolute chord angles w.r.t. +x [rad]
     turning_angles: np.ndarray  #: (N,) [0]: abs. angle of element 0; others relative [rad]
     offset_angle: float  #: rigid CCW rotation about the foot applied to everything [rad]
+    node_params: np.ndarray | None = None  #: (N+1,) curve parameters s of the nodes
 
     @property
     def n_elements(self) -> int:
@@ -324,8 +348,10 @@ def _step(curve: CenterCurve, s0: float, p0: np.ndarray, length: float) -> float
     return float(brentq(gap, lo, float(grid[i0 + j]), xtol=_XTOL, rtol=_RTOL, maxiter=200))
 
 
-def _march(curve: CenterCurve, n: int, length: float) -> tuple[list[np.ndarray], float]:
-    """Step n-1 chords of ``length``; return the nodes and the closure residual.
+def _march(curve: CenterCurve, n: int, length: float,
+           params: list[float] | None = None) -> tuple[list[np.ndarray], float]:
+    """Step n-1 chords of ``length``; return the nodes and the closure residual (the nodes'
+    curve parameters are appended to ``params`` when given).
 
     Residual ``|end - p_k| - (n - k) length`` at the last reached node k: zero when the n-th
     chord closes exactly on the end, > 0 for too short, < 0 for too long chords (a failed step
@@ -334,12 +360,16 @@ def _march(curve: CenterCurve, n: int, length: float) -> tuple[list[np.ndarray],
     end = curve.end
     s, p = 0.0, curve.start
     nodes = [p]
+    if params is not None:
+        params.append(0.0)
     for _ in range(n - 1):
         s_next = _step(curve, s, p, length)
         if s_next is None:
             break
         s, p = s_next, curve._eval(s_next)
         nodes.append(p)
+        if params is not None:
+            params.append(s)
     k = len(nodes) - 1
     return nodes, float(np.hypot(*(end - p))) - (n - k) * length
 
@@ -371,9 +401,11 @@ def discretize(
     chord = float(np.hypot(*curve.end))
     hi = curve.length / n * (1.0 + 1e-9)
     lo = chord / n if chord > 0.0 else hi * 1e-6
+    params: list[float] = []
     if n == 1:
         l_elem = chord
         nodes = [curve.start]
+        params = [0.0]
     else:
         f_lo, f_hi = _march(curve, n, lo)[1], _march(curve, n, hi)[1]
         if f_lo <= 0.0:  # straight line: l = |end| / N (f_lo < 0 only by rounding)
@@ -385,7 +417,7 @@ def discretize(
                                   xtol=1e-16 * hi, rtol=_RTOL, maxiter=500))
         else:  # pragma: no cover - only for pathological curves
             raise ValueError(f"could not bracket the equal-chord length for {curve!r}")
-        nodes, _ = _march(curve, n, l_elem)
+        nodes, _ = _march(curve, n, l_elem, params)
         last = float(np.hypot(*(curve.end - nodes[-1])))
         if len(nodes) != n or abs(last - l_elem) > 1e-10 * l_elem:
             # brentq stopped on a jump of the residual (first crossing jumps past an excursion)
@@ -406,10 +438,11 @@ def discretize(
     if offset != 0.0:
         c, s = np.cos(offset), np.sin(offset)
         pts = pts @ np.array([[c, -s], [s, c]]).T
-    for arr in (pts, angles, turning):
+    s_nodes = np.array([*params, 1.0])
+    for arr in (pts, angles, turning, s_nodes):
         arr.setflags(write=False)
     return Discretization(nodes=pts, element_length=float(l_elem), element_angles=angles,
-                          turning_angles=turning, offset_angle=offset)
+                          turning_angles=turning, offset_angle=offset, node_params=s_nodes)
 
 
 def element_length_ratio(

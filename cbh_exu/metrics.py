@@ -20,7 +20,23 @@ omega_error_max        rad/s   max |rotor speed − command| in the window
 motor_power_mean       W       mean mechanical motor power T·ω_rel, in the window
 cost_of_transport      --      motor energy / (m·g·distance) in the window (|distance|)
 distance               m       forward distance in the window
+lifts_per_turn         --      lift-offs of the lifting edge (the contact point that lifts
+                               most often) per rotor turn relative to the head
+lift_height_median     m       median apex height of the lifting edge's airborne phases
+lifting_point          --      index of the lifting edge (0 = back edge, last = front edge)
+flight_share           --      share of the window with every contact point airborne
+slide_share            --      share of the contact points' stance time spent sliding
+hop_1to1               bool    1:1 hop: the lifting edge lifts once per rotor turn
+                               (±10 %) by a median apex >= 5 mm (:func:`gait_metrics`)
+gait                   --      ``hop_1to1``; ``hop_other`` (lifts >= 5 mm, not one per turn,
+                               e.g. every other turn); ``shuffle`` (no lift of 5 mm)
 =====================  ======  ==========================================================
+
+Gait detection uses the contact states the simulation recorded (the report's contact law decides
+stance per point): the CBH hops on one foot edge (Table 4.1: the back edge lifts ~3 cm once per
+rotor turn while the front edge slides), so a hop is counted per edge, not as a flight of the
+whole foot. Near resonance several gaits coexist and the initial state decides which one a run
+ends in (``task=robustness``).
 """
 
 from __future__ import annotations
@@ -32,6 +48,52 @@ import numpy as np
 
 if TYPE_CHECKING:
     from .simulation import Result
+
+
+#: |lift-offs per rotor turn − 1| up to which a gait counts as a 1:1 hop
+HOP_1TO1_TOLERANCE = 0.1
+#: [m] median apex height of the lifting edge's airborne phases below which lifts are chatter
+HOP_MIN_HEIGHT = 5e-3
+
+
+def gait_metrics(contact_state: np.ndarray, z_points: np.ndarray,
+                 rotor_rel_angle: np.ndarray) -> dict[str, Any]:
+    """Lifts per rotor turn, flight and slide shares, ``hop_1to1`` and ``gait`` of a window.
+
+    ``contact_state`` (T, points): 0 air, 1 stick, 2 slide; ``z_points`` (T, points) [m] the
+    contact points' heights; ``rotor_rel_angle`` (T,) [rad] the rotor angle relative to the head.
+    The *lifting edge* is the contact point with the most lift-offs (the CBH often hops on one
+    edge, the other one sliding); a 1:1 hop lifts it once per rotor turn
+    (|lifts_per_turn − 1| <= :data:`HOP_1TO1_TOLERANCE`) by a median apex of at least
+    :data:`HOP_MIN_HEIGHT`.
+    """
+    st = np.asarray(contact_state)
+    nan = math.nan
+    if st.ndim != 2 or st.shape[0] < 2:
+        return {"lifts_per_turn": nan, "lift_height_median": nan, "flight_share": nan,
+                "slide_share": nan, "hop_1to1": False, "gait": "undefined"}
+    air = st == 0
+    turns = abs(float(rotor_rel_angle[-1] - rotor_rel_angle[0])) / (2.0 * math.pi)
+    best_j, best_apexes = 0, []
+    for j in range(st.shape[1]):
+        a = air[:, j].astype(np.int8)
+        starts = np.flatnonzero(np.diff(a) == 1) + 1
+        ends = np.flatnonzero(np.diff(a) == -1) + 1
+        apexes = [float(np.max(z_points[k0:next((e for e in ends if e > k0), len(a)), j]))
+                  for k0 in starts]
+        if len(apexes) > len(best_apexes):
+            best_j, best_apexes = j, apexes
+    lifts = len(best_apexes)
+    per_turn = lifts / turns if turns > 0 else nan
+    height = float(np.median(best_apexes)) if best_apexes else 0.0
+    stance = ~air
+    slide = float(np.sum(st == 2) / np.sum(stance)) if np.any(stance) else nan
+    lifting = lifts > 0 and height >= HOP_MIN_HEIGHT
+    hop = bool(lifting and abs(per_turn - 1.0) <= HOP_1TO1_TOLERANCE)
+    gait = "hop_1to1" if hop else ("hop_other" if lifting else "shuffle")
+    return {"lifts_per_turn": float(per_turn), "lift_height_median": height,
+            "lifting_point": int(best_j), "flight_share": float(np.mean(np.all(air, axis=1))),
+            "slide_share": slide, "hop_1to1": hop, "gait": gait}
 
 
 def window_start(t_end: float, window: float) -> float:
@@ -89,6 +151,8 @@ def compute_metrics(res: Result) -> dict[str, Any]:
             k1 = next((e for e in ends if e > k0), len(air))
             apexes.append(float(np.max(z_pt[k0:k1])))
     out["hop_frequency"] = float(max(lift_counts) / dur) if dur > 0 and lift_counts else math.nan
+    z_pts = np.stack([foot[:, 1] + pt.local_x * np.sin(foot[:, 2]) for pt in robot.points], axis=1)
+    out.update(gait_metrics(tr.contact_state[sl], z_pts, kin["rotor_rel_angle"][sl]))
     out["hop_height_mean"] = float(np.mean(apexes)) if apexes else 0.0
     out["hop_height_max"] = float(np.max(apexes)) if apexes else 0.0
 

@@ -12,7 +12,14 @@ Report ambiguities decided here
 -------------------------------
 - ``design.depth`` is the report's "depth of the beam shape a/2": the ellipse's horizontal
   semi-axis. ``design.height`` is the report's "height b": the full height of the beam shape, i.e.
-  twice the ellipse's vertical semi-axis. Table 4.1 (depth 0.15 m, height 0.3 m) is a semicircle.
+  twice the ellipse's vertical semi-axis.
+- Table 4.1's depth 0.15 m and height 0.3 m are rounded: ``current_param.m`` (appendix D.5.1)
+  builds the shape from ``.3032/2``, so the defaults are depth 0.1516 m and height 0.3032 m (a
+  semicircle of radius 0.1516 m). See README "Reading the report".
+- The foot's pitch inertia is read in the report simulation's y-up frame (see :class:`Foot`).
+- The head (the report's top element, carrying M_top) is a part of the design: the last of the
+  ``design.head_n_chords`` = 16 equal chords of the centre curve, whatever the beam model
+  (see :mod:`cbh_exu.beams.layout`).
 - Table 2.5 prints k_z, d_z, k_xy, d_xy with rotational units ([Nm/rad], [Nm/(rad/s)]); they act on
   displacements, so they are read as N/m and N·s/m, per foot corner.
 - The head mass M_top is distributed uniformly on the top beam element, in addition to that
@@ -73,12 +80,14 @@ class Design:
     total_length              N·l_elem           m            ellipse_trim / triangle
     end_x, end_z              x_trim, y_trim     m            ellipse_trim / triangle end point
     points                    --                 m            polyline: [[x, z], ...]
+    head_n_chords             N (for the head)   --           the head is the last of this many
+                                                              equal chords of the centre curve
     ========================  =================  ===========  ===============================
     """
 
     shape: str = "ellipse"
-    depth: float = 0.15
-    height: float = 0.30
+    depth: float = 0.1516
+    height: float = 0.3032
     thickness: float = 1.1e-3
     width: float = 30e-3
     omega: float = 19.45
@@ -91,6 +100,7 @@ class Design:
     end_x: float = 0.0
     end_z: float = 0.30
     points: tuple[tuple[float, float], ...] = ()
+    head_n_chords: int = 16
 
     @property
     def E(self) -> float:
@@ -122,18 +132,36 @@ class Design:
         return {"points": self.points}
 
 
+FOOT_INERTIA_MODELS = ("report_simulation", "thin_plate")
+
+
 @dataclass(frozen=True)
 class Foot:
-    """The foot plate (Table 2.2); the beam is clamped at its middle."""
+    """The foot plate (Table 2.2); the beam is clamped at its middle.
+
+    Pitch inertia (about the lateral axis), ``pitch_inertia_model``:
+
+    - ``"report_simulation"`` (default): M·(L² + W²)/12 [kg·m²] = 8.34e-4 kg·m² for Table 2.2.
+      The report's SimMechanics model is y-up (the contact function C.5 takes F_y as the normal
+      force; ``current_param.m``: "ground reaction parameters (y-Axis)"), and its foot tensor
+      ``I.B = 1/12*M.B*[B.B^2 0 0; 0 L.B^2 0; 0 0 (B.B^2+L.B^2)]`` is the thin plate's tensor of a
+      z-up plate; entered in the y-up model its entry about the lateral axis (z there) is
+      M·(L² + W²)/12. That is the value the report's simulation ran with.
+    - ``"thin_plate"``: M·L²/12 [kg·m²] = 4.60e-4 kg·m², the physical thin plate's pitch inertia
+      (the tensor's middle entry, read z-up).
+    """
 
     length_L: float = 0.275  # L_foot [m], along x (running direction)
     width_W: float = 0.248  # W_foot [m], along y (out of plane)
     mass_M: float = 0.073  # M_foot [kg]
+    pitch_inertia_model: str = "report_simulation"  # report_simulation | thin_plate
 
     @property
     def pitch_inertia(self) -> float:
-        """I_foot about the lateral axis, M·L²/12 [kg·m²] (Table 2.2, middle entry)."""
-        return self.mass_M * self.length_L**2 / 12.0
+        """I_foot about the lateral axis [kg·m²], see ``pitch_inertia_model``."""
+        if self.pitch_inertia_model == "thin_plate":
+            return self.mass_M * self.length_L**2 / 12.0
+        return self.mass_M * (self.length_L**2 + self.width_W**2) / 12.0
 
 
 @dataclass(frozen=True)
@@ -179,6 +207,8 @@ class BeamModel:
     """How the curved beam is discretized (section 2.1.3)."""
 
     kind: str = "rigid_chain"
+    # N, counted as the report counts its chain: the rigid head (fixed by the design, see
+    # Design.head_n_chords) is the N-th element; the elastic beam has N - 1 elements
     n_elements: int = 16  # N
     joint_damping_d: float = 0.003  # d_elem [N·m·s/rad]
     # chain models' assembly: "bodies" (rigid bodies + revolute joints, redundant coordinates,
@@ -319,9 +349,17 @@ def problems(p: HopperParams) -> list[str]:
     if d.density is not None:
         _positive(out, "design.density", d.density, "[kg/m^3]")
 
+    if not isinstance(d.head_n_chords, int) or isinstance(d.head_n_chords, bool) \
+            or d.head_n_chords < 2:
+        out.append(f"design.head_n_chords must be an integer >= 2 (got {d.head_n_chords!r}):"
+                   " the head is the last of that many equal chords of the centre curve")
+
     f = p.foot
     for key in ("length_L", "width_W", "mass_M"):
         _positive(out, f"foot.{key}", getattr(f, key), "")
+    if f.pitch_inertia_model not in FOOT_INERTIA_MODELS:
+        out.append(f"foot.pitch_inertia_model '{f.pitch_inertia_model}' is unknown"
+                   f" (allowed: {', '.join(FOOT_INERTIA_MODELS)})")
 
     h = p.head
     _positive(out, "head.mass_top_M", h.mass_top_M, "[kg]")
@@ -346,8 +384,9 @@ def problems(p: HopperParams) -> list[str]:
     b = p.beam
     if b.kind not in BEAM_KINDS:
         out.append(f"beam.kind '{b.kind}' is unknown (allowed: {', '.join(BEAM_KINDS)})")
-    if not isinstance(b.n_elements, int) or b.n_elements < 1:
-        out.append(f"beam.n_elements must be an integer >= 1 (got {b.n_elements!r})")
+    if not isinstance(b.n_elements, int) or b.n_elements < 2:
+        out.append(f"beam.n_elements must be an integer >= 2 (got {b.n_elements!r}): N counts"
+                   " the head, the beam has N - 1 elastic elements")
     elif d.shape in ("ellipse", "circle", "ellipse_trim", "triangle") and b.n_elements % 2:
         out.append(f"beam.n_elements must be even for shape {d.shape} (got {b.n_elements});"
                    " the report discretizes these shapes with a pair number of elements")

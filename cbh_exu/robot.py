@@ -32,7 +32,7 @@ import exudyn.itemInterface as eii
 import numpy as np
 
 from . import contact as cl
-from .beams.chain import ChainBeam, rigid_chain
+from .beams.chain import ChainBeam, chain_beam, rigid_chain
 from .params import HopperParams
 
 N_BASE = 3  # x, z, pitch of the foot
@@ -438,15 +438,10 @@ def build_robot(p: HopperParams):
         from .robot_ancf import AncfRobot
 
         return AncfRobot(p)
-    if kind == "rigid_chain":
-        beam = rigid_chain(p)
-    elif kind == "hencky_chain":
-        from .beams.hencky import hencky_chain
-
-        beam = hencky_chain(p)
-    else:
+    if kind not in ("rigid_chain", "hencky_chain"):
         raise ValueError(f"beam.kind '{kind}' is unknown"
                          " (allowed: rigid_chain, hencky_chain, ancf)")
+    beam = chain_beam(p)
     formulation = getattr(p.beam, "formulation", "tree")
     if formulation == "tree":
         return Robot(p, beam)

@@ -10,11 +10,11 @@ Same physics and interface as :class:`cbh_exu.robot.Robot` (the chain models), d
   ``MarkerBodyRigid`` on the foot (joint frame rotated to the beam's start tangent, offset angle
   included) and on the first element at ξ = 0; likewise between the last element's end and the
   head;
-- **head** (choice documented in the issue): a rigid ``ObjectRigidBody2D`` of mass M_top and inertia
-  M_top·l²/12, l = S/N the element length, centred l/2 beyond the beam's end along the end
-  tangent — the same head as the Hencky chain's head segment (:mod:`cbh_exu.beams.hencky`); the
-  report's chain instead spreads M_top over its (rigid) top element. As N grows all three models
-  tend to the same limit (head and rotor axis at the beam's end);
+- **head**: the rigid head fixed by the design (:mod:`cbh_exu.beams.layout`, the same for every
+  beam model): an ``ObjectRigidBody2D`` on the last of the 16 equal chords of the centre curve
+  (centre at the chord's middle, angle along it), mass M_top + the chord's beam mass, inertia
+  (that mass)·l_h²/12; the beam (foot to head base) is clamped to its base at the curve's
+  tangent angle there;
 - **rotor**: ``ObjectRigidBody2D`` (rotor + link, node at its centre of mass) on a
   ``RevoluteJoint2D`` at the head's centre; the P speed controller T = k_ctrl·(ω_des − ω_rel)
   is an ``ObjectConnectorCoordinateSpringDamperExt`` on the two rotation coordinates with
@@ -40,6 +40,7 @@ import exudyn.itemInterface as eii
 import numpy as np
 
 from .beams.ancf import AncfBeam, add_ancf_beam, ancf_geometry, hermite_points, section
+from .beams.layout import design_layout, head_mass
 from .params import HopperParams
 from .robot import FootContact, foot_contact_points, rotor_properties
 
@@ -59,9 +60,11 @@ class AncfRobot(FootContact):
         self.SC = exu.SystemContainer()
         self.mbs = self.SC.AddSystem()
         self.geometry = ancf_geometry(p)
+        self.layout = design_layout(p)
         self.section = section(p)
         self.n_elements = self.geometry.n_elements
-        self.head_length = self.geometry.element_length
+        self.head_length = self.layout.head_length
+        self.head_mass, self.head_inertia = head_mass(p, self.layout)
         self.i_beam = 3
         self.i_head = 3 + 4 * (self.n_elements + 1)
         self.i_rotor = self.i_head + 3
@@ -96,23 +99,24 @@ class AncfRobot(FootContact):
             visualization=eii.VObjectJointGeneric(show=False)))
 
         if self.with_head:
-            h = p.head
+            h, lay = p.head, self.layout
             lh = self.head_length
-            th = geom.end_angle
-            e = np.array([math.cos(th), math.sin(th)])
-            centre = geom.positions[-1] + 0.5 * lh * e
+            th = lay.head_angle
+            centre = lay.head_centre
             self.head_node = mbs.AddNode(eii.NodeRigidBody2D(
                 referenceCoordinates=[centre[0], centre[1], th],
                 visualization=eii.VNodeRigidBody2D(show=False)))
             self.head = mbs.AddObject(eii.ObjectRigidBody2D(
-                nodeNumber=self.head_node, mass=h.mass_top_M, inertia=h.mass_top_M * lh**2 / 12,
+                nodeNumber=self.head_node, mass=self.head_mass, inertia=self.head_inertia,
                 visualization=eii.VObjectRigidBody2D(show=False)))
             self._weight(self.head, grav)
             q_ref += [centre[0], centre[1], th]
             m_bend = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.beam.objects[-1],
                                                        localPosition=[geom.element_length, 0, 0]))
-            m_head = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.head,
-                                                       localPosition=[-0.5 * lh, 0.0, 0.0]))
+            # the clamp's frame on the head: at its base, along the beam's end tangent
+            m_head = mbs.AddMarker(eii.MarkerBodyRigid(
+                bodyNumber=self.head, localHT=exu.HT(
+                    rotation=_rot(geom.end_angle - th), translation=[-0.5 * lh, 0.0, 0.0])))
             self.clamp_head = mbs.AddObject(eii.ObjectJointGeneric(
                 markerNumbers=[m_head, m_bend], constrainedAxes=[1, 1, 0, 0, 0, 1],
                 visualization=eii.VObjectJointGeneric(show=False)))
@@ -220,7 +224,7 @@ class AncfRobot(FootContact):
         """Mass of the whole robot [kg]."""
         m = self.p.foot.mass_M + self.section.rhoA * self.geometry.arc_length
         if self.with_head:
-            m += self.p.head.mass_top_M + rotor_properties(self.p)[0]
+            m += self.head_mass + rotor_properties(self.p)[0]
         return float(m)
 
     def mass_matrix(self) -> np.ndarray:
@@ -257,7 +261,7 @@ class AncfRobot(FootContact):
                                   + le**2 / 12 * (bn[:, :-1, 3] - bn[:, 1:, 3]), axis=1)
         if self.with_head:
             m_rot = rotor_properties(self.p)[0]
-            pe = pe + g * (self.p.head.mass_top_M * x[:, self.i_head + 1]
+            pe = pe + g * (self.head_mass * x[:, self.i_head + 1]
                            + m_rot * x[:, self.i_rotor + 1])
         el = self._strain_energy(bn)
         return {"kinetic": ke, "potential": pe, "elastic": el, "total": ke + pe + el}

@@ -139,11 +139,13 @@ class Simulation:
     switch, ``n_event_guarded`` the steps accepted by the chattering guard.
     """
 
-    def __init__(self, p: HopperParams, *, record: bool = True):
+    def __init__(self, p: HopperParams, *, record: bool = True, robot: Any = None):
+        """``robot``: a robot of ``p`` built by the caller (e.g. around a custom beam); default
+        :func:`cbh_exu.robot.build_robot`."""
         self.p = validate(p)
         self.record = record
         self._t_last = -math.inf
-        self.robot = build_robot(p)
+        self.robot = robot if robot is not None else build_robot(p)
         self.n_steps = max(1, int(round(p.sim.t_end / p.sim.dt)))
         every = p.sim.record_every
         self._cap = self.n_steps // every + 2

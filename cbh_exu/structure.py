@@ -20,15 +20,16 @@ Relate the rotor speed to the modes: ``modes(p).frequencies_hz * 2π`` vs ``desi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 from scipy.linalg import eigh, null_space
 
+from .beams.chain import chain_beam
 from .params import HopperParams
-from .robot import Robot, build_robot
+from .robot import Robot
 
 HEAD_FREE_MASS = 1e-12  # [kg] stand-in for "no head" in the chain models (M_top must be > 0)
 ROTOR_FREE_MASS = 1e-12  # [kg] (a massless tree link gives NaN in Exudyn's tree mass matrix)
@@ -62,9 +63,7 @@ class Structure:
     @property
     def end_node(self) -> int:
         if self.is_chain:
-            from .beams.hencky import beam_end_segment
-
-            return beam_end_segment(self.p, self.robot.beam) + 1
+            return self.robot.beam.beam_end_segment + 1
         return self.robot.n_elements
 
 
@@ -82,7 +81,12 @@ def clamped(p: HopperParams, *, head: bool = True) -> Structure:
         robot = AncfRobot(q, with_head=head)
     else:  # static analyses of the chains use the kinematic tree (same physics as "bodies")
         q = q.replace(beam={"formulation": "tree"})
-        robot = build_robot(q)
+        beam = chain_beam(q)
+        if not head:  # the bare beam: the head segment's own chord mass off as well
+            masses, inertias = beam.masses.copy(), beam.inertias.copy()
+            masses[-1], inertias[-1] = 0.0, 0.0
+            beam = replace(beam, masses=masses, inertias=inertias)
+        robot = Robot(q, beam)
     mbs = robot.mbs
     ng = mbs.AddNode(eii.NodePointGround(visualization=eii.VNodePointGround(show=False)))
     mg = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=ng, coordinate=0))

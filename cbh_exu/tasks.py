@@ -317,11 +317,12 @@ def _set_values(p: HopperParams, values: Mapping[str, float]) -> HopperParams:
 
 
 def element_length(p: HopperParams) -> float:
-    """l_elem of the design's re-discretized centre curve [m]."""
+    """l_elem [m] of the design's re-discretized centre curve with the report's N =
+    ``design.head_n_chords`` (16) equal chords: a property of the design, not of the beam model's
+    ``beam.n_elements`` (so that ξ, and the coupled thickness, is the same for every model)."""
     d = p.design
     curve = make_curve(d.shape, **d.curve_params())
-    return discretize(curve, p.beam.n_elements,
-                      require_even=d.shape in ("ellipse", "circle")).element_length
+    return discretize(curve, d.head_n_chords).element_length
 
 
 def check_applicable(task: TaskSpec, base: HopperParams) -> None:

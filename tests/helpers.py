@@ -20,13 +20,17 @@ from cbh_exu.params import Contact
 G = 9.81
 
 # ------------------------------------------------------------------ report tables (literal)
-# Table 4.1 (semicircle: depth 0.15 m, height 0.3 m), aluminium (section 2.1.4)
+# Table 4.1 as the report's code builds it: current_param.m (appendix D.5.1) has semi-axes
+# .3032/2 = 0.1516 m (Table 4.1 prints 0.15 and 0.3, rounded): a semicircle; aluminium (2.1.4)
 E_ALU, RHO_ALU = 69e9, 2700.0
 WIDTH, THICKNESS = 0.03, 1.1e-3
-RADIUS = 0.15
+RADIUS = 0.3032 / 2
 N_ELEM = 16
-# Table 2.2 foot
-FOOT_L, FOOT_M = 0.275, 0.073
+# Table 2.2 foot (current_param.m: L.B = 0.275, B.B = 0.248, M.B = 0.058 + 0.015)
+FOOT_L, FOOT_W, FOOT_M = 0.275, 0.248, 0.058 + 0.015
+# foot pitch inertia of the report's y-up SimMechanics model: the lateral-axis entry of
+# I.B = 1/12*M.B*diag(B.B^2, L.B^2, B.B^2 + L.B^2), which is z there
+FOOT_PITCH_INERTIA = FOOT_M * (FOOT_W**2 + FOOT_L**2) / 12.0
 # Table 2.4 top
 M_TOP, M_ROT, M_LINK, R_ROT, K_CTRL = 0.088, 0.0334, 0.008, 0.035, 0.1
 # Table 2.5 contact (per corner)

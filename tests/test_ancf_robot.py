@@ -22,7 +22,8 @@ def test_dispatch_and_layout() -> None:
     assert isinstance(r, AncfRobot)
     r.mbs.Assemble()
     q0 = np.array(r.mbs.systemData.GetODE2Coordinates())
-    assert q0.shape == (r.n,) and r.n == 3 + 4 * 9 + 3 + 3
+    # N = 8 counts the head: 7 ANCF elements (8 nodes), the head, the rotor
+    assert q0.shape == (r.n,) and r.n == 3 + 4 * 8 + 3 + 3
     assert r.mbs.GetNodeODE2Index(r.beam.nodes[0]) == 3
     assert r.mbs.GetNodeODE2Index(r.head_node) == r.i_head
     assert r.mbs.GetNodeODE2Index(r.rotor_node) == r.i_rotor
@@ -35,14 +36,18 @@ def test_kinematics_keys_match_chain_robot() -> None:
     ka = a.kinematics(z, z)
     kc = c.kinematics(np.zeros((2, c.n)), np.zeros((2, c.n)))
     assert set(kc) <= set(ka)
-    # reference shape: beam nodes on the curve from the foot (0, 0) to the head end (0, h)
-    assert np.allclose(ka["nodes"][0, 0], [0, 0]) and np.allclose(ka["nodes"][0, -2], [0, 0.3])
-    h = a.head_length
-    assert np.allclose(ka["head"][0], [h / 2, 0.3], atol=1e-12)  # end tangent is +x
-    assert np.allclose(ka["nodes"][0, -1], [h, 0.3], atol=1e-12)
+    # reference shape: the beam from the foot (0, 0) to the head base, the last of 16 equal
+    # chords of the semicircle (radius R = 0.1516 m) at 15π/16; the head from there to (0, 2R)
+    r = 0.1516
+    base = r * np.array([-math.sin(15 * math.pi / 16), 1 - math.cos(15 * math.pi / 16)])
+    assert np.allclose(ka["nodes"][0, 0], [0, 0]) and np.allclose(ka["nodes"][0, -2], base)
+    assert np.allclose(ka["nodes"][0, -1], [0, 2 * r], atol=1e-12)
+    assert np.allclose(ka["head"][0], (base + [0, 2 * r]) / 2, atol=1e-12)
+    assert a.head_length == pytest.approx(2 * r * math.sin(math.pi / 32), rel=1e-12)
     assert np.allclose(ka["rotor_rel_angle"], 0) and np.allclose(ka["rotor_rel_omega"], 0)
-    arc = np.pi * 0.15
-    m = 0.073 + 2.7e3 * 30e-3 * 1.1e-3 * arc + 0.088 + rotor_properties(a.p)[0]
+    rho_a = 2.7e3 * 30e-3 * 1.1e-3
+    arc = 15 / 16 * np.pi * r
+    m = 0.073 + rho_a * (arc + a.head_length) + 0.088 + rotor_properties(a.p)[0]
     assert a.total_mass() == pytest.approx(m, rel=1e-9)
     assert a.total_mass() == pytest.approx(c.total_mass(), rel=0.01)
     e = a.energy(z, z)
@@ -52,8 +57,8 @@ def test_kinematics_keys_match_chain_robot() -> None:
 def test_offset_angle_rotates_beam() -> None:
     r = AncfRobot(ancf(8, design={"offset_angle": 0.3}))
     k = r.kinematics(np.zeros((1, r.n)), np.zeros((1, r.n)))
-    end = np.array([-math.sin(0.3), math.cos(0.3)]) * 0.3
-    assert np.allclose(k["nodes"][0, -2], end, atol=1e-12)
+    end = np.array([-math.sin(0.3), math.cos(0.3)]) * 0.3032  # the head's end, rotated
+    assert np.allclose(k["nodes"][0, -1], end, atol=1e-12)
     wrapped = (k["angles"][0, 0] - (math.pi + 0.3) + math.pi) % (2 * math.pi) - math.pi
     assert abs(wrapped) < 1e-6  # start tangent -x, rotated by the offset
 

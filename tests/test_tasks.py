@@ -16,11 +16,11 @@ BASE = HopperParams().replace(beam={"n_elements": 8})
 EPS = (0.8, 0.9, 1.0, 1.1, 1.3)
 
 
-def chains(name: str, eps=EPS):
+def chains(name: str, eps=EPS, base: HopperParams = BASE):
     task = load_task(name)
     out = []
     for e in eps:
-        p, info = coupled_point(task, BASE, e)
+        p, info = coupled_point(task, base, e)
         out.append((e, p, info, rigid_chain(p)))
     return out
 
@@ -47,13 +47,16 @@ def test_size_keeps_the_small_deflection_force_and_k_over_m():
 
 
 def test_shape_keeps_k_over_m_with_xi_from_the_rediscretized_curve():
-    c0 = rigid_chain(BASE)
-    for e, p, info, c in chains("shape", (0.6, 0.8, 1.0, 1.2)):
+    # ξ is the report's l_elem ratio at its N = 16 (design.head_n_chords): exact for the N = 16
+    # chain (its 15 elastic chords and the head chord are the 16 equal chords)
+    base = BASE.replace(beam={"n_elements": 16})
+    c0 = rigid_chain(base)
+    for e, p, info, c in chains("shape", (0.6, 0.8, 1.0, 1.2), base):
         xi = c.lengths[0] / c0.lengths[0]
         assert info["xi"] == pytest.approx(xi, rel=1e-12)
-        assert p.design.depth == pytest.approx(BASE.design.depth * e)
-        assert p.design.height == BASE.design.height
-        assert p.design.thickness == pytest.approx(BASE.design.thickness * xi, rel=1e-12)
+        assert p.design.depth == pytest.approx(base.design.depth * e)
+        assert p.design.height == base.design.height
+        assert p.design.thickness == pytest.approx(base.design.thickness * xi, rel=1e-12)
         np.testing.assert_allclose(c.stiffness / c.masses, c0.stiffness / c0.masses, rtol=1e-9)
         np.testing.assert_allclose(c.masses, c0.masses * xi**2, rtol=1e-9)
         if e != 1.0:

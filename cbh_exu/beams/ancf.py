@@ -1,9 +1,11 @@
 """The curved beam as Exudyn 2D ANCF cable elements (ObjectANCFCable2D, NodePoint2DSlope1).
 
-Geometry: ``beam.n_elements`` = N elements of equal arc length S/N on the design's centre curve
-(not the chain's equal chords); node j sits at arc length j·S/N with its slope = the curve's unit
-tangent there (at a polyline corner: the bisector of the two legs, i.e. the corner is rounded over
-one element). The whole beam is rotated by ``design.offset_angle`` about the foot.
+Geometry: the elastic curve (the centre curve from the foot to the head base, see
+:mod:`cbh_exu.beams.layout`; the head is a rigid body fixed by the design) is cut into
+n = ``beam.n_elements`` − 1 elements of equal arc length S/n (not the chain's equal chords); node
+j sits at arc length j·S/n with its slope = the curve's unit tangent there (at a polyline corner:
+the bisector of the two legs, i.e. the corner is rounded over one element). The whole beam is
+rotated by ``design.offset_angle`` about the foot.
 
 Stress-free shape: the reference nodal coordinates *are* the curved shape, and
 ``strainIsRelativeToReference = 1`` measures axial strain and curvature relative to it, with
@@ -11,7 +13,7 @@ Stress-free shape: the reference nodal coordinates *are* the curved shape, and
 pre-curvature twice, see the stack notes.)
 
 Section properties: EI = E·w·t³/12, EA = E·w·t, ρA = ρ·w·t. Bending damping d_b = d_elem·l_16
-[N·m²·s] (:func:`cbh_exu.beams.hencky.bending_damping`, the same material damping as the Hencky
+[N·m²·s] (:func:`cbh_exu.beams.chain.bending_damping`, the same material damping as the Hencky
 chain); a small axial damping EA·τ with τ = 1e-6 s damps the (irrelevant, ~10⁵ rad/s) axial modes.
 """
 
@@ -23,9 +25,9 @@ from dataclasses import dataclass
 import exudyn.itemInterface as eii
 import numpy as np
 
-from ..geometry import make_curve
 from ..params import HopperParams
-from .hencky import bending_damping
+from .chain import bending_damping
+from .layout import design_layout
 
 AXIAL_DAMPING_TIME = 1e-6  # τ [s]: axial damping = EA·τ
 REDUCED_INTEGRATION = 1  # 1: reduced-order axial-strain integration (less membrane locking)
@@ -73,10 +75,11 @@ def section(p: HopperParams) -> Section:
 
 
 def ancf_geometry(p: HopperParams, n_elements: int | None = None) -> AncfGeometry:
-    """Nodes at equal arc length on the design's curve, unit tangents as slopes."""
+    """Nodes at equal arc length on the design's elastic curve (foot to head base), unit tangents
+    as slopes; ``n_elements`` elements (default ``beam.n_elements`` − 1: N counts the head)."""
     d = p.design
-    n = int(n_elements if n_elements is not None else p.beam.n_elements)
-    curve = make_curve(d.shape, **d.curve_params())
+    n = int(n_elements if n_elements is not None else p.beam.n_elements - 1)
+    curve = design_layout(p).elastic
     s = np.union1d(np.linspace(0.0, 1.0, 40001), getattr(curve, "_grid", np.array([])))
     pts = curve.point(s)
     cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])

@@ -1,8 +1,11 @@
 # The report's initial design (Table 4.1) with an aluminium beam (section 2.1.4).
 # Keys = fields of cbh_exu.params.Design; SI units; report symbols in brackets.
+# Depth and height are NOT Table 4.1's printed 0.15/0.3: that table rounds. The report's own code,
+# current_param.m (appendix D.5.1), builds the shape from `.3032/2` (semi-axes 0.1516 m), and it
+# matters: Table 4.1 sits at the onset of hopping (0.15/0.3 barely moves). README "Reading the report".
 shape: ellipse        # centre curve: ellipse | circle | ellipse_trim | triangle | polyline
-depth: 0.15           # [m]     a/2: depth of the beam shape = horizontal semi-axis of the ellipse
-height: 0.3           # [m]     b: full height of the beam shape (Table 4.1: a semicircle)
+depth: 0.1516         # [m]     a/2: depth of the beam shape = horizontal semi-axis of the ellipse
+height: 0.3032        # [m]     b: full height of the beam shape (a semicircle)
 thickness: 1.1e-3     # [m]     t: beam thickness (bending)
 width: 30.0e-3        # [m]     w: beam width (out of plane)
 omega: 19.45          # [rad/s] omega_rot = omega_des: commanded rotor speed
@@ -15,3 +18,5 @@ total_length: 0.5     # [m]     N*l_elem: arc length, shapes ellipse_trim / tria
 end_x: 0.0            # [m]     x_trim: end point x, shapes ellipse_trim / triangle only
 end_z: 0.3            # [m]     y_trim: end point height, shapes ellipse_trim / triangle only
 points: []            # [m]     [[x, z], ...]: shape polyline only
+head_n_chords: 16     # [-]     N: the head (top element, M_top, rotor axis at its middle) is the
+                      #         last of this many equal chords of the curve, for every beam model
