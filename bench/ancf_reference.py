@@ -54,7 +54,8 @@ from cbh_exu.simulation import Simulation
 
 HERE = Path(__file__).resolve().parent
 CACHE = HERE / "ancf_reference.json"
-OMEGA = 20.0  # [rad/s] design.omega of the study (forward hopping, ~0.05-0.06 m/s)
+OMEGA = 21.0  # [rad/s] design.omega of the study: the flexible robot's 1:1 hop (~0.1 m/s; at 20 it
+#               sits at the onset of hopping, bench/RESULTS.md)
 T_END = 10.0  # [s]
 MODELS = (8, 16)  # ANCF n_elements
 STEP_DTS = (2e-4, 1e-4, 5e-5)  # [s] step update; Richardson from the last two

@@ -234,7 +234,7 @@ class Sim:
     # where the contact state advances (see simulation.py): "step" = once after each accepted
     # step (a switch acts from the next step on); "event" = event-consistent steps (a step whose
     # end state switches the contact force is re-solved with the new state; every beam kind);
-    # "auto" = event for beam.kind ancf, step for the chains (HopperParams.contact_update_mode)
+    # "auto" = event for every beam kind (HopperParams.contact_update_mode)
     contact_update: str = "auto"
 
 
@@ -284,15 +284,14 @@ class HopperParams:
     def contact_update_mode(self) -> str:
         """The contact update a run uses: ``sim.contact_update`` with ``"auto"`` resolved.
 
-        ``"auto"`` is ``"event"`` for the ANCF beam, whose step update misses the 1 % rule at the
-        default 1 ms (-2.9 % vs its converged speed; event -0.2 % at the same cost,
-        bench/bench_ancf.py), and ``"step"`` for the chains (-0.8 % at 1 ms: within the rule;
-        kept so that published chain results stay as they are; event there: +0.13 %, ~4 %
-        slower).
+        ``"auto"`` is ``"event"`` for every beam kind. On the report's robot (which hops, exact
+        Table 4.1 geometry) the step update is 2.2 % slow at the default 1 ms on the rigid chain
+        (5 % at 2 ms) while event stays within 0.6 % up to 2.5 ms at a similar cost; the ANCF
+        beam's step update is off by more (bench/RESULTS.md).
         """
         mode = self.sim.contact_update
         if mode == "auto":
-            return "event" if self.beam.kind == "ancf" else "step"
+            return "event"
         return mode
 
     def replace(self, **groups: dict[str, Any]) -> HopperParams:

@@ -34,7 +34,7 @@ DT = 2.5e-3  # [s] the step of sim=fast
 
 def hop(mode: str, dt: float = DT, t_end: float = 10.0, n: int = 8) -> HopperParams:
     """Table 4.1 design at ω = 20 rad/s with an ANCF beam of ``n`` elements."""
-    return HopperParams().replace(design={"omega": 20.0}, beam={"kind": "ancf", "n_elements": n},
+    return HopperParams().replace(design={"omega": 21.0}, beam={"kind": "ancf", "n_elements": n},
                                   sim={"dt": dt, "t_end": t_end, "contact_update": mode})
 
 
@@ -111,7 +111,7 @@ def test_stepper_runs_ancf_event_mode_like_simulate() -> None:
 
 
 def test_ancf16_sim_fast_ancf_meets_the_one_percent_rule() -> None:
-    p = HopperParams().replace(design={"omega": 20.0}, beam={"kind": "ancf", "n_elements": 16},
+    p = HopperParams().replace(design={"omega": 21.0}, beam={"kind": "ancf", "n_elements": 16},
                                sim={**preset("fast_ancf"), "t_end": 10.0})
     assert p.sim.dt == 2e-3 and p.contact_update_mode == "event"
     res = simulate(p)
@@ -122,7 +122,7 @@ def test_ancf16_sim_fast_ancf_meets_the_one_percent_rule() -> None:
 
 def test_ancf_default_is_event_and_meets_the_one_percent_rule() -> None:
     """Default (auto -> event, 1 ms) on ANCF 8; the step update is -1.4 % off there."""
-    p = HopperParams().replace(design={"omega": 20.0}, beam={"kind": "ancf", "n_elements": 8},
+    p = HopperParams().replace(design={"omega": 21.0}, beam={"kind": "ancf", "n_elements": 8},
                                sim={"t_end": 10.0})
     assert p.contact_update_mode == "event"
     res = simulate(p)

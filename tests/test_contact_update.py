@@ -19,7 +19,7 @@ from cbh_exu.params import HopperParams, ParameterError, validate
 from cbh_exu.simulation import Simulation, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
-DT = 3e-3
+DT = 2.5e-3
 
 
 def reference_speed(omega: float = 20.0) -> float:
@@ -50,11 +50,11 @@ def event_run():
     return sim, res
 
 
-def test_event_mode_is_within_one_percent_at_dt_3e_3(event_run):
+def test_event_mode_is_within_one_percent_at_dt_2_5e_3(event_run):
     _, res = event_run
-    assert V_REF == pytest.approx(0.102456, abs=5e-7)
+    assert V_REF == pytest.approx(0.101673, abs=5e-6)  # bench/convergence_results.json
     err = (res.metrics["speed"] - V_REF) / V_REF
-    assert abs(err) < 0.01, f"event: {100 * err:+.2f} %"  # measured +0.55 %
+    assert abs(err) < 0.01, f"event: {100 * err:+.2f} %"  # measured -0.45 %
 
 
 def test_sim_fast_preset_is_within_one_percent():
@@ -63,14 +63,14 @@ def test_sim_fast_preset_is_within_one_percent():
     res = simulate(p)
     assert res.ok, res.reason
     err = (res.metrics["speed"] - V_REF) / V_REF
-    assert abs(err) < 0.01, f"sim=fast: {100 * err:+.2f} %"  # measured +0.94 %
+    assert abs(err) < 0.01, f"sim=fast: {100 * err:+.2f} %"  # measured -0.45 %
 
 
-def test_step_mode_is_not_within_one_percent_at_dt_3e_3():
+def test_step_mode_is_not_within_one_percent_at_dt_2_5e_3():
     res = simulate(hop("step"))
     assert res.ok, res.reason
     err = (res.metrics["speed"] - V_REF) / V_REF
-    assert abs(err) > 0.01, f"step: {100 * err:+.2f} %"  # measured -4 %
+    assert abs(err) > 0.01, f"step: {100 * err:+.2f} %"  # measured -6.4 %
 
 
 def test_accepted_steps_are_fixed_points_of_update_state(event_run):
@@ -113,27 +113,25 @@ def test_stepper_runs_event_mode_like_simulate():
     assert_stepper_matches_run(hop("event", dt=1e-3, t_end=0.5, beam={"n_elements": 4}), 1e-2, 1)
 
 
-def test_chain_default_is_step_and_bitwise_unchanged():
-    assert HopperParams().contact_update_mode == "step"
-    p = HopperParams().replace(sim={"t_end": 0.5})
-    sim = Simulation(p)
-    a = sim.run()
-    b = simulate(p.replace(sim={"contact_update": "step"}), with_metrics=False)
-    assert sim.n_event_resolves == 0
-    assert np.array_equal(a.trajectory.q, b.trajectory.q)
+def test_default_is_event_and_within_one_percent_where_step_is_not():
+    """auto = event for every beam kind: on the report's (hopping) robot the step update misses
+    the 1 % rule at the default 1 ms (measured -2.2 %), the event update meets it (-0.08 %)."""
+    assert HopperParams().contact_update_mode == "event"
+    ev = simulate(hop("auto", dt=1e-3))
+    st = simulate(hop("step", dt=1e-3))
+    assert ev.ok and st.ok
+    assert abs(ev.metrics["speed"] / V_REF - 1) < 0.01
+    assert abs(st.metrics["speed"] / V_REF - 1) > 0.01
 
 
-def test_auto_is_event_for_ancf_and_step_for_chains():
+def test_auto_is_event_for_every_beam_kind():
     p = HopperParams()
     assert p.sim.contact_update == "auto"
-    assert p.contact_update_mode == "step"
-    assert p.replace(beam={"kind": "hencky_chain"}).contact_update_mode == "step"
-    ancf = p.replace(beam={"kind": "ancf", "n_elements": 4})
-    assert ancf.contact_update_mode == "event"
-    assert ancf.replace(sim={"contact_update": "step"}).contact_update_mode == "step"
-    assert p.replace(sim={"contact_update": "event"}).contact_update_mode == "event"
-    assert Simulation(ancf.replace(sim={"t_end": 0.01})).event
-    assert not Simulation(p.replace(sim={"t_end": 0.01})).event
+    for kind in ("rigid_chain", "hencky_chain", "ancf"):
+        assert p.replace(beam={"kind": kind}).contact_update_mode == "event"
+    assert p.replace(sim={"contact_update": "step"}).contact_update_mode == "step"
+    assert Simulation(p.replace(sim={"t_end": 0.01})).event
+    assert not Simulation(p.replace(sim={"t_end": 0.01, "contact_update": "step"})).event
 
 
 @pytest.mark.parametrize("value", ["events", "", "EVENT", 1])

@@ -11,4 +11,4 @@ speed_window: 8.0      # [s]      speed = distance over the last speed_window s 
 record_every: 1        # [-]      keep every n-th step in the trajectory
 contact_update: auto   # [-]      contact state update: step = once after each accepted step (switch acts from the next step);
                        #          event = a step whose end switches the contact force is re-solved with the new state;
-                       #          auto = event for beam=ancf (its step update is -2.9 % off at 1 ms), step for the chains
+                       #          auto = event for every beam (step: -2.2 % at 1 ms on Table 4.1; bench/RESULTS.md)
