@@ -12,7 +12,14 @@ Report ambiguities decided here
 -------------------------------
 - ``design.depth`` is the report's "depth of the beam shape a/2": the ellipse's horizontal
   semi-axis. ``design.height`` is the report's "height b": the full height of the beam shape, i.e.
-  twice the ellipse's vertical semi-axis. Table 4.1 (depth 0.15 m, height 0.3 m) is a semicircle.
+  twice the ellipse's vertical semi-axis.
+- Table 4.1's depth 0.15 m and height 0.3 m are rounded: ``current_param.m`` (appendix D.5.1)
+  builds the shape from ``.3032/2``, so the defaults are depth 0.1516 m and height 0.3032 m (a
+  semicircle of radius 0.1516 m). See README "Reading the report".
+- The foot's pitch inertia is read in the report simulation's y-up frame (see :class:`Foot`).
+- The head (the report's top element, carrying M_top) is a part of the design: the last of the
+  ``design.head_n_chords`` = 16 equal chords of the centre curve, whatever the beam model
+  (see :mod:`cbh_exu.beams.layout`).
 - Table 2.5 prints k_z, d_z, k_xy, d_xy with rotational units ([Nm/rad], [Nm/(rad/s)]); they act on
   displacements, so they are read as N/m and N·s/m, per foot corner.
 - The head mass M_top is distributed uniformly on the top beam element, in addition to that
@@ -74,12 +81,14 @@ class Design:
     total_length              N·l_elem           m            ellipse_trim / triangle
     end_x, end_z              x_trim, y_trim     m            ellipse_trim / triangle end point
     points                    --                 m            polyline: [[x, z], ...]
+    head_n_chords             N (for the head)   --           the head is the last of this many
+                                                              equal chords of the centre curve
     ========================  =================  ===========  ===============================
     """
 
     shape: str = "ellipse"
-    depth: float = 0.15
-    height: float = 0.30
+    depth: float = 0.1516
+    height: float = 0.3032
     thickness: float = 1.1e-3
     width: float = 30e-3
     omega: float = 19.45
@@ -92,6 +101,7 @@ class Design:
     end_x: float = 0.0
     end_z: float = 0.30
     points: tuple[tuple[float, float], ...] = ()
+    head_n_chords: int = 16
 
     @property
     def E(self) -> float:
@@ -123,18 +133,36 @@ class Design:
         return {"points": self.points}
 
 
+FOOT_INERTIA_MODELS = ("report_simulation", "thin_plate")
+
+
 @dataclass(frozen=True)
 class Foot:
-    """The foot plate (Table 2.2); the beam is clamped at its middle."""
+    """The foot plate (Table 2.2); the beam is clamped at its middle.
+
+    Pitch inertia (about the lateral axis), ``pitch_inertia_model``:
+
+    - ``"report_simulation"`` (default): M·(L² + W²)/12 [kg·m²] = 8.34e-4 kg·m² for Table 2.2.
+      The report's SimMechanics model is y-up (the contact function C.5 takes F_y as the normal
+      force; ``current_param.m``: "ground reaction parameters (y-Axis)"), and its foot tensor
+      ``I.B = 1/12*M.B*[B.B^2 0 0; 0 L.B^2 0; 0 0 (B.B^2+L.B^2)]`` is the thin plate's tensor of a
+      z-up plate; entered in the y-up model its entry about the lateral axis (z there) is
+      M·(L² + W²)/12. That is the value the report's simulation ran with.
+    - ``"thin_plate"``: M·L²/12 [kg·m²] = 4.60e-4 kg·m², the physical thin plate's pitch inertia
+      (the tensor's middle entry, read z-up).
+    """
 
     length_L: float = 0.275  # L_foot [m], along x (running direction)
     width_W: float = 0.248  # W_foot [m], along y (out of plane)
     mass_M: float = 0.073  # M_foot [kg]
+    pitch_inertia_model: str = "report_simulation"  # report_simulation | thin_plate
 
     @property
     def pitch_inertia(self) -> float:
-        """I_foot about the lateral axis, M·L²/12 [kg·m²] (Table 2.2, middle entry)."""
-        return self.mass_M * self.length_L**2 / 12.0
+        """I_foot about the lateral axis [kg·m²], see ``pitch_inertia_model``."""
+        if self.pitch_inertia_model == "thin_plate":
+            return self.mass_M * self.length_L**2 / 12.0
+        return self.mass_M * (self.length_L**2 + self.width_W**2) / 12.0
 
 
 @dataclass(frozen=True)
@@ -180,6 +208,8 @@ class BeamModel:
     """How the curved beam is discretized (section 2.1.3)."""
 
     kind: str = "rigid_chain"
+    # N, counted as the report counts its chain: the rigid head (fixed by the design, see
+    # Design.head_n_chords) is the N-th element; the elastic beam has N - 1 elements
     n_elements: int = 16  # N
     joint_damping_d: float = 0.003  # d_elem [N·m·s/rad]
     # chain models' assembly: "bodies" (rigid bodies + revolute joints, redundant coordinates,
@@ -205,7 +235,7 @@ class Sim:
     # where the contact state advances (see simulation.py): "step" = once after each accepted
     # step (a switch acts from the next step on); "event" = event-consistent steps (a step whose
     # end state switches the contact force is re-solved with the new state; every beam kind);
-    # "auto" = event for beam.kind ancf, step for the chains (HopperParams.contact_update_mode)
+    # "auto" = event for every beam kind (HopperParams.contact_update_mode)
     contact_update: str = "auto"
 
 
@@ -255,15 +285,14 @@ class HopperParams:
     def contact_update_mode(self) -> str:
         """The contact update a run uses: ``sim.contact_update`` with ``"auto"`` resolved.
 
-        ``"auto"`` is ``"event"`` for the ANCF beam, whose step update misses the 1 % rule at the
-        default 1 ms (-2.9 % vs its converged speed; event -0.2 % at the same cost,
-        bench/bench_ancf.py), and ``"step"`` for the chains (-0.8 % at 1 ms: within the rule;
-        kept so that published chain results stay as they are; event there: +0.13 %, ~4 %
-        slower).
+        ``"auto"`` is ``"event"`` for every beam kind. On the report's robot (which hops, exact
+        Table 4.1 geometry) the step update is 2.2 % slow at the default 1 ms on the rigid chain
+        (5 % at 2 ms) while event stays within 0.6 % up to 2.5 ms at a similar cost; the ANCF
+        beam's step update is off by more (bench/RESULTS.md).
         """
         mode = self.sim.contact_update
         if mode == "auto":
-            return "event" if self.beam.kind == "ancf" else "step"
+            return "event"
         return mode
 
     def replace(self, **groups: dict[str, Any]) -> HopperParams:
@@ -327,9 +356,17 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
     if d.density is not None:
         _positive(out, "design.density", d.density, "[kg/m^3]")
 
+    if not isinstance(d.head_n_chords, int) or isinstance(d.head_n_chords, bool) \
+            or d.head_n_chords < 2:
+        out.append(f"design.head_n_chords must be an integer >= 2 (got {d.head_n_chords!r}):"
+                   " the head is the last of that many equal chords of the centre curve")
+
     f = p.foot
     for key in ("length_L", "width_W", "mass_M"):
         _positive(out, f"foot.{key}", getattr(f, key), "")
+    if f.pitch_inertia_model not in FOOT_INERTIA_MODELS:
+        out.append(f"foot.pitch_inertia_model '{f.pitch_inertia_model}' is unknown"
+                   f" (allowed: {', '.join(FOOT_INERTIA_MODELS)})")
 
     h = p.head
     _positive(out, "head.mass_top_M", h.mass_top_M, "[kg]")
@@ -354,8 +391,9 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
     b = p.beam
     if b.kind not in BEAM_KINDS:
         out.append(f"beam.kind '{b.kind}' is unknown (allowed: {', '.join(BEAM_KINDS)})")
-    if not isinstance(b.n_elements, int) or b.n_elements < 1:
-        out.append(f"beam.n_elements must be an integer >= 1 (got {b.n_elements!r})")
+    if not isinstance(b.n_elements, int) or b.n_elements < 2:
+        out.append(f"beam.n_elements must be an integer >= 2 (got {b.n_elements!r}): N counts"
+                   " the head, the beam has N - 1 elastic elements")
     elif d.shape in ("ellipse", "circle", "ellipse_trim", "triangle") and b.n_elements % 2:
         out.append(f"beam.n_elements must be even for shape {d.shape} (got {b.n_elements});"
                    " the report discretizes these shapes with a pair number of elements")
@@ -420,11 +458,14 @@ MAX_SINKAGE_FRACTION = 0.05
 
 
 def _undeformed(d: Design, n_elements: int) -> tuple[Any, float]:
-    """Joint positions (N+1, 2) [m] of the undeformed beam (offset applied) and its length [m].
+    """Joint positions (N+1, 2) [m] of the undeformed robot's beam, foot to head end (offset
+    applied), and the beam's length [m] (elastic chords plus the head chord).
 
-    The chains' equal-chord joints (:func:`cbh_exu.geometry.discretize`); the ANCF beam's nodes
-    lie at equal arc length on the same curve (the same points on a circle, within a fraction of
-    a millimetre on the report's ellipses). Cached: a run validates its parameters several times.
+    The chains' equal-chord joints of the elastic curve plus the head's end
+    (:mod:`cbh_exu.beams.layout`: the head is the last of ``design.head_n_chords`` chords); the
+    ANCF beam's nodes lie at equal arc length on the same curve (the same points on a circle,
+    within a fraction of a millimetre on the report's ellipses). Cached: a run validates its
+    parameters several times.
     """
     try:
         return _undeformed_cached(d, n_elements)
@@ -434,12 +475,16 @@ def _undeformed(d: Design, n_elements: int) -> tuple[Any, float]:
 
 @functools.lru_cache(maxsize=256)
 def _undeformed_cached(d: Design, n_elements: int) -> tuple[Any, float]:
-    from .geometry import discretize, make_curve
+    import numpy as np
 
-    curve = make_curve(d.shape, **d.curve_params())
-    disc = discretize(curve, n_elements, d.offset_angle,
-                      require_even=d.shape in ("ellipse", "circle"))
-    return disc.nodes, n_elements * disc.element_length
+    from .beams.chain import discretize_design
+    from .beams.layout import design_layout
+
+    p = HopperParams(design=d, beam=BeamModel(n_elements=n_elements))
+    layout = design_layout(p)
+    disc = discretize_design(p, layout)
+    nodes = np.vstack([disc.nodes, layout.head_end])
+    return nodes, (n_elements - 1) * disc.element_length + layout.head_length
 
 
 def _offset_range(nodes: Any, offset: float) -> tuple[float, float] | None:

@@ -191,11 +191,13 @@ class Simulation:
     """
 
     def __init__(self, p: HopperParams, *, record: bool = True, physical: bool = True,
-                 progress: bool = False):
+                 progress: bool = False, robot: Any = None):
+        """``robot``: a robot of ``p`` built by the caller (e.g. around a custom beam); default
+        :func:`cbh_exu.robot.build_robot`."""
         self.p = validate(p, physical=physical)
         self.record = record
         self._t_last = -math.inf
-        self.robot = build_robot(p)
+        self.robot = robot if robot is not None else build_robot(p)
         if record:
             found = run_size_problems(p, self.robot.n, len(self.robot.points))
             if found:
