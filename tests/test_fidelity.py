@@ -113,7 +113,8 @@ def texts(fig) -> str:
 
 
 def test_every_fidelity_plot_names_the_design_and_its_quantity() -> None:
-    figs = figures(fake_rows(), HopperParams(), t_end=2.0)
+    figs = figures(fake_rows(), HopperParams().replace(design={"depth": 0.15, "height": 0.3}),
+                   t_end=2.0)
     assert set(figs) == {"stiffness", "frequencies", "speed", "hop_height", "success",
                          "wall_time"}
     for name, fig in figs.items():

@@ -21,7 +21,7 @@ def run(points: int = 2) -> Result:
 
 
 def test_design_label_names_the_design_in_si_units() -> None:
-    label = design_label(HopperParams())
+    label = design_label(HopperParams().replace(design={"depth": 0.15, "height": 0.3}))
     for word in ("ellipse a/2 = 0.15 m", "b = 0.3 m", "t = 1.1 mm", "w = 30 mm", "aluminium",
                  "ω = 19.45 rad/s", "rigid_chain N = 16"):
         assert word in label, (word, label)
