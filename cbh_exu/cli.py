@@ -32,11 +32,12 @@ TASKS: dict[str, str] = {
     "optimize": "cbh_exu.sweep:run_optimize_from_config",
     "fidelity": "cbh_exu.fidelity:run_from_config",
     "fmu": "cbh_exu.fmu_build:run_from_config",
+    "robustness": "cbh_exu.studies.robustness:run_from_config",
 }
 
 #: keys whose bare comma lists become lists without -m (besides every ``task.*`` key)
 LIST_KEYS = ("eps",)
-TOP_LEVEL_KEYS = ("eps", "n", "animate", "workers", "task", *GROUPS)
+TOP_LEVEL_KEYS = ("eps", "n", "animate", "workers", "continuation", "robust", "task", *GROUPS)
 
 # Hydra flags that take the next argument as their value
 _VALUE_FLAGS = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
@@ -94,6 +95,8 @@ def _job(cfg: DictConfig) -> int:
     outdir = Path(HydraConfig.get().runtime.output_dir)
     try:
         runner = resolve_task(cfg.task.get("kind"))
+        if cfg.get("continuation") is not None:  # a sweep carried from point to point
+            from .studies.continuation import run_from_config as runner
         params = to_params(cfg)
         code = int(runner(cfg, params, outdir) or 0)
     except Exception as exc:

@@ -115,6 +115,10 @@ class _Top:
     n: Optional[int] = None  # noqa: UP045 -- number of points of sweep tasks
     animate: bool = False  # task=simulate also writes animation.gif
     workers: Optional[int] = None  # noqa: UP045 -- parallel workers for sweeps, None = all cores
+    # up|down|both: a frequency sweep in one run, the state carried between points
+    continuation: Optional[str] = None  # noqa: UP045
+    # K: sweeps/optimize score each point by the median speed over K initial rotor phases
+    robust: Optional[int] = None  # noqa: UP045
     task: Any = field(default_factory=_task_default)  # free-form: name, kind, task keys
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import atexit
 import csv
+import functools
 import hashlib
 import json
 import math
@@ -74,7 +75,8 @@ __all__ = [
 METRIC_COLUMNS = ["ok", "fallen", "t_fall", "distance", "hop_height_mean", "hop_height_max",
                   "hop_frequency", "duty_factor", "omega_error_rms", "omega_error_max",
                   "motor_power_mean", "cost_of_transport", "total_mass", "steps",
-                  "newton_iterations", "sim_wall_time"]
+                  "newton_iterations", "sim_wall_time", "gait", "hop_1to1", "lifts_per_turn",
+                  "lift_height_median"]
 #: columns that differ between two runs of the same point (left out of determinism checks)
 TIMING_COLUMNS = ("wall_time", "sim_wall_time")
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
@@ -261,8 +263,12 @@ def _progress(total: int, initial: int, enabled: bool, desc: str):
 def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: str | Path, *,
               workers: int | None = None, progress: bool = True, plot: bool = True,
               config_text: str | None = None,
-              evaluate_fn: Callable[[HopperParams], dict[str, Any]] | None = None) -> SweepResult:
-    """Evaluate the task's points (resuming finished ones) and write the outputs into ``outdir``."""
+              evaluate_fn: Callable[[HopperParams], dict[str, Any]] | None = None,
+              robust: int | None = None) -> SweepResult:
+    """Evaluate the task's points (resuming finished ones) and write the outputs into ``outdir``.
+
+    ``robust`` = K scores every point by the median speed over K initial rotor phases
+    (:func:`cbh_exu.studies.robustness.evaluate_robust`; its summary columns are added)."""
     t_start = time.perf_counter()
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -270,6 +276,13 @@ def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: 
         (outdir / "config.yaml").write_text(config_text)
     points = plan_points(task, base, eps)
     columns = columns_for(task)
+    if robust:
+        from .studies.robustness import SUMMARY_KEYS, evaluate_robust
+
+        if isinstance(robust, bool) or not isinstance(robust, int) or robust < 1:
+            raise TaskError(f"robust must be an integer >= 1 (got {robust!r})")
+        evaluate_fn = functools.partial(evaluate_robust, n_phases=robust)
+        columns += [k for k in SUMMARY_KEYS if k not in columns]
     csv_path = outdir / "results.csv"
     old = read_table(csv_path)
     # a point lost with its worker process (not its own failure) is computed again
@@ -291,6 +304,7 @@ def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: 
         row: dict[str, Any] = {"task": task.name, "index": pt.index, "eps": pt.eps}
         row.update(pt.info)
         row.update({k: m.get(k) for k in METRIC_COLUMNS})
+        row.update({k: m[k] for k in columns if k in m and k not in row})
         row.update(success=_success_code(m), speed=m.get("speed", math.nan),
                    reason=_one_line(m.get("reason", "")), wall_time=m.get("wall_time"),
                    key=pt.key)
@@ -530,7 +544,8 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
     eps = eps_values(task, _cfg_get(cfg, "eps"), _cfg_get(cfg, "n"))
     try:
         res = run_sweep(task, params, eps, outdir, workers=_workers(cfg),
-                        progress=_progress_enabled(), config_text=_config_text(cfg))
+                        progress=_progress_enabled(), config_text=_config_text(cfg),
+                        robust=_cfg_get(cfg, "robust"))
     except SweepInterrupted:
         print(f"sweep interrupted; finished points are in {Path(outdir) / 'results.csv'}"
               " (run the same command again to resume)", file=sys.stderr)
@@ -607,7 +622,7 @@ class OptimizeResult:
 def run_optimize(base: HopperParams, stages: Sequence[Stage], outdir: str | Path, *,
                  rounds: int = 1, accept: str = "improve", n: int | None = None,
                  workers: int | None = None, progress: bool = True,
-                 config_text: str | None = None) -> OptimizeResult:
+                 config_text: str | None = None, robust: int | None = None) -> OptimizeResult:
     """The report's procedure: each stage sweeps from the current design and takes its best point.
 
     Scale tasks sweep around the current design (ε = 1 is the current design); value tasks sweep
@@ -621,7 +636,7 @@ def run_optimize(base: HopperParams, stages: Sequence[Stage], outdir: str | Path
     if config_text is not None:
         (outdir / "config.yaml").write_text(config_text)
     init_sweep = run_sweep(_identity_task(), base, [1.0], outdir / "00_initial", workers=1,
-                           progress=False, plot=False)
+                           progress=False, plot=False, robust=robust)
     r0 = init_sweep.rows[0]
     current, speed = base, (_float(r0["speed"]) if r0["success"] == "1" else -math.inf)
     initial_speed = _float(r0["speed"])
@@ -640,7 +655,7 @@ def run_optimize(base: HopperParams, stages: Sequence[Stage], outdir: str | Path
                 lo, hi = follow_range(task, current)
                 eps = eps_values(task.with_range((lo, hi)), None, n)
             res = run_sweep(task, current, eps, outdir / f"{k:02d}_{task.name}", workers=workers,
-                            progress=progress)
+                            progress=progress, robust=robust)
             sweeps.append(res)
             b = res.best
             take = b is not None and (accept == "best" or _float(b["speed"]) > speed)
@@ -712,7 +727,7 @@ def run_optimize_from_config(cfg: Any, params: HopperParams, outdir: str | Path)
     try:
         res = run_optimize(params, stages, outdir, rounds=rounds, accept=accept, n=n,
                            workers=_workers(cfg), progress=_progress_enabled(),
-                           config_text=_config_text(cfg))
+                           config_text=_config_text(cfg), robust=_cfg_get(cfg, "robust"))
     except SweepInterrupted:
         print(f"optimize interrupted; finished points are kept under {outdir} (run the same"
               " command into the same folder to resume)", file=sys.stderr)

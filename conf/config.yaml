@@ -17,6 +17,8 @@ eps: null        # [-] coupling factor(s) epsilon of sweep tasks: a float or a l
 n: null          # [-] number of sweep points (int); null = the task's default
 animate: false   # task=simulate also writes animation.gif
 workers: null    # [-] parallel workers for sweeps (int); null = all cores
+continuation: null  # up|down|both: task=frequency as one run, the state carried from point to point
+robust: null     # [-] K: sweeps/optimize score each point by the median speed over K rotor phases
 
 hydra:
   job:

@@ -91,3 +91,105 @@ def evaluate_robust(p: HopperParams, n_phases: int,
     if i is None:
         out["success"] = False
     return out
+
+
+# ------------------------------------------------------------------------------------------------
+# task=robustness: one design from K starts
+
+#: columns of robustness.csv (a row per start)
+CSV_COLUMNS = ("start", "initial_angle", "omega", "success", "speed", "gait", "hop_1to1",
+               "lifts_per_turn", "lift_height_median", "hop_height_max", "slide_share", "reason")
+
+
+def run_starts(p: HopperParams, n_phases: int, omega_deltas: Sequence[float] = (0.0,),
+               workers: int | None = None) -> list[dict[str, Any]]:
+    """Every start of ``p`` in parallel (spawned workers, as the sweeps): a row per start."""
+    import multiprocessing as mp
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ..sweep import _worker_init, evaluate
+
+    starts = phase_starts(p, n_phases, omega_deltas)
+    n_workers = max(1, min(workers or os.cpu_count() or 1, len(starts)))
+    if n_workers == 1:
+        results = [evaluate(q) for q in starts]
+    else:
+        with ProcessPoolExecutor(n_workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_worker_init) as ex:
+            results = list(ex.map(evaluate, starts))
+    rows = []
+    for j, (q, m) in enumerate(zip(starts, results, strict=True)):
+        rows.append({**m, "start": j, "initial_angle": q.head.initial_angle,
+                     "omega": q.design.omega})
+    return rows
+
+
+def plot_starts(rows: Sequence[Mapping[str, Any]], summary: Mapping[str, Any], title: str,
+                path: Any) -> Any:
+    """Speed [m/s] of every start over its initial rotor phase, one marker per gait."""
+    from ..outputs import figure
+
+    fig = figure(figsize=(7, 4))
+    ax = fig.subplots()
+    markers = {"hop_1to1": ("o", "1:1 hop"), "hop_other": ("s", "other hop"),
+               "shuffle": ("x", "shuffle"), "undefined": ("^", "failed / undefined")}
+    for omega in sorted({float(r["omega"]) for r in rows}):
+        sel = [r for r in rows if float(r["omega"]) == omega]
+        for gait, (mk, label) in markers.items():
+            pts = [r for r in sel if r.get("gait", "undefined") == gait]
+            if pts:
+                ax.plot([float(r["initial_angle"]) for r in pts],
+                        [float(r["speed"]) for r in pts], mk, ms=7,
+                        label=f"{label}, ω = {omega:.4g} rad/s")
+    ax.axhline(summary["speed_median"], color="k", lw=1, ls="--",
+               label=f"median {summary['speed_median']:.4g} m/s")
+    ax.set_xlabel("initial rotor phase head.initial_angle [rad]")
+    ax.set_ylabel("forward speed [m/s]")
+    ax.set_title(f"{title}\nhop fraction {summary['hop_fraction']:.2f} of {summary['n_starts']}"
+                 " starts", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def design_title(p: HopperParams) -> str:
+    """A one-line name of the design for plot titles."""
+    d = p.design
+    return (f"{d.shape} depth {d.depth:.4g} m, height {d.height:.4g} m, t {d.thickness:.3g} m,"
+            f" w {d.width:.3g} m, ω {d.omega:.4g} rad/s; {p.beam.kind} N = {p.beam.n_elements}")
+
+
+def run_from_config(cfg: Any, params: HopperParams, outdir: Any) -> int:
+    """``task.kind == robustness``: ``robustness.csv``, ``robustness.png``, ``metrics.json``."""
+    import csv
+    import logging
+    from pathlib import Path
+
+    from ..outputs import write_metrics
+
+    task = cfg.task
+    n_phases = task.get("n_phases", 8)
+    deltas = list(task.get("omega_deltas", None) or [0.0])
+    if not isinstance(n_phases, int) or isinstance(n_phases, bool) or n_phases < 1:
+        raise ValueError(f"task.n_phases must be an integer >= 1 (got {n_phases!r})")
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    logging.getLogger(__name__).info("robustness: %d starts of %s", n_phases * len(deltas),
+                                     design_title(params))
+    rows = run_starts(params, n_phases, [float(x) for x in deltas], cfg.get("workers"))
+    summary = summarize(rows)
+    with (outdir / "robustness.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(CSV_COLUMNS), extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in CSV_COLUMNS})
+    write_metrics({**summary, "n_phases": n_phases, "omega_deltas": deltas},
+                  outdir / "metrics.json")
+    plot_starts(rows, summary, design_title(params), outdir / "robustness.png")
+    print(f"robustness: speed median {summary['speed_median']:.4g} m/s (min"
+          f" {summary['speed_min']:.4g}, max {summary['speed_max']:.4g}), 1:1 hop from"
+          f" {summary['hop_fraction']:.0%} of {summary['n_starts']} starts; {outdir}")
+    return 0
