@@ -1,106 +1,186 @@
-"""Hydra callback: collect the jobs of a multirun sweep into one results table, plot, best design.
+"""Hydra callbacks of a multirun: collect the jobs' sweeps into one table; one exit status.
 
-``python -m cbh_exu -m task=size eps=0.8,0.9,1.0`` runs one job per ε (through any launcher: the
-basic one, joblib, Ray, Slurm); every job writes a one-point sweep into its own folder
-(``<sweep dir>/<job number>/results.csv``). At the end of the multirun :class:`CollectSweep` merges
-them into ``<sweep dir>/results.csv`` (rows sorted by ε, with a ``job`` column),
-``speed_vs_eps.png`` and ``best_design.yaml`` / ``conf/design/best.yaml`` -- the same outputs as a
-sweep run in one process. Jobs of several tasks give one plot per task.
+:class:`CollectSweep` -- ``python -m cbh_exu -m task=size eps=0.8,0.9,1.0`` runs one job per ε
+(through any launcher: the basic one, joblib, Ray, Slurm); every job writes a one-point sweep into
+its own folder (``<sweep dir>/<job number>/results.db`` and its export ``results.csv``). At the end
+of the multirun :func:`collect` merges them into ``<sweep dir>/results.csv`` (rows sorted by ε,
+with a ``job`` column), ``speed_vs_eps.png`` and ``best_design.yaml`` / ``conf/design/best.yaml``
+-- the same outputs as a sweep run in one process. Jobs of several tasks give one plot per task.
+Jobs of one task whose configs differ in more than ε (``-m task=size eps=0.9 sim.t_end=2,3``) are
+not mixed silently: every row carries the value of each differing key (a column named by the key,
+``base.<key>`` where the key is already a column), the plot draws one line per config, and a note
+names the keys.
 
-Enabled from the primary config (``conf/config.yaml``)::
+:class:`JobExitStatus` -- the exit status of ``python -m cbh_exu -m ...`` is the largest exit
+status of its jobs (0 ok, 2 a job's user error, 130 interrupted, ...), whatever the launcher:
+each job writes its status into its own folder (``<job dir>/.exit_status``; jobs of the joblib,
+Ray or Slurm launchers run in other processes, where the CLI's in-process list does not reach);
+this callback removes old ones when the multirun starts and hands the new ones to
+:mod:`cbh_exu.cli` when it ends.
 
-    hydra:
-      callbacks:
-        collect_sweep:
-          _target_: cbh_exu.hydra_collect.CollectSweep
-
-It does nothing for single runs, and ignores jobs that are not sweeps (no ``results.csv``).
+Both are enabled from the primary config (``conf/config.yaml`` → ``conf/hydra/callbacks/
+collect.yaml``). They do nothing for single runs; :func:`collect` ignores jobs that are not sweeps.
 """
 
 from __future__ import annotations
 
+import json
 import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from .studies.store import default_sort_key, format_value, read_csv, read_store, write_csv
 from .sweep import (
     TaskSpec,
     best_row,
     columns_for,
     load_task,
     plot_sweep,
-    read_table,
-    sort_rows,
+    study_config,
     write_best,
-    write_table,
 )
+from .tasks import task_from_dict
 
 try:  # hydra is a dependency of the CLI; the module still imports without it (for collect())
     from hydra.experimental.callback import Callback
 except ImportError:  # pragma: no cover
     Callback = object  # type: ignore[assignment,misc]
 
-__all__ = ["CollectSweep", "collect"]
+__all__ = ["STATUS_FILE", "CollectSweep", "JobExitStatus", "collect", "job_exit_codes",
+           "write_job_exit_code"]
+
+#: file in a multirun job's folder with the job's exit status
+STATUS_FILE = ".exit_status"
 
 
-def _job_task(job_dir: Path) -> TaskSpec | None:
+@dataclass
+class _Job:
+    folder: Path
+    task: TaskSpec
+    study: dict[str, Any]
+    rows: list[dict[str, Any]]
+
+
+def _job_config(job_dir: Path) -> dict[str, Any]:
     cfg_path = job_dir / "config.yaml"
-    if not cfg_path.exists():
+    return (yaml.safe_load(cfg_path.read_text()) or {}) if cfg_path.exists() else {}
+
+
+def _read_job(job_dir: Path) -> _Job | None:
+    """A job folder's sweep (its store, or the results.csv of an older version), else None."""
+    stored = read_store(job_dir)
+    if stored is not None:
+        study, rows = stored
+        if study.get("kind") != "sweep":
+            return None
+        return _Job(job_dir, task_from_dict(study["task"]), study, rows)
+    if not (job_dir / "results.csv").exists():
         return None
+    from .config import to_params
+
+    cfg = _job_config(job_dir)
     try:
-        task = (yaml.safe_load(cfg_path.read_text()) or {}).get("task")
-        return load_task(task)
+        task = load_task(cfg.get("task"))
+        params = to_params(cfg)
     except Exception:  # noqa: BLE001 -- a job of another kind
         return None
+    if task.kind != "sweep":
+        return None
+    return _Job(job_dir, task, study_config(task, params), read_csv(job_dir / "results.csv"))
+
+
+def _job_order(path: Path) -> tuple:
+    return (0, int(path.name), "") if path.name.isdigit() else (1, 0, path.name)
+
+
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(d, Mapping):
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: d}
+
+
+def _job_keys(job: _Job) -> dict[str, Any]:
+    """A job's config as dotted keys: ``design.depth``, ``sim.t_end``, ``task.couplings...``."""
+    return {**_flat(job.study["base"]), **_flat({"task": job.study["task"]})}
+
+
+def differing_keys(jobs: list[_Job]) -> list[str]:
+    """The config keys whose values differ between the jobs (ε is not in the config)."""
+    flats = [_job_keys(j) for j in jobs]
+    keys = sorted({k for f in flats for k in f})
+    return [k for k in keys
+            if len({json.dumps(f.get(k), sort_keys=True, default=repr) for f in flats}) > 1]
 
 
 def collect(sweep_dir: str | Path, *, plot: bool = True) -> dict[str, Path]:
-    """Merge ``<sweep_dir>/*/results.csv`` into ``<sweep_dir>``; returns the files written."""
+    """Merge the job folders' sweeps of ``sweep_dir`` into it; returns the files written."""
     from .config import to_params
 
     sweep_dir = Path(sweep_dir)
-    by_task: dict[str, tuple[TaskSpec, list[dict[str, Any]]]] = {}
-    job_of: dict[str, Path] = {}
-    for csv_path in sorted(sweep_dir.glob("*/results.csv")):
-        job_dir = csv_path.parent
-        task = _job_task(job_dir)
-        if task is None or task.kind != "sweep":
-            continue
-        rows = read_table(csv_path)
-        for r in rows:
-            r["job"] = job_dir.name
-            job_of[r["key"]] = job_dir
-        entry = by_task.setdefault(task.name, (task, []))
-        entry[1].extend(rows)
+    by_task: dict[str, list[_Job]] = {}
+    for job_dir in sorted((d for d in sweep_dir.iterdir() if d.is_dir()), key=_job_order):
+        job = _read_job(job_dir)
+        if job is not None:
+            by_task.setdefault(job.task.name, []).append(job)
     if not by_task:
         return {}
     files: dict[str, Path] = {}
     all_rows: list[dict[str, Any]] = []
     columns: list[str] = []
-    for name, (task, rows) in by_task.items():
-        uniq = {r["key"]: r for r in rows}  # the same point in two jobs counts once
-        rows = sort_rows(list(uniq.values()))
+    job_of: dict[str, _Job] = {}
+    notes: dict[str, str] = {}  # key of a row → the differing values of its job
+    for name, jobs in by_task.items():
+        task = jobs[0].task
+        task_cols = columns_for(task)
+        keys = differing_keys(jobs)
+        named = {k: (f"base.{k}" if k in task_cols else k) for k in keys}
+        uniq: dict[str, dict[str, Any]] = {}  # the same point in two jobs counts once
+        for job in jobs:
+            flat = _job_keys(job)
+            for r in job.rows:
+                r = dict(r, job=job.folder.name)
+                for k, col in named.items():
+                    v = flat.get(k)
+                    r[col] = format_value(json.dumps(v) if isinstance(v, (list, dict)) else v)
+                uniq[r["key"]] = r
+                job_of[r["key"]] = job
+                notes[r["key"]] = ", ".join(f"{col}={r[col]}" for col in named.values())
+        series = list(named.values())
+        rows = sorted(uniq.values(), key=lambda r, s=series: (
+            default_sort_key(r)[:3], tuple(str(r.get(c, "")) for c in s), r["key"]))
         for i, r in enumerate(rows):
             r["index"] = i
+        if keys:
+            print(f"cbh_exu: the jobs of task {name} differ in {', '.join(keys)} besides eps:"
+                  f" every row of {sweep_dir / 'results.csv'} carries its job's value (column"
+                  f"{'s' if len(keys) > 1 else ''} {', '.join(series)}) and the plot draws one"
+                  " line per config", file=sys.stderr)
         all_rows += rows
-        columns += [c for c in columns_for(task) + ["job"] if c not in columns]
+        columns += [c for c in task_cols + ["job"] + series if c not in columns]
         if plot:
             png = "speed_vs_eps.png" if len(by_task) == 1 else f"speed_vs_eps_{name}.png"
-            files[f"plot_{name}"] = plot_sweep(task, rows, sweep_dir / png)
-    write_table(sweep_dir / "results.csv", all_rows, columns)
+            files[f"plot_{name}"] = plot_sweep(task, rows, sweep_dir / png, series=series)
+    write_csv(sweep_dir / "results.csv", all_rows, columns)
     files["results"] = sweep_dir / "results.csv"
     best = best_row(all_rows)
     if best is not None:
-        job_dir = job_of[best["key"]]
-        cfg = yaml.safe_load((job_dir / "config.yaml").read_text()) or {}
-        design = yaml.safe_load((job_dir / "best_design.yaml").read_text()) or {}
+        job = job_of[best["key"]]
+        cfg = _job_config(job.folder)
+        design = yaml.safe_load((job.folder / "best_design.yaml").read_text()) or {}
         params = to_params({**cfg, "design": design})
+        extra = f", {notes[best['key']]}" if notes.get(best["key"]) else ""
         files.update(write_best(params, sweep_dir,
                                 f"best point of the multirun sweep {sweep_dir}: task"
                                 f" {best['task']}, eps={float(best['eps']):.6g},"
-                                f" speed={float(best['speed']):.6g} m/s (job {best['job']})"))
+                                f" speed={float(best['speed']):.6g} m/s (job {best['job']}"
+                                f"{extra})"))
     return files
 
 
@@ -118,5 +198,39 @@ class CollectSweep(Callback):
             print(f"cbh_exu: could not collect the sweep in {sweep_dir}: {exc}", file=sys.stderr)
             return
         if files:
-            n = len(read_table(files["results"]))
+            n = len(read_csv(files["results"]))
             print(f"cbh_exu: collected {n} points into {files['results']}")
+
+
+# ------------------------------------------------------------------------------------------------
+# exit status of a multirun
+
+
+def write_job_exit_code(job_dir: str | Path, code: int) -> None:
+    """A multirun job's exit status into ``<job_dir>/.exit_status`` (any process, any host)."""
+    Path(job_dir).mkdir(parents=True, exist_ok=True)
+    (Path(job_dir) / STATUS_FILE).write_text(f"{int(code)}\n")
+
+
+def job_exit_codes(sweep_dir: str | Path) -> dict[str, int]:
+    """``{job folder: exit status}`` of the jobs under ``sweep_dir`` that reported one."""
+    out = {}
+    for f in sorted(Path(sweep_dir).rglob(STATUS_FILE)):
+        try:
+            out[str(f.parent)] = int(f.read_text().strip())
+        except (OSError, ValueError):  # unreadable: count it as a failed job
+            out[str(f.parent)] = 1
+    return out
+
+
+class JobExitStatus(Callback):
+    """Removes old job statuses when a multirun starts, hands the new ones to the CLI at its end."""
+
+    def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
+        for f in Path(str(config.hydra.sweep.dir)).rglob(STATUS_FILE):
+            f.unlink(missing_ok=True)
+
+    def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
+        from . import cli
+
+        cli.record_exit_codes(job_exit_codes(Path(str(config.hydra.sweep.dir))).values())

@@ -1,22 +1,28 @@
-"""Sweep runner: the points of an ε task in parallel, a resumable results table, plots, best design.
+"""Sweep runner: the points of an ε task in parallel, a resumable results store, plots, best design.
 
-``run_sweep(task, base, eps)`` evaluates every point (one :func:`cbh_exu.simulate` each) on a
-process pool (spawn start method: nothing is inherited, every worker imports the package anew) and
+``run_sweep(task, base, eps, outdir)`` evaluates every point (one :func:`cbh_exu.simulate` each) on
+a worker pool (:mod:`cbh_exu.studies.pool`: spawned processes that end with their parent) and
 writes, into the output folder:
 
-- ``results.csv`` -- one row per point, appended as soon as the point finishes (an interrupted sweep
-  keeps every finished point), rewritten sorted by ε at the end. Columns: ``task, index, eps``,
-  ``xi`` (tasks with ξ couplings), every coupled parameter's value, ``success`` (1 ran to the end
-  without falling, 0 fell, -1 failed: solver failure, non-finite state or an exception -- the
-  report's -1), ``speed`` [m/s] and the other metrics, ``reason``, ``wall_time`` [s] and ``key``;
+- ``results.db`` -- the results store (:mod:`cbh_exu.studies.store`, SQLite): one row per point,
+  committed as soon as the point finishes (an interrupted sweep keeps every finished point; two
+  sweeps into one folder store each point once);
+- ``results.csv`` -- its export, rewritten atomically after every point, sorted by ε. Columns:
+  ``task, index, eps``, ``xi`` (tasks with ξ couplings), every coupled parameter's value,
+  ``success`` (1 ran to the end without falling, 0 fell, -1 failed: solver failure, non-finite
+  state or an exception -- the report's -1), ``speed`` [m/s] and the other metrics, ``reason``,
+  ``wall_time`` [s] and ``key``;
 - ``speed_vs_eps.png`` -- speed versus ε, fallen and failed points marked (report Fig. 4.1-4.4);
 - ``best_design.yaml`` -- the fastest successful point's ``design`` group, and the same file as
   ``conf/design/best.yaml`` so that a later run takes it with
   ``python -m cbh_exu --config-dir <run folder>/conf design=best``.
 
-A point is keyed by the hash of its full parameter set (``key``): re-running a sweep into the same
-folder recomputes only the points not yet in ``results.csv``. Ctrl-C cancels the points not started,
-lets the running ones finish (a second Ctrl-C ends them at once) and keeps the table.
+A folder belongs to one sweep config (:func:`study_config`: the task's ε map and the base
+parameters); a point is keyed by the hash of its full parameter set (``key``). Re-running a sweep
+into the same folder computes only the points not yet stored (more or other ε are fine); a folder
+of another config is refused before anything is written (:class:`StoreError`). Ctrl-C cancels the
+points not started, lets the running ones finish (a second Ctrl-C ends them at once), keeps the
+table and returns 130; SIGTERM ends the running points at once and returns 143.
 
 ``run_optimize`` is the report's procedure (chapter 4): a sequence of tasks, each starting from the
 previous best design. ``run_from_config`` / ``run_optimize_from_config`` are the CLI's entry points.
@@ -24,18 +30,17 @@ previous best design. ``run_from_config`` / ``run_optimize_from_config`` are the
 
 from __future__ import annotations
 
-import atexit
-import csv
 import hashlib
-import json
+import logging
 import math
-import multiprocessing as mp
 import os
+import re
 import signal
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,6 +50,25 @@ import yaml
 
 from .params import HopperParams
 from .simulation import simulate
+from .studies import pool as pools
+from .studies.plots import (
+    OPTIMIZE_BASE_LABEL,
+    best_row,
+    edge_of_range,
+    eps_text,
+    plot_on,
+    plot_optimize,
+    plot_sweep,
+)
+from .studies.store import (
+    ResultsStore,
+    StoreError,
+    config_hash,
+    default_sort_key,
+    format_value,
+    read_csv,
+    write_csv,
+)
 from .tasks import (
     TaskError,
     TaskSpec,
@@ -59,16 +83,23 @@ from .tasks import (
 
 __all__ = [
     "METRIC_COLUMNS",
+    "StoreError",
     "SweepInterrupted",
     "SweepResult",
+    "best_row",
+    "edge_of_range",
     "load_task",
     "params_key",
+    "plot_on",
     "plot_sweep",
     "run_from_config",
     "run_optimize",
     "run_optimize_from_config",
     "run_sweep",
+    "study_config",
 ]
+
+log = logging.getLogger(__name__)
 
 #: metrics recorded for every point (cbh_exu.metrics), after success and speed
 METRIC_COLUMNS = ["ok", "fallen", "t_fall", "distance", "hop_height_mean", "hop_height_max",
@@ -78,10 +109,20 @@ METRIC_COLUMNS = ["ok", "fallen", "t_fall", "distance", "hop_height_mean", "hop_
 #: columns that differ between two runs of the same point (left out of determinism checks)
 TIMING_COLUMNS = ("wall_time", "sim_wall_time")
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+_KEY = re.compile(r"[0-9a-f]{20}")
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a sweep; the finished points are in results.csv."""
+    """Ctrl-C (``signum`` SIGINT) or SIGTERM during a sweep; the finished points are stored."""
+
+    def __init__(self, signum: int = signal.SIGINT) -> None:
+        super().__init__(signum)
+        self.signum = int(signum)
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal number, as a shell reports a process ended by that signal."""
+        return 128 + self.signum
 
 
 # ------------------------------------------------------------------------------------------------
@@ -90,8 +131,22 @@ class SweepInterrupted(KeyboardInterrupt):
 
 def params_key(p: HopperParams) -> str:
     """A stable hash of the full parameter set (the resume key of a point)."""
-    text = json.dumps(p.to_dict(), sort_keys=True, default=repr)
-    return hashlib.sha256(text.encode()).hexdigest()[:20]
+    return config_hash(p.to_dict())
+
+
+def _task_map(task: TaskSpec) -> dict[str, Any]:
+    """The part of a task that makes a point's design from ε (not its default range or text)."""
+    d = task.to_dict()
+    return {k: d[k] for k in ("name", "mode", "couplings", "xi_couplings", "parameter")}
+
+
+def study_config(task: TaskSpec, base: HopperParams) -> dict[str, Any]:
+    """What a sweep folder belongs to: the task's ε → design map and the base parameters.
+
+    Not the ε values, ``n`` or ``workers`` (a resume may add points or run them elsewhere), nor
+    the folder's path.
+    """
+    return {"kind": "sweep", "task": _task_map(task), "base": base.to_dict()}
 
 
 @dataclass
@@ -119,13 +174,57 @@ def plan_points(task: TaskSpec, base: HopperParams, eps: Sequence[float]) -> lis
     return out
 
 
+def row_hash(task: TaskSpec, base: HopperParams, pt: SweepPoint) -> str:
+    """The hash of the config that produces a point's row: its resolved parameters and the task."""
+    made_of = ({"params": pt.params.to_dict()} if pt.params is not None
+               else {"base": base.to_dict(), "eps": pt.eps})
+    return config_hash({"task": _task_map(task), **made_of})
+
+
+def _legacy_checks(task: TaskSpec, base: HopperParams
+                   ) -> tuple[Callable[[Mapping[str, str]], str | None],
+                              Callable[[Mapping[str, str]], str]]:
+    """Checks of the rows of a results.csv written before the store (see ResultsStore)."""
+    cache: dict[float, SweepPoint] = {}
+
+    def point(eps: float) -> SweepPoint:
+        if eps not in cache:
+            cache[eps] = plan_points(task, base, [eps])[0]
+        return cache[eps]
+
+    def check(row: Mapping[str, str]) -> str | None:
+        key = row.get("key", "")
+        if not _KEY.fullmatch(key):
+            return f"its key {key!r} is cut or missing"
+        if row.get("success") not in ("-1", "0", "1"):
+            return f"success {row.get('success')!r} is not -1, 0 or 1"
+        try:
+            eps = float(row.get("eps", ""))
+        except ValueError:
+            return f"eps {row.get('eps')!r} is not a number"
+        if row.get("task") != task.name:
+            raise StoreError(f"a row of task {row.get('task')!r} where this sweep is task"
+                             f" {task.name!r}; use a new hydra.run.dir, or delete the file to"
+                             " start over")
+        if point(eps).key != key:
+            raise StoreError(f"the row for eps={eps:.6g} was computed with another config (its"
+                             " key is not this sweep's point); use a new hydra.run.dir, or delete"
+                             " the file to start over")
+        return None
+
+    return check, lambda row: row_hash(task, base, point(float(row["eps"])))
+
+
 def _one_line(text: str) -> str:
     lines = [s.strip() for s in str(text).strip().splitlines() if s.strip()]
     return lines[-1] if lines else ""
 
 
 def evaluate(p: HopperParams) -> dict[str, Any]:
-    """Simulate one point; never raises (an exception becomes a failed point with its reason)."""
+    """Simulate one point; never raises (an exception becomes a failed point with its reason).
+
+    An interruption (KeyboardInterrupt) is not a failure of the point: it propagates.
+    """
     t0 = time.perf_counter()
     try:
         m = dict(simulate(p).metrics)
@@ -137,36 +236,9 @@ def evaluate(p: HopperParams) -> dict[str, Any]:
     return m
 
 
-def _worker_init() -> None:
-    # Ctrl-C goes to the whole process group: the parent decides, workers finish their point
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import exudyn  # noqa: F401 -- pay the import (~1 s) once per worker, not per point
-
-
-#: Worker pools kept for the next sweep of this process (task=optimize runs several sweeps; a
-#: new pool would start every worker and import exudyn again, ~1 s each).
-_POOLS: dict[int, ProcessPoolExecutor] = {}
-
-
-def _pool(n_workers: int) -> ProcessPoolExecutor:
-    ex = _POOLS.get(n_workers)
-    if ex is None:
-        ex = ProcessPoolExecutor(max_workers=n_workers, mp_context=mp.get_context("spawn"),
-                                 initializer=_worker_init)
-        _POOLS[n_workers] = ex
-    return ex
-
-
-def _drop_pool(n_workers: int, ex: ProcessPoolExecutor) -> None:
-    if _POOLS.get(n_workers) is ex:
-        del _POOLS[n_workers]
-
-
-@atexit.register
-def _shutdown_pools() -> None:
-    for ex in list(_POOLS.values()):
-        ex.shutdown(wait=True, cancel_futures=True)
-    _POOLS.clear()
+def _import_exudyn() -> None:
+    """Worker initializer: pay the exudyn import (~1 s) once per worker, not per point."""
+    import exudyn  # noqa: F401
 
 
 def _success_code(m: Mapping[str, Any]) -> int:
@@ -179,16 +251,7 @@ def _success_code(m: Mapping[str, Any]) -> int:
 # results table
 
 
-def _fmt(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "1" if v else "0"
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, np.floating):
-        return repr(float(v))
-    return str(v).replace("\n", " ")
+_fmt = format_value  # kept for callers of the old name
 
 
 def columns_for(task: TaskSpec) -> list[str]:
@@ -200,25 +263,20 @@ def columns_for(task: TaskSpec) -> list[str]:
 
 
 def read_table(path: Path) -> list[dict[str, str]]:
-    """Rows of a results.csv (complete rows only: a line cut by an interruption is dropped)."""
-    if not path.exists():
-        return []
-    with path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        rows = [r for r in reader if r.get("key") and None not in r.values()
-                and None not in r]
-    return rows
+    """Rows of a results table this package wrote (StoreError naming a damaged file)."""
+    return read_csv(path)
 
 
 def write_table(path: Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> None:
     """Write all rows atomically (temp file + rename)."""
-    cols = list(columns) + sorted({k for r in rows for k in r} - set(columns))
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=cols, restval="", extrasaction="ignore")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: _fmt(v) for k, v in r.items()})
+    write_csv(path, rows, columns)
+
+
+def _write_text(path: Path, text: str) -> None:
+    """A text file written atomically (another writer of the same folder sees old or new)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(text)
     os.replace(tmp, path)
 
 
@@ -230,8 +288,17 @@ def _float(v: Any) -> float:
 
 
 def sort_rows(rows: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    return sorted(rows, key=lambda r: (str(r.get("task", "")), _float(r.get("eps")),
-                                       str(r.get("key", ""))))
+    return sorted(rows, key=default_sort_key)
+
+
+def point_row(task: TaskSpec, pt: SweepPoint, m: Mapping[str, Any]) -> dict[str, str]:
+    """The row of a finished point, as results.csv shows it."""
+    row: dict[str, Any] = {"task": task.name, "index": pt.index, "eps": pt.eps}
+    row.update(pt.info)
+    row.update({k: m.get(k) for k in METRIC_COLUMNS})
+    row.update(success=_success_code(m), speed=m.get("speed", math.nan),
+               reason=_one_line(m.get("reason", "")), wall_time=m.get("wall_time"), key=pt.key)
+    return {k: format_value(v) for k, v in row.items()}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -245,10 +312,15 @@ class SweepResult:
     rows: list[dict[str, Any]]  # this sweep's points, sorted by eps (values as in results.csv)
     best: dict[str, Any] | None  # the fastest successful row
     best_params: HopperParams | None
-    computed: int = 0  # points computed in this call (the others were resumed)
+    computed: int = 0  # points computed and stored by this call (the others were there)
     failed: int = 0
     wall_time: float = 0.0
     files: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def edge(self) -> str:
+        """'lower'/'upper' when the best point is the first/last of 3 or more ε, else ''."""
+        return edge_of_range(self.rows, self.best)
 
 
 def _progress(total: int, initial: int, enabled: bool, desc: str):
@@ -261,139 +333,149 @@ def _progress(total: int, initial: int, enabled: bool, desc: str):
 def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: str | Path, *,
               workers: int | None = None, progress: bool = True, plot: bool = True,
               config_text: str | None = None,
-              evaluate_fn: Callable[[HopperParams], dict[str, Any]] | None = None) -> SweepResult:
-    """Evaluate the task's points (resuming finished ones) and write the outputs into ``outdir``."""
+              evaluate_fn: Callable[[HopperParams], dict[str, Any]] | None = None,
+              base_label: str = "base design") -> SweepResult:
+    """Evaluate the task's points (resuming stored ones) and write the outputs into ``outdir``.
+
+    ``base_label`` says in the plot what ε = 1 is (task=optimize: the previous stage's best).
+
+    Raises :class:`StoreError` (before anything is written) when ``outdir`` holds results of
+    another config, :class:`SweepInterrupted` after Ctrl-C or SIGTERM (finished points stored).
+    """
     t_start = time.perf_counter()
     outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    if config_text is not None:
-        (outdir / "config.yaml").write_text(config_text)
     points = plan_points(task, base, eps)
-    columns = columns_for(task)
-    csv_path = outdir / "results.csv"
-    old = read_table(csv_path)
-    # a point lost with its worker process (not its own failure) is computed again
-    old = [r for r in old if not r.get("reason", "").startswith("worker error")]
-    done = {r["key"]: r for r in old}
-    write_table(csv_path, old, columns)  # normalise header, drop a cut last line
-    pending = [pt for pt in points if pt.key not in done]
-    fn = evaluate_fn or evaluate
-    n_workers = max(1, min(workers or os.cpu_count() or 1, len(pending)))
-    failures = sum(1 for pt in points if pt.key in done and done[pt.key].get("success") == "-1")
-    new_rows: dict[str, dict[str, Any]] = {}
-
-    fh = csv_path.open("a", newline="")
-    writer = csv.DictWriter(fh, fieldnames=read_columns(csv_path, columns), restval="",
-                            extrasaction="ignore")
-
-    def record(pt: SweepPoint, m: Mapping[str, Any]) -> None:
-        nonlocal failures
-        row: dict[str, Any] = {"task": task.name, "index": pt.index, "eps": pt.eps}
-        row.update(pt.info)
-        row.update({k: m.get(k) for k in METRIC_COLUMNS})
-        row.update(success=_success_code(m), speed=m.get("speed", math.nan),
-                   reason=_one_line(m.get("reason", "")), wall_time=m.get("wall_time"),
-                   key=pt.key)
-        failures += row["success"] == -1
-        new_rows[pt.key] = {k: _fmt(v) for k, v in row.items()}
-        writer.writerow(new_rows[pt.key])
-        fh.flush()
-        bar.update(1)
+    check, hash_of = _legacy_checks(task, base)
+    with ResultsStore(outdir, study_config(task, base), columns_for(task), check_row=check,
+                      row_hash=hash_of) as store:
+        if config_text is not None:
+            _write_text(outdir / "config.yaml", config_text)
+        hashes = {pt.key: row_hash(task, base, pt) for pt in points}
+        done = store.finished(hashes)
+        pending = [pt for pt in points if pt.key not in done]
+        computed = 0
+        fn = evaluate_fn or evaluate
+        bar = _progress(len(points), len(points) - len(pending), progress, f"{task.name}")
+        failures = sum(1 for r in done.values() if r.get("success") == "-1")
         bar.set_postfix(failed=failures, refresh=False)
 
-    bar = _progress(len(points), len(points) - len(pending), progress, f"{task.name}")
-    bar.set_postfix(failed=failures, refresh=False)
-    try:
-        runnable = []
-        for pt in pending:
-            if pt.params is None:
-                record(pt, {"ok": False, "reason": f"design error: {pt.error}",
-                            "speed": math.nan, "wall_time": 0.0})
-            else:
-                runnable.append(pt)
-        if n_workers <= 1 or len(runnable) <= 1:
-            try:
-                for pt in runnable:
-                    record(pt, fn(pt.params))
-            except KeyboardInterrupt:
-                raise SweepInterrupted() from None
-        else:
-            _run_parallel(runnable, fn, n_workers, record)
-    finally:
-        bar.close()
-        fh.close()
+        def record(pt: SweepPoint, m: Mapping[str, Any] | None) -> None:
+            """Store a finished point (None: another writer stored it meanwhile)."""
+            nonlocal computed, failures
+            if m is not None:
+                row = point_row(task, pt, m)
+                lost = row["reason"].startswith("worker error")
+                if store.add(row, hashes[pt.key], final=not lost):
+                    computed += 1
+                    failures += row["success"] == "-1"
+                store.export_csv()
+            bar.update(1)
+            bar.set_postfix(failed=failures, refresh=False)
 
-    all_rows = read_table(csv_path)
-    write_table(csv_path, sort_rows(all_rows), columns)
-    keys = {pt.key for pt in points}
-    rows = [r for r in sort_rows(read_table(csv_path)) if r["key"] in keys]
+        try:
+            with pools.sigterm_as_interrupt():
+                runnable = []
+                for pt in pending:
+                    if pt.params is None:
+                        record(pt, {"ok": False, "reason": f"design error: {pt.error}",
+                                    "speed": math.nan, "wall_time": 0.0})
+                    else:
+                        runnable.append(pt)
+                n_workers = max(1, min(workers or os.cpu_count() or 1, len(runnable)))
+                if n_workers <= 1 or len(runnable) <= 1:
+                    try:
+                        for pt in runnable:
+                            record(pt, None if store.has(pt.key) else fn(pt.params))
+                    except KeyboardInterrupt as exc:
+                        raise SweepInterrupted(pools.interrupt_signal(exc)) from None
+                else:
+                    _run_parallel(runnable, fn, n_workers, record, store.has)
+        finally:
+            bar.close()
+            store.export_csv()
+        keys = {pt.key for pt in points}
+        rows = [r for r in store.rows() if r["key"] in keys]
     by_key = {pt.key: pt for pt in points}
     best = best_row(rows)
     best_params = by_key[best["key"]].params if best else None
-    res = SweepResult(task, outdir, rows, best, best_params, computed=len(new_rows),
+    res = SweepResult(task, outdir, rows, best, best_params, computed=computed,
                       failed=sum(1 for r in rows if r.get("success") == "-1"),
                       wall_time=time.perf_counter() - t_start)
-    res.files["results"] = csv_path
+    res.files["results"] = outdir / "results.csv"
+    res.files["store"] = store.db_path
     if best_params is not None:
         res.files.update(write_best(best_params, outdir, f"best point of the {task.name} sweep:"
-                                    f" eps={_float(best['eps']):.6g},"
+                                    f" {eps_text(task, _float(best['eps']))},"
                                     f" speed={_float(best['speed']):.6g} m/s"))
     if plot:
-        res.files["plot"] = plot_sweep(task, rows, outdir / "speed_vs_eps.png")
+        res.files["plot"] = plot_sweep(task, rows, outdir / "speed_vs_eps.png",
+                                       base_label=base_label)
     return res
 
 
-def read_columns(path: Path, default: Sequence[str]) -> list[str]:
-    with path.open(newline="") as fh:
-        header = next(csv.reader(fh), None)
-    return list(header) if header else list(default)
-
-
 def _run_parallel(points: list[SweepPoint], fn: Callable, n_workers: int,
-                  record: Callable[[SweepPoint, Mapping[str, Any]], None]) -> None:
-    ex = _pool(n_workers)
+                  record: Callable[[SweepPoint, Mapping[str, Any] | None], None],
+                  stored: Callable[[str], bool]) -> None:
+    """The points on the worker pool, at most ``n_workers`` submitted at a time.
+
+    A point is submitted only when a worker is free and no other writer has stored it yet.
+    Ctrl-C: let the running points finish (a second Ctrl-C ends them); SIGTERM: end them now.
+    """
+    pool = pools.get_pool(n_workers, _import_exudyn)
+    queue = list(points)
+    running: dict[Future, SweepPoint] = {}
+
+    def fill() -> None:
+        nonlocal pool
+        while queue and len(running) < n_workers:
+            pt = queue.pop(0)
+            if stored(pt.key):
+                record(pt, None)
+                continue
+            try:
+                fut = pool.submit(fn, pt.params)
+            except RuntimeError:  # a pool broken by a worker that died: start a new one
+                pools.drop(pool)
+                pool = pools.get_pool(n_workers, _import_exudyn, fresh=True)
+                fut = pool.submit(fn, pt.params)
+            running[fut] = pt
+
     try:
-        futures = {ex.submit(fn, pt.params): pt for pt in points}
-    except RuntimeError:  # a pool broken by a worker that died: start a new one
-        _drop_pool(n_workers, ex)
-        ex = _pool(n_workers)
-        futures = {ex.submit(fn, pt.params): pt for pt in points}
-    pending = set(futures)
-    try:
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+        fill()
+        while running:
+            finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
             for fut in finished:
-                pt = futures[fut]
+                pt = running.pop(fut)
                 try:
                     m = fut.result()
                 except Exception as exc:  # noqa: BLE001 -- e.g. a worker that died
                     m = {"ok": False, "speed": math.nan, "wall_time": math.nan,
                          "reason": f"worker error {type(exc).__name__}: {_one_line(exc)}"}
                 record(pt, m)
-    except KeyboardInterrupt:
-        for fut in pending:
-            fut.cancel()
-        running = [f for f in pending if not f.cancelled()]
-        print(f"\ninterrupted: finishing {len(running)} running point(s), Ctrl-C again to"
-              " abort them; finished points are kept in results.csv", file=sys.stderr)
-        try:
-            for fut in running:
-                try:
-                    record(futures[fut], fut.result())
-                except Exception:  # noqa: BLE001, S110
-                    pass
-        except KeyboardInterrupt:
-            for proc in list(getattr(ex, "_processes", {}).values()):
-                proc.terminate()
-        _drop_pool(n_workers, ex)
-        ex.shutdown(wait=False, cancel_futures=True)
-        raise SweepInterrupted() from None
-
-
-def best_row(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
-    """The fastest row with success == 1 (None when no point succeeded)."""
-    ok = [r for r in rows if str(r.get("success")) == "1" and math.isfinite(_float(r["speed"]))]
-    return dict(max(ok, key=lambda r: _float(r["speed"]))) if ok else None
+            fill()
+    except KeyboardInterrupt as exc:
+        signum = pools.interrupt_signal(exc)
+        if signum == signal.SIGINT and running:
+            print(f"\ninterrupted: finishing {len(running)} running point(s), Ctrl-C again to"
+                  " end them; finished points are kept in results.csv", file=sys.stderr)
+            try:
+                for fut, pt in list(running.items()):
+                    try:
+                        m = fut.result()
+                    except Exception:  # noqa: BLE001 -- a point lost now is computed on resume
+                        continue
+                    record(pt, m)
+            except KeyboardInterrupt as again:
+                signum = pools.interrupt_signal(again)
+                pools.drop(pool)
+                pool.terminate()
+                raise SweepInterrupted(signum) from None
+        else:
+            pools.drop(pool)
+            pool.terminate()
+        raise SweepInterrupted(signum) from None
+    finally:
+        pools.release(pool)
 
 
 def write_best(p: HopperParams, outdir: Path, header: str) -> dict[str, Path]:
@@ -404,54 +486,9 @@ def write_best(p: HopperParams, outdir: Path, header: str) -> dict[str, Path]:
     how = f"run it with: python -m cbh_exu --config-dir {conf.resolve()} design=best"
     text = group_to_yaml(p, "design", f"{header}\n{how}")
     path = outdir / "best_design.yaml"
-    path.write_text(text)
+    _write_text(path, text)
     return {"best_design": path, "best_design_conf": write_design(p, conf, "best",
                                                                   f"{header}\n{how}")}
-
-
-# ------------------------------------------------------------------------------------------------
-# plots
-
-
-def _rows_xy(rows: Sequence[Mapping[str, Any]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    eps = np.array([_float(r["eps"]) for r in rows])
-    speed = np.array([_float(r["speed"]) for r in rows])
-    succ = np.array([int(_float(r["success"])) if math.isfinite(_float(r["success"])) else -1
-                     for r in rows])
-    return eps, speed, succ
-
-
-def plot_on(ax: Any, task: TaskSpec, rows: Sequence[Mapping[str, Any]], title: str = "") -> None:
-    """Speed versus eps on ``ax``: successful points joined, fallen ones open, failed ones x."""
-    eps, speed, succ = _rows_xy(rows)
-    ok = succ == 1
-    ax.plot(eps[ok], speed[ok], "o-", color="C0", label="success")
-    if np.any(succ == 0):
-        ax.plot(eps[succ == 0], np.nan_to_num(speed[succ == 0]), "o", mfc="none", color="C1",
-                label="fell (speed up to the fall)")
-    if np.any(succ == -1):
-        y = np.where(np.isfinite(speed[succ == -1]), speed[succ == -1], 0.0)
-        ax.plot(eps[succ == -1], y, "x", color="C3", ms=9, mew=2, label="failed (-1)")
-    best = best_row(rows)
-    if best:
-        ax.plot([_float(best["eps"])], [_float(best["speed"])], "*", color="gold", ms=16,
-                mec="k", label=f"best: eps={_float(best['eps']):.4g}")
-    ax.axhline(0.0, color="0.7", lw=0.8)
-    ax.set_xlabel(task.eps_label)
-    ax.set_ylabel("speed [m/s]")
-    ax.set_title(title or f"task {task.name}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
-
-
-def plot_sweep(task: TaskSpec, rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
-    from .outputs import figure
-
-    fig = figure(figsize=(6.4, 4.2))
-    plot_on(fig.subplots(), task, rows)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    return Path(path)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -521,8 +558,9 @@ def _progress_enabled() -> bool:
 def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
     """``task.kind == sweep``: the sweep of ``cfg.task`` over ``cfg.eps``/``cfg.n`` from ``params``.
 
-    Returns 0 when the sweep ran (failed points are results, not errors), 130 after Ctrl-C.
-    Raises ValueError (one line) for a bad task, eps, n or workers.
+    Returns 0 when the sweep ran (failed points are results, not errors), 130 after Ctrl-C, 143
+    after SIGTERM (finished points are stored either way). Raises ValueError (one line) for a bad
+    task, eps, n or workers, or an ``outdir`` that holds results of another config.
     """
     task = load_task(_cfg_get(cfg, "task"))
     if task.kind != "sweep":
@@ -531,18 +569,24 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
     try:
         res = run_sweep(task, params, eps, outdir, workers=_workers(cfg),
                         progress=_progress_enabled(), config_text=_config_text(cfg))
-    except SweepInterrupted:
-        print(f"sweep interrupted; finished points are in {Path(outdir) / 'results.csv'}"
-              " (run the same command again to resume)", file=sys.stderr)
-        return 130
+    except SweepInterrupted as exc:
+        print(f"sweep interrupted; finished points are kept in {Path(outdir) / 'results.csv'}",
+              file=sys.stderr)
+        return exc.exit_code
     print(summary_line(res))
     return 0
 
 
+def _edge_note(res: SweepResult) -> str:
+    edge = res.edge
+    return (f" (at the {edge} edge of the range: the optimum may lie beyond it, widen or move"
+            " the range)" if edge else "")
+
+
 def summary_line(res: SweepResult) -> str:
     b = res.best
-    best = (f"best eps={_float(b['eps']):.6g} speed={_float(b['speed']):.4g} m/s" if b
-            else "no successful point")
+    best = (f"best {eps_text(res.task, _float(b['eps']))} speed={_float(b['speed']):.4g} m/s"
+            f"{_edge_note(res)}" if b else "no successful point")
     return (f"{res.task.name}: {len(res.rows)} points ({res.computed} computed, {res.failed}"
             f" failed) in {res.wall_time:.1f} s; {best}; results in {res.outdir}")
 
@@ -593,6 +637,15 @@ def parse_stages(spec: Any) -> tuple[list[Stage], int, str]:
     return stages, rounds, accept
 
 
+def optimize_config(base: HopperParams, stages: Sequence[Stage], rounds: int, accept: str,
+                    n: int | None) -> dict[str, Any]:
+    """What a task=optimize folder belongs to: the base design and everything that picks points."""
+    return {"kind": "optimize", "base": base.to_dict(), "rounds": rounds, "accept": accept,
+            "n": n, "stages": [{**st.task.to_dict(), "description": None,
+                                "eps": None if st.eps is None else [float(e) for e in st.eps]}
+                               for st in stages]}
+
+
 @dataclass
 class OptimizeResult:
     initial: HopperParams
@@ -614,22 +667,33 @@ def run_optimize(base: HopperParams, stages: Sequence[Stage], outdir: str | Path
     their default range moved to the current value (``follow``). ``accept='improve'`` takes a
     stage's best successful point only when it is faster than the current design (the current
     design's speed comes from the initial run and the previous stages), ``'best'`` always takes it.
-    ``n`` overrides every stage's number of points. Stage sweeps go to ``outdir/NN_<task>/``.
+    ``n`` overrides every stage's number of points. Stage sweeps go to ``outdir/NN_<task>/``; the
+    folder belongs to this config (:func:`optimize_config`; another one is refused) and a re-run
+    resumes every stage. A line per stage is logged as it ends.
     """
     outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    if config_text is not None:
-        (outdir / "config.yaml").write_text(config_text)
+    with ResultsStore(outdir, optimize_config(base, stages, rounds, accept, n), csv_name=None):
+        if config_text is not None:
+            _write_text(outdir / "config.yaml", config_text)
+        return _run_stages(base, stages, outdir, rounds, accept, n, workers, progress)
+
+
+def _run_stages(base: HopperParams, stages: Sequence[Stage], outdir: Path, rounds: int,
+                accept: str, n: int | None, workers: int | None,
+                progress: bool) -> OptimizeResult:
     init_sweep = run_sweep(_identity_task(), base, [1.0], outdir / "00_initial", workers=1,
                            progress=False, plot=False)
     r0 = init_sweep.rows[0]
     current, speed = base, (_float(r0["speed"]) if r0["success"] == "1" else -math.inf)
     initial_speed = _float(r0["speed"])
-    log: list[dict[str, Any]] = [{"stage": 0, "round": 0, "task": "initial", "eps": 1.0,
-                                  "speed": initial_speed, "success": r0["success"],
-                                  "accepted": 1}]
+    log.info("optimize: initial design speed %.4g m/s (success %s)", initial_speed,
+             r0["success"])
+    log_rows: list[dict[str, Any]] = [{"stage": 0, "round": 0, "task": "initial", "eps": 1.0,
+                                       "speed": initial_speed, "success": r0["success"],
+                                       "accepted": 1}]
     sweeps: list[SweepResult] = []
     k = 0
+    total = rounds * len(stages)
     for rnd in range(1, rounds + 1):
         for st in stages:
             k += 1
@@ -640,20 +704,36 @@ def run_optimize(base: HopperParams, stages: Sequence[Stage], outdir: str | Path
                 lo, hi = follow_range(task, current)
                 eps = eps_values(task.with_range((lo, hi)), None, n)
             res = run_sweep(task, current, eps, outdir / f"{k:02d}_{task.name}", workers=workers,
-                            progress=progress)
+                            progress=progress, base_label=OPTIMIZE_BASE_LABEL)
             sweeps.append(res)
             b = res.best
             take = b is not None and (accept == "best" or _float(b["speed"]) > speed)
             if take:
                 current, speed = res.best_params, _float(b["speed"])
-            log.append({"stage": k, "round": rnd, "task": task.name,
-                        "eps": _float(b["eps"]) if b else math.nan,
-                        "speed": _float(b["speed"]) if b else math.nan,
-                        "success": b["success"] if b else "", "accepted": int(take),
-                        "current_speed": speed, "failed": res.failed, "points": len(res.rows)})
-    out = OptimizeResult(base, current, initial_speed, speed, log, sweeps, outdir)
+            log_rows.append({"stage": k, "round": rnd, "task": task.name,
+                             "eps": _float(b["eps"]) if b else math.nan,
+                             "speed": _float(b["speed"]) if b else math.nan,
+                             "success": b["success"] if b else "", "accepted": int(take),
+                             "current_speed": speed, "failed": res.failed,
+                             "points": len(res.rows)})
+            log.info("%s", stage_line(k, total, res, take, speed))
+    out = OptimizeResult(base, current, initial_speed, speed, log_rows, sweeps, outdir)
     write_optimize_outputs(out)
     return out
+
+
+def stage_line(k: int, total: int, res: SweepResult, taken: bool, current_speed: float) -> str:
+    """One line per optimize stage: its best point, whether it was taken, the edge warning."""
+    b = res.best
+    if b is None:
+        best = "no successful point; kept the current design"
+    else:
+        verdict = ("taken" if taken else
+                   f"not faster than the current design ({current_speed:.4g} m/s): kept it")
+        best = (f"best {eps_text(res.task, _float(b['eps']))} speed {_float(b['speed']):.4g}"
+                f" m/s, {verdict}{_edge_note(res)}")
+    return (f"optimize stage {k}/{total} {res.task.name}: {best}; {res.failed} failed of"
+            f" {len(res.rows)}")
 
 
 def _identity_task() -> TaskSpec:
@@ -680,28 +760,11 @@ def write_optimize_outputs(res: OptimizeResult) -> None:
     plot_optimize(res, res.outdir / "optimize.png")
 
 
-def plot_optimize(res: OptimizeResult, path: Path) -> Path:
-    from .outputs import figure
-
-    n = max(1, len(res.sweeps))
-    cols = min(n, 4)
-    nrows = math.ceil(n / cols)
-    fig = figure(figsize=(4.2 * cols, 3.4 * nrows))
-    axes = fig.subplots(nrows, cols, squeeze=False)
-    for i, sw in enumerate(res.sweeps):
-        st = res.stages[i + 1]
-        plot_on(axes.flat[i], sw.task, sw.rows,
-                f"{st['stage']}. {sw.task.name}" + ("" if st["accepted"] else " (kept)"))
-    for ax in list(axes.flat)[n:]:
-        ax.axis("off")
-    fig.suptitle(f"optimize: speed {res.initial_speed:.4g} → {res.final_speed:.4g} m/s")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return path
-
-
 def run_optimize_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
-    """``task.kind == optimize``: the stages of ``cfg.task`` from ``params`` (``n`` = points)."""
+    """``task.kind == optimize``: the stages of ``cfg.task`` from ``params`` (``n`` = points).
+
+    Returns 0, or 130/143 after Ctrl-C/SIGTERM (finished points are stored; a re-run resumes).
+    """
     stages, rounds, accept = parse_stages(_cfg_get(cfg, "task"))
     n = _cfg_get(cfg, "n")
     if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 2):
@@ -713,10 +776,9 @@ def run_optimize_from_config(cfg: Any, params: HopperParams, outdir: str | Path)
         res = run_optimize(params, stages, outdir, rounds=rounds, accept=accept, n=n,
                            workers=_workers(cfg), progress=_progress_enabled(),
                            config_text=_config_text(cfg))
-    except SweepInterrupted:
-        print(f"optimize interrupted; finished points are kept under {outdir} (run the same"
-              " command into the same folder to resume)", file=sys.stderr)
-        return 130
+    except SweepInterrupted as exc:
+        print(f"optimize interrupted; finished points are kept under {outdir}", file=sys.stderr)
+        return exc.exit_code
     print(f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
           f" summary in {Path(outdir) / 'optimize_summary.csv'}")
     return 0

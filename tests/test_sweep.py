@@ -206,3 +206,82 @@ def test_cli_sweep_and_best_design_round_trip(tmp_path):
     job = yaml.safe_load(out.stdout)
     assert job["design"]["depth"] == pytest.approx(best["depth"])
     assert job["design"]["thickness"] == pytest.approx(best["thickness"])
+
+
+# ------------------------------------------------------------------------------------------------
+# the best point at the edge of the range; labels of the plots
+
+
+def speed_is_depth(p):
+    """A stand-in for a simulation whose speed grows with the depth (known best: the largest)."""
+    return {"ok": True, "success": True, "speed": p.design.depth, "wall_time": 0.0}
+
+
+def speed_peaks_at_base(p):
+    """Speed largest at the base depth (known best: eps = 1)."""
+    return {"ok": True, "success": True, "speed": -abs(p.design.depth / BASE.design.depth - 1.0),
+            "wall_time": 0.0}
+
+
+def legend_texts(ax) -> list[str]:
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_a_best_point_at_the_edge_of_the_range_is_flagged(tmp_path):
+    from cbh_exu.outputs import figure
+
+    task = load_task("size")
+    edge = run_sweep(task, BASE, [0.9, 1.0, 1.1], tmp_path / "edge", workers=1, progress=False,
+                     evaluate_fn=speed_is_depth)
+    assert float(edge.best["eps"]) == 1.1 and edge.edge == "upper"
+    assert "at the upper edge of the range" in sweep.summary_line(edge)
+    ax = figure().subplots()
+    sweep.plot_on(ax, task, edge.rows)
+    assert any("upper edge" in t for t in legend_texts(ax)), legend_texts(ax)
+    inside = run_sweep(task, BASE, [0.9, 1.0, 1.1], tmp_path / "inside", workers=1,
+                       progress=False, plot=False, evaluate_fn=speed_peaks_at_base)
+    assert float(inside.best["eps"]) == 1.0 and inside.edge == ""
+    assert "edge of the range" not in sweep.summary_line(inside)
+
+
+def test_plot_labels_name_the_swept_value_with_its_unit_and_what_eps_1_is():
+    from cbh_exu.outputs import figure
+
+    rows = [{"task": "frequency", "eps": e, "speed": s, "success": "1", "key": str(e)}
+            for e, s in [(18.5, 0.01), (19.0, 0.03), (20.0, 0.02)]]
+    ax = figure().subplots()
+    sweep.plot_on(ax, load_task("frequency"), rows)
+    assert ax.get_xlabel().startswith("design.omega [rad/s]")
+    assert "best: design.omega=19 rad/s" in legend_texts(ax)
+    ax = figure().subplots()
+    sweep.plot_on(ax, load_task("size"), [dict(r, eps=e) for r, e in zip(rows, [0.9, 1, 1.1],
+                                                                            strict=True)],
+                  base_label=sweep.OPTIMIZE_BASE_LABEL)
+    assert ax.get_xlabel() == "ε (scale factor, 1 = previous stage's best)"
+    assert "best: eps=1" in legend_texts(ax)
+
+
+def test_optimize_logs_a_line_per_stage_and_labels_its_panels(tmp_path, caplog):
+    from cbh_exu.studies.plots import optimize_figure
+
+    stages, _, _ = parse_stages({"stages": ["frequency", "size"]})
+    with caplog.at_level("INFO", logger="cbh_exu.sweep"):
+        res = run_optimize(BASE, stages, tmp_path, n=3, workers=1, progress=False)
+    lines = [r.getMessage() for r in caplog.records if r.name == "cbh_exu.sweep"]
+    stage_lines = [ln for ln in lines if ln.startswith("optimize stage ")]
+    assert [ln.split(":")[0] for ln in stage_lines] == ["optimize stage 1/2 frequency",
+                                                         "optimize stage 2/2 size"]
+    assert "design.omega=" in stage_lines[0] and "rad/s" in stage_lines[0]
+    fig = optimize_figure(res)
+    freq_ax, size_ax = fig.axes[:2]
+    assert freq_ax.get_xlabel().startswith("design.omega [rad/s]")
+    assert size_ax.get_xlabel() == "ε (scale factor, 1 = previous stage's best)"
+    # the stage folders' own plots say the same (read back from the sweep's figure text)
+    assert (tmp_path / "02_size" / "speed_vs_eps.png").exists()
+
+
+def test_an_optimize_folder_of_another_config_is_refused(tmp_path):
+    stages, _, _ = parse_stages({"stages": ["frequency"]})
+    run_optimize(BASE, stages, tmp_path, n=2, workers=1, progress=False)
+    with pytest.raises(ValueError, match="another config"):
+        run_optimize(BASE, stages, tmp_path, n=3, workers=1, progress=False)

@@ -1,0 +1,176 @@
+"""Plots and the rows' summary of a sweep: speed versus ε, the best point, the edge of the range.
+
+:func:`plot_on` draws one sweep on a matplotlib axis (successful points joined, fallen ones open,
+failed ones x, the best one a star); :func:`plot_sweep` writes ``speed_vs_eps.png``;
+:func:`plot_optimize` draws every stage of task=optimize into ``optimize.png``. The x axis is the
+swept value with its SI unit (value tasks, e.g. ``design.omega [rad/s]``) or ε with what ε = 1 is
+(the base design of a sweep, the previous stage's best in task=optimize). A best point at the
+first or last of three or more ε (:func:`edge_of_range`) is labelled so: the optimum may lie
+beyond the range. Rows are dicts of strings, as ``results.csv`` holds them.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..tasks import TaskSpec
+
+__all__ = ["best_row", "edge_of_range", "eps_axis_label", "eps_text", "optimize_figure",
+           "param_unit", "plot_on", "plot_optimize", "plot_sweep"]
+
+#: what ε = 1 is in the sweeps of task=optimize (each stage starts from the previous best)
+OPTIMIZE_BASE_LABEL = "previous stage's best"
+
+
+def _float(v: Any) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def best_row(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
+    """The fastest row with success == 1 (None when no point succeeded)."""
+    ok = [r for r in rows if str(r.get("success")) == "1" and math.isfinite(_float(r["speed"]))]
+    return dict(max(ok, key=lambda r: _float(r["speed"]))) if ok else None
+
+
+def edge_of_range(rows: Sequence[Mapping[str, Any]], best: Mapping[str, Any] | None) -> str:
+    """'lower' or 'upper' when ``best`` is at that end of the rows' ε range (3 or more points).
+
+    The optimum of such a sweep may lie beyond its range: widen or move the range to see it.
+    """
+    eps = sorted({_float(r["eps"]) for r in rows if math.isfinite(_float(r["eps"]))})
+    if best is None or len(eps) < 3:
+        return ""
+    b = _float(best["eps"])
+    return "lower" if b == eps[0] else "upper" if b == eps[-1] else ""
+
+
+
+def param_unit(path: str) -> str:
+    """The SI unit of a parameter path (``design.omega`` → ``rad/s``; '' when not known)."""
+    from ..config import DESIGN_UNITS
+
+    group, _, name = path.partition(".")
+    text = DESIGN_UNITS.get(name, "") if group == "design" else ""
+    m = re.match(r"\[([^\]]+)\]", text)
+    return m.group(1) if m else ""
+
+
+def eps_axis_label(task: TaskSpec, base_label: str = "base design") -> str:
+    """The x-axis label of a sweep: the swept value with its unit, or ε with what ε = 1 is."""
+    if task.mode == "value":
+        unit = param_unit(task.parameter or "")
+        return f"{task.parameter} [{unit}] (swept value)" if unit else f"{task.parameter}"
+    return f"ε (scale factor, 1 = {base_label})"
+
+
+def eps_text(task: TaskSpec, eps: float) -> str:
+    """``design.omega=20 rad/s`` for a value task, ``eps=1.1`` for a scale task."""
+    if task.mode == "value":
+        unit = param_unit(task.parameter or "")
+        return f"{task.parameter}={eps:.4g}" + (f" {unit}" if unit else "")
+    return f"eps={eps:.4g}"
+
+
+def _rows_xy(rows: Sequence[Mapping[str, Any]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    eps = np.array([_float(r["eps"]) for r in rows])
+    speed = np.array([_float(r["speed"]) for r in rows])
+    succ = np.array([int(_float(r["success"])) if math.isfinite(_float(r["success"])) else -1
+                     for r in rows])
+    return eps, speed, succ
+
+
+def plot_on(ax: Any, task: TaskSpec, rows: Sequence[Mapping[str, Any]], title: str = "", *,
+            base_label: str = "base design", series: Sequence[str] = ()) -> None:
+    """Speed versus eps on ``ax``: successful points joined, fallen ones open, failed ones x.
+
+    ``base_label`` names what ε = 1 is (scale tasks); ``series`` are columns whose values split
+    the rows into separately joined lines (rows of jobs with different configs). A best point
+    at the edge of the range is labelled so (the optimum may lie beyond it).
+    """
+    eps, speed, succ = _rows_xy(rows)
+    ok = succ == 1
+    groups: dict[tuple, list[int]] = {}
+    for i, r in enumerate(rows):
+        groups.setdefault(tuple(str(r.get(c, "")) for c in series), []).append(i)
+    for g, (values, idx) in enumerate(sorted(groups.items())):
+        sel = np.zeros(len(rows), bool)
+        sel[idx] = True
+        sel &= ok
+        label = ("success" if not series else
+                 "success, " + ", ".join(f"{c}={v}" for c, v in zip(series, values, strict=True)))
+        order = np.argsort(eps[sel], kind="stable")
+        ax.plot(eps[sel][order], speed[sel][order], "o-", color=f"C{[0, 2, 4, 5, 6, 7][g % 6]}",
+                label=label)
+    if np.any(succ == 0):
+        ax.plot(eps[succ == 0], np.nan_to_num(speed[succ == 0]), "o", mfc="none", color="C1",
+                label="fell (speed up to the fall)")
+    if np.any(succ == -1):
+        y = np.where(np.isfinite(speed[succ == -1]), speed[succ == -1], 0.0)
+        ax.plot(eps[succ == -1], y, "x", color="C3", ms=9, mew=2, label="failed (-1)")
+    best = best_row(rows)
+    if best:
+        edge = edge_of_range(rows, best)
+        note = f" (at the {edge} edge of the range)" if edge else ""
+        bx, by = _float(best["eps"]), _float(best["speed"])
+        ax.plot([bx], [by], "*", color="gold", ms=16, mec="k",
+                label=f"best: {eps_text(task, bx)}{note}")
+        if edge:
+            ax.annotate("best at the range's edge:\nthe optimum may lie beyond", (bx, by),
+                        xytext=(0.5, 0.12), textcoords="axes fraction", ha="center",
+                        fontsize="small", color="C3", arrowprops={"arrowstyle": "->",
+                                                                   "color": "C3"})
+    ax.axhline(0.0, color="0.7", lw=0.8)
+    ax.set_xlabel(eps_axis_label(task, base_label))
+    ax.set_ylabel("speed [m/s]")
+    ax.set_title(title or f"task {task.name}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+
+
+def plot_sweep(task: TaskSpec, rows: Sequence[Mapping[str, Any]], path: str | Path, *,
+               series: Sequence[str] = (), base_label: str = "base design",
+               title: str = "") -> Path:
+    """``speed_vs_eps.png`` of one sweep (see :func:`plot_on`)."""
+    from ..outputs import figure
+
+    fig = figure(figsize=(6.4, 4.2))
+    plot_on(fig.subplots(), task, rows, title, series=series, base_label=base_label)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    return Path(path)
+
+
+def plot_optimize(res: Any, path: Path) -> Path:
+    """``optimize.png``: one panel per stage of a :class:`cbh_exu.sweep.OptimizeResult`."""
+    optimize_figure(res).savefig(path, dpi=110)
+    return path
+
+
+def optimize_figure(res: Any) -> Any:
+    """The figure of :func:`plot_optimize` (ε = 1 is the previous stage's best in every panel)."""
+    from ..outputs import figure
+
+    n = max(1, len(res.sweeps))
+    cols = min(n, 4)
+    nrows = math.ceil(n / cols)
+    fig = figure(figsize=(4.2 * cols, 3.4 * nrows))
+    axes = fig.subplots(nrows, cols, squeeze=False)
+    for i, sw in enumerate(res.sweeps):
+        st = res.stages[i + 1]
+        plot_on(axes.flat[i], sw.task, sw.rows,
+                f"{st['stage']}. {sw.task.name}" + ("" if st["accepted"] else " (kept)"),
+                base_label=OPTIMIZE_BASE_LABEL)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    fig.suptitle(f"optimize: speed {res.initial_speed:.4g} → {res.final_speed:.4g} m/s")
+    fig.tight_layout()
+    return fig

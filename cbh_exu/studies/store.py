@@ -1,0 +1,484 @@
+"""The results store of a run folder: SQLite (``results.db``) with ``results.csv`` as its export.
+
+Why a database: the points of a study finish one by one in worker processes, and more than one
+process may write into a folder at once (a resumed run started twice, two terminals, a multirun
+job); a CSV file appended by several writers and rewritten at the end loses or cuts rows. SQLite
+(Python's standard library) gives atomic transactions and one writer at a time across processes.
+
+``results.db`` (WAL journal, ``synchronous=FULL``, a busy timeout for concurrent writers):
+
+- table ``study``: one row, the hash and the JSON of the config the folder belongs to (for a sweep
+  the task's ε map and the base parameters; never the folder path) and the CSV columns;
+- table ``points``: one row per finished point, written in one transaction as soon as the point
+  finishes: ``key`` (primary key: a point is stored once, whichever writer finishes it first),
+  ``config_hash`` (the hash of the config that produced this row: the point's resolved parameters
+  and the task), ``task``, ``eps``, ``success``, ``speed`` (for queries), ``final`` (0: a point lost
+  with its worker, computed again on resume), ``written`` [s since the epoch], ``writer``
+  (host:pid) and ``row`` (the whole row, JSON of the strings that ``results.csv`` shows).
+
+``results.csv`` (same columns as before this store: a public interface) is rewritten from the
+database after every point, atomically (temporary file + ``os.replace``) and under the database's
+write lock, so that it always shows every committed point, sorted.
+
+Opening a folder whose study config differs raises :class:`StoreError` (one line: the differing
+keys and the way out) before anything is written. A folder that holds only ``results.csv`` (from
+before this store) is migrated: :func:`read_legacy_csv` imports its rows after ``check_row`` has
+checked each one; damaged lines (cut inside a field, invalid UTF-8, a wrong number of fields) are
+left out with a warning naming the file and line -- their points are computed again -- and the
+original file is kept as ``results.csv.damaged``; a lost header is restored from the known
+columns; a row made by another config is refused.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import logging
+import math
+import os
+import shutil
+import socket
+import sqlite3
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "DB_NAME",
+    "ResultsStore",
+    "StoreError",
+    "config_hash",
+    "format_value",
+    "read_csv",
+    "read_legacy_csv",
+    "read_store",
+    "write_csv",
+]
+
+log = logging.getLogger(__name__)
+
+DB_NAME = "results.db"
+SCHEMA_VERSION = 1
+#: [s] how long a writer waits for another one's transaction (points take seconds, commits ms)
+BUSY_TIMEOUT_S = 120.0
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS study (
+    id INTEGER PRIMARY KEY CHECK (id = 1),
+    schema INTEGER NOT NULL,
+    config_hash TEXT NOT NULL,
+    config TEXT NOT NULL,
+    columns TEXT NOT NULL,
+    created REAL NOT NULL
+);
+CREATE TABLE IF NOT EXISTS points (
+    key TEXT PRIMARY KEY,
+    config_hash TEXT NOT NULL,
+    task TEXT,
+    eps REAL,
+    success INTEGER,
+    speed REAL,
+    final INTEGER NOT NULL DEFAULT 1,
+    written REAL NOT NULL,
+    writer TEXT NOT NULL,
+    row TEXT NOT NULL
+);
+"""
+
+
+class StoreError(ValueError):
+    """A run folder cannot be used as asked (another config, a damaged file); one line."""
+
+
+# ------------------------------------------------------------------------------------------------
+# values, hashes, CSV files
+
+
+def config_hash(config: Any) -> str:
+    """A stable hash (20 hex digits) of a JSON-like config: same config, same hash."""
+    text = json.dumps(config, sort_keys=True, default=repr, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def format_value(v: Any) -> str:
+    """A value as ``results.csv`` shows it (floats with all digits, booleans 1/0, one line)."""
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return "1" if v else "0"
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, np.integer):
+        return str(int(v))
+    return str(v).replace("\r", " ").replace("\n", " ")
+
+
+def write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> Path:
+    """Write ``rows`` atomically: a temporary file in the same folder, then ``os.replace``.
+
+    Columns: ``columns`` first, then any other key of the rows (sorted). A reader sees the old
+    file or the new one, never a part; concurrent writers each use their own temporary file.
+    """
+    path = Path(path)
+    cols = list(columns) + sorted({k for r in rows for k in r} - set(columns))
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
+            w = csv.DictWriter(fh, fieldnames=cols, restval="", extrasaction="ignore")
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: format_value(v) for k, v in r.items()})
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def read_csv(path: str | Path) -> list[dict[str, str]]:
+    """Rows of a CSV written by :func:`write_csv` (a missing file: no rows).
+
+    For exports and tables this package wrote; a damaged file raises :class:`StoreError` naming it
+    (see :func:`read_legacy_csv` to import an old, possibly damaged ``results.csv``).
+    """
+    path = Path(path)
+    if not path.exists():
+        return []
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            rows = list(reader)
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise StoreError(f"{path}: cannot be read as CSV ({exc})") from None
+    for i, r in enumerate(rows, 2):
+        if None in r or None in r.values():
+            raise StoreError(f"{path} line {i}: {len(r)} fields where the header has"
+                             f" {len(reader.fieldnames or [])}")
+    return rows
+
+
+def _float(v: Any) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def default_sort_key(row: Mapping[str, Any]) -> tuple:
+    """Rows by task, then ε, then key (ε that is not a number last)."""
+    eps = _float(row.get("eps"))
+    return (str(row.get("task", "")), math.isnan(eps), 0.0 if math.isnan(eps) else eps,
+            str(row.get("key", "")))
+
+
+# ------------------------------------------------------------------------------------------------
+# migration of a results.csv written before the store
+
+
+#: ``check_row(row) -> None`` (a row of this study), ``str`` (damaged: the reason; the row is left
+#: out and its point computed again), or raises :class:`StoreError` (a row of another config).
+RowCheck = Callable[[Mapping[str, str]], "str | None"]
+
+
+def read_legacy_csv(path: str | Path, columns: Sequence[str], check_row: RowCheck | None = None
+                    ) -> tuple[list[dict[str, str]], list[str]]:
+    """The rows of an old ``results.csv`` and the warnings about the lines left out.
+
+    Read line by line (this package never writes a newline inside a field): a line that is not
+    valid UTF-8, has another number of fields than the header, or that ``check_row`` calls
+    damaged is left out with a warning ``<file> line N: <reason>``. A first line that is not a
+    header but has ``len(columns)`` fields is read as data with ``columns`` as the header (a lost
+    header). Raises :class:`StoreError` (naming the file and line) for a first line that is
+    neither, and for a row that ``check_row`` refuses.
+    """
+    path = Path(path)
+    data = path.read_bytes()
+    lines = data.split(b"\n")
+    complete_end = data.endswith(b"\n")
+    if complete_end:
+        lines = lines[:-1]
+    header: list[str] | None = None
+    rows: list[dict[str, str]] = []
+    line_of: dict[str, int] = {}
+    warnings: list[str] = []
+
+    def skip(i: int, why: str) -> None:
+        warnings.append(f"{path} line {i}: {why}; the row is left out (its point is computed"
+                        " again)")
+
+    for i, raw in enumerate(lines, 1):
+        raw = raw.rstrip(b"\r")
+        last_cut = i == len(lines) and not complete_end
+        if not raw.strip():
+            continue
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            if header is None:
+                raise StoreError(f"{path} line {i}: invalid UTF-8 in the first line (byte"
+                                 f" {exc.start}); repair the line or delete the file to compute"
+                                 " every point again") from None
+            skip(i, f"invalid UTF-8 (byte {exc.start} of the line)")
+            continue
+        try:
+            fields = next(csv.reader([text]))
+        except csv.Error as exc:
+            skip(i, f"not a CSV line ({exc})")
+            continue
+        if header is None:
+            if "key" in fields and "eps" in fields:
+                header = fields
+                continue
+            if len(fields) != len(columns):
+                raise StoreError(f"{path} line 1: not a header and {len(fields)} fields where"
+                                 f" this task has {len(columns)} columns; repair the file or"
+                                 " delete it to compute every point again")
+            header = list(columns)
+            warnings.append(f"{path}: the header line is lost; the rows are read with this"
+                            f" task's columns ({', '.join(columns[:3])}, ...)")
+        if len(fields) != len(header):
+            skip(i, "an incomplete last line (an interrupted write)" if last_cut
+                 else f"{len(fields)} fields where the header has {len(header)}")
+            continue
+        row = dict(zip(header, fields, strict=True))
+        try:
+            why = check_row(row) if check_row is not None else None
+        except StoreError as exc:
+            raise StoreError(f"{path} line {i}: {exc}") from None
+        if why:
+            skip(i, ("an incomplete last line (an interrupted write): " if last_cut else "")
+                 + why)
+            continue
+        key = row.get("key", "")
+        if key in line_of:
+            warnings.append(f"{path} line {i}: a second row for the point of line"
+                            f" {line_of[key]}; the later row is kept")
+            rows = [r for r in rows if r.get("key") != key]
+        line_of[key] = i
+        rows.append(row)
+    return rows, warnings
+
+
+# ------------------------------------------------------------------------------------------------
+# the store
+
+
+def read_store(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, str]]] | None:
+    """``(study config, rows)`` of ``folder/results.db`` read-only, None when there is none."""
+    path = Path(folder) / DB_NAME
+    if not path.exists():
+        return None
+    try:
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True,
+                              timeout=BUSY_TIMEOUT_S)
+        try:
+            got = con.execute("SELECT config FROM study").fetchone()
+            rows = [json.loads(t) for (t,) in con.execute("SELECT row FROM points")]
+        finally:
+            con.close()
+    except sqlite3.Error as exc:
+        raise StoreError(f"{path} is not a readable results database ({exc})") from None
+    if got is None:
+        return None
+    return json.loads(got[0]), sorted(rows, key=default_sort_key)
+
+
+def _flatten(d: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(d, Mapping):
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            out.update(_flatten(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: d}
+
+
+def describe_difference(old: Any, new: Any, limit: int = 3) -> str:
+    """``'sim.t_end: 10.0 there, 3.0 here; ...'`` for the first differing keys of two configs."""
+    a, b = _flatten(old), _flatten(new)
+    keys = sorted(k for k in set(a) | set(b) if a.get(k, "<absent>") != b.get(k, "<absent>"))
+    parts = [f"{k}: {a.get(k, '<absent>')!r} there, {b.get(k, '<absent>')!r} here"
+             for k in keys[:limit]]
+    if len(keys) > limit:
+        parts.append(f"and {len(keys) - limit} more")
+    return "; ".join(parts) or "the stored config cannot be compared"
+
+
+class ResultsStore:
+    """The finished points of one study in ``folder/results.db``, exported to ``results.csv``.
+
+    ``study`` is the JSON-like config the folder belongs to (its hash is compared on every
+    opening); ``columns`` are the CSV's leading columns; ``check_row`` checks the rows of an old
+    ``results.csv`` before they are imported (see :func:`read_legacy_csv`) and ``row_hash`` gives
+    an imported row its config hash (the one this study gives that point); ``csv_name=None``
+    keeps no CSV (a folder that only claims a config, e.g. task=optimize's top folder).
+    Use as a context manager (or call :meth:`close`).
+    """
+
+    def __init__(self, folder: str | Path, study: Mapping[str, Any], columns: Sequence[str] = (),
+                 *, csv_name: str | None = "results.csv", check_row: RowCheck | None = None,
+                 row_hash: Callable[[Mapping[str, str]], str] | None = None,
+                 sort_key: Callable[[Mapping[str, Any]], Any] = default_sort_key) -> None:
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.db_path = self.folder / DB_NAME
+        self.csv_path = self.folder / csv_name if csv_name else None
+        self.study = json.loads(json.dumps(study, default=repr))
+        self.study_hash = config_hash(self.study)
+        self.columns = list(columns)
+        self.sort_key = sort_key
+        self.writer = f"{socket.gethostname()}:{os.getpid()}"
+        self.imported = 0  # rows imported from an old results.csv by this opening
+        self._row_hash = row_hash
+        try:
+            self._con = sqlite3.connect(self.db_path, timeout=BUSY_TIMEOUT_S,
+                                        isolation_level=None)
+        except sqlite3.Error as exc:
+            raise StoreError(f"cannot open {self.db_path} ({exc})") from None
+        try:
+            self._open(check_row)
+        except sqlite3.DatabaseError as exc:
+            self._con.close()
+            raise StoreError(f"{self.db_path} is not a readable results database ({exc});"
+                             " move it away or use a new hydra.run.dir") from None
+        except BaseException:
+            self._con.close()
+            raise
+
+    # -- opening -----------------------------------------------------------------------------
+    def _open(self, check_row: RowCheck | None) -> None:
+        con = self._con
+        con.execute("PRAGMA journal_mode=WAL")
+        con.execute("PRAGMA synchronous=FULL")
+        with self._write():
+            for stmt in _SCHEMA.split(";"):
+                if stmt.strip():
+                    con.execute(stmt)
+            row = con.execute("SELECT schema, config_hash, config, columns FROM study").fetchone()
+            if row is None:
+                self._create(check_row)
+                return
+            schema, stored_hash, stored_config, stored_columns = row
+            if schema != SCHEMA_VERSION:
+                raise StoreError(f"{self.db_path} has store schema {schema}, this version reads"
+                                 f" {SCHEMA_VERSION}; use a new hydra.run.dir")
+            if stored_hash != self.study_hash:
+                diff = describe_difference(json.loads(stored_config), self.study)
+                raise StoreError(
+                    f"{self.folder} holds results of another config ({diff}); use a new"
+                    f" hydra.run.dir, or delete {self.db_path.name}"
+                    + (f" and {self.csv_path.name}" if self.csv_path else "")
+                    + " there to start over")
+            self.columns = json.loads(stored_columns) or self.columns
+
+    def _create(self, check_row: RowCheck | None) -> None:
+        con = self._con
+        legacy: list[dict[str, str]] = []
+        if self.csv_path is not None and self.csv_path.exists():
+            legacy, warnings = read_legacy_csv(self.csv_path, self.columns, check_row)
+            if warnings:
+                backup = self.csv_path.with_name(self.csv_path.name + ".damaged")
+                shutil.copy2(self.csv_path, backup)
+                for w in warnings:
+                    log.warning("%s (the original file is kept as %s)", w, backup.name)
+        con.execute("INSERT INTO study (id, schema, config_hash, config, columns, created)"
+                    " VALUES (1, ?, ?, ?, ?, ?)",
+                    (SCHEMA_VERSION, self.study_hash, json.dumps(self.study, sort_keys=True),
+                     json.dumps(self.columns), time.time()))
+        for r in legacy:
+            final = not str(r.get("reason", "")).startswith("worker error")
+            self._insert(r, self._row_hash(r) if self._row_hash else "", final=final)
+        self.imported = len(legacy)
+        if legacy:
+            log.info("imported %d rows of %s into %s", len(legacy), self.csv_path, DB_NAME)
+
+    @contextmanager
+    def _write(self) -> Iterator[sqlite3.Connection]:
+        """One write transaction (BEGIN IMMEDIATE: takes the write lock now, waits for others)."""
+        con = self._con
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            yield con
+        except BaseException:
+            con.execute("ROLLBACK")
+            raise
+        con.execute("COMMIT")
+
+    # -- rows --------------------------------------------------------------------------------
+    def _insert(self, row: Mapping[str, Any], row_hash: str, *, final: bool) -> bool:
+        text = {k: format_value(v) for k, v in row.items()}
+        key = text.get("key", "")
+        if not key:
+            raise ValueError("a stored row needs a key")
+        succ = _float(text.get("success"))
+        cur = self._con.execute(
+            "INSERT INTO points (key, config_hash, task, eps, success, speed, final, written,"
+            " writer, row) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"
+            " ON CONFLICT(key) DO UPDATE SET config_hash = excluded.config_hash,"
+            " task = excluded.task, eps = excluded.eps, success = excluded.success,"
+            " speed = excluded.speed, final = excluded.final, written = excluded.written,"
+            " writer = excluded.writer, row = excluded.row WHERE points.final = 0",
+            (key, row_hash, text.get("task"), _float(text.get("eps")),
+             int(succ) if math.isfinite(succ) else None, _float(text.get("speed")),
+             int(final), time.time(), self.writer, json.dumps(text)))
+        return cur.rowcount > 0
+
+    def add(self, row: Mapping[str, Any], row_hash: str, *, final: bool = True) -> bool:
+        """Store one finished point (one transaction); False when another writer stored it first.
+
+        ``row_hash`` is the hash of the config that produced the row; ``final=False`` marks a
+        point lost with its worker (it is replaced when the point is computed again).
+        """
+        with self._write():
+            return self._insert(row, row_hash, final=final)
+
+    def finished(self, expected: Mapping[str, str] | None = None) -> dict[str, dict[str, str]]:
+        """``{key: row}`` of the final rows (of the keys in ``expected`` when given).
+
+        ``expected`` maps keys to the row hash this study would give them; a stored row with the
+        same key and another hash raises :class:`StoreError` (it was made by another config).
+        """
+        out = {}
+        for key, row_hash, text in self._con.execute(
+                "SELECT key, config_hash, row FROM points WHERE final = 1"):
+            if expected is not None:
+                if key not in expected:
+                    continue
+                if row_hash and row_hash != expected[key]:
+                    raise StoreError(f"{self.db_path}: the row of point {key} was made by another"
+                                     " config; use a new hydra.run.dir")
+            out[key] = json.loads(text)
+        return out
+
+    def has(self, key: str) -> bool:
+        """True when a final row of ``key`` is stored (by any writer)."""
+        return self._con.execute("SELECT 1 FROM points WHERE key = ? AND final = 1",
+                                 (key,)).fetchone() is not None
+
+    def rows(self) -> list[dict[str, str]]:
+        """Every stored row (as ``results.csv`` shows them), sorted."""
+        rows = [json.loads(t) for (t,) in self._con.execute("SELECT row FROM points")]
+        return sorted(rows, key=self.sort_key)
+
+    def export_csv(self) -> Path | None:
+        """Rewrite ``results.csv`` from the database, atomically, under the write lock."""
+        if self.csv_path is None:
+            return None
+        with self._write():
+            rows = self.rows()
+            write_csv(self.csv_path, rows, self.columns)
+        return self.csv_path
+
+    def close(self) -> None:
+        self._con.close()
+
+    def __enter__(self) -> ResultsStore:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
