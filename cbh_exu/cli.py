@@ -9,6 +9,11 @@
   ``HYDRA_FULL_ERROR=1`` in the environment shows the full traceback instead.
 - Without ``-m/--multirun`` a bare comma list for a list-valued key (``eps=0.8,1.2``, ``task.*``) is
   read as a list (``eps=[0.8,1.2]``); with ``-m`` Hydra sweeps over it.
+- Ctrl-C ends a run with one line ``interrupted`` and exit status 130 (SIGTERM during a sweep:
+  143), without partial output; an interrupted sweep or optimize keeps its finished points and
+  prints the exact command that resumes it (with ``hydra.run.dir=``/``hydra.sweep.dir=``).
+- A multirun exits with the largest exit status of its jobs, whatever the launcher (the jobs of
+  joblib/Ray/Slurm report theirs through :class:`cbh_exu.hydra_collect.JobExitStatus`).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from __future__ import annotations
 import importlib
 import os
 import re
+import shlex
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -42,6 +48,11 @@ TOP_LEVEL_KEYS = ("eps", "n", "animate", "workers", "task", *GROUPS)
 _VALUE_FLAGS = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
                 "--cfg", "-c", "--package", "-p", "--experimental-rerun"}
 _EXIT_CODES: list[int] = []
+_ARGV: list[str] = []  # the command line as the user gave it (for the resume command)
+_MAIN_PID: list[int] = []  # the process that runs main() (basic launcher: jobs run in it)
+_INTERRUPTED: list[str] = []  # resume command of an interrupted multirun (basic launcher)
+#: task kinds that resume from their run folder
+RESUMABLE = ("sweep", "optimize")
 _FULL_ERROR_ENV = "CBH_EXU_FULL_ERROR"  # HYDRA_FULL_ERROR as the user set it (main() sets it to 1)
 
 
@@ -88,14 +99,40 @@ def run_simulate(cfg: DictConfig, params: Any, outdir: Path) -> int:
     return 0
 
 
+def record_exit_codes(codes: Any) -> None:
+    """Add job exit statuses (e.g. of multirun jobs that ran in other processes)."""
+    _EXIT_CODES.extend(int(c) for c in codes)
+
+
+def resume_command(run_dir: Path, *, multirun: bool = False) -> str:
+    """The command line of this run with its run (or sweep) folder: it resumes the run."""
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    args = [a for a in _ARGV if not a.lstrip("+").startswith(f"{key}=")]
+    return shlex.join(["python", "-m", "cbh_exu", *args, f"{key}={Path(run_dir).resolve()}"])
+
+
+def _interrupt_code(exc: BaseException) -> int:
+    """128 + the signal: 130 for Ctrl-C (KeyboardInterrupt), 143 for a SIGTERM turned into one."""
+    import signal
+
+    return 128 + int(getattr(exc, "signum", signal.SIGINT))
+
+
 def _job(cfg: DictConfig) -> int:
     from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
 
-    outdir = Path(HydraConfig.get().runtime.output_dir)
+    hc = HydraConfig.get()
+    outdir = Path(hc.runtime.output_dir)
+    multirun = hc.mode == RunMode.MULTIRUN
+    kind = cfg.task.get("kind")
     try:
-        runner = resolve_task(cfg.task.get("kind"))
+        runner = resolve_task(kind)
         params = to_params(cfg)
         code = int(runner(cfg, params, outdir) or 0)
+    except KeyboardInterrupt as exc:
+        print("interrupted", file=sys.stderr)
+        code = _interrupt_code(exc)
     except Exception as exc:
         # a user error of this job: one line, status 2 (a multirun goes on with its other jobs)
         if _full_error() or not _is_user_error(exc):
@@ -103,6 +140,17 @@ def _job(cfg: DictConfig) -> int:
         print(f"error: {one_line(exc)}", file=sys.stderr)
         code = 2
     _EXIT_CODES.append(code)
+    interrupted = code in (130, 143)
+    if multirun:
+        from .hydra_collect import write_job_exit_code
+
+        write_job_exit_code(outdir, code)
+        if interrupted and _MAIN_PID and os.getpid() == _MAIN_PID[0]:
+            # the basic launcher runs the jobs in this process: end the multirun here
+            _INTERRUPTED.append(resume_command(Path(hc.sweep.dir), multirun=True))
+            raise KeyboardInterrupt
+    elif interrupted and kind in RESUMABLE:
+        print(f"resume with: {resume_command(outdir)}", file=sys.stderr)
     return code
 
 
@@ -250,9 +298,19 @@ def main(argv: Sequence[str] | None = None) -> None:
     hydra_main = hydra.main(version_base="1.3", config_path=str(CONF_DIR),
                             config_name="config")(_job)
     _EXIT_CODES.clear()
+    _INTERRUPTED.clear()
+    _ARGV[:] = list(sys.argv[1:] if argv is None else argv)
+    _MAIN_PID[:] = [os.getpid()]
     sys.argv = [sys.argv[0], *args]
     try:
         hydra_main()
+    except KeyboardInterrupt as exc:
+        if _INTERRUPTED:
+            print(f"resume with: {_INTERRUPTED[-1]}", file=sys.stderr)
+        else:
+            print("interrupted", file=sys.stderr)
+        codes = [c for c in _EXIT_CODES if c in (130, 143)]
+        sys.exit(codes[-1] if codes else _interrupt_code(exc))
     except BrokenPipeError:  # e.g. `python -m cbh_exu --help | head`
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         sys.exit(1)

@@ -32,13 +32,20 @@ Integration settings that matter (measured, see ``bench/``):
     to 2.5e-3 on three designs; ANCF 16: up to 2e-3 (bench/bench_ancf.py).
 
 A solver failure or a non-finite state ends the run as a failed :class:`Result` carrying the reason;
-it never escapes as an exception.
+it never escapes as an exception. An interruption does: Ctrl-C (or a SIGTERM that a study turned
+into an exception) during the solve stops the solver at the end of the current step and is raised
+again after it returned (:func:`_deferred_signals`), instead of surfacing inside an Exudyn user
+function as a "solver error".
 """
 
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -157,6 +164,7 @@ class Simulation:
         self._k = 0
         self._step = 0
         self.failure = ""
+        self._signals: list[int] = []  # signals noted during the solve (_deferred_signals)
         self.event = p.contact_update_mode == "event"
         self.n_event_resolves = 0
         self.n_event_guarded = 0
@@ -307,6 +315,8 @@ class Simulation:
                 zip(self.robot.contact_forces(q, qt), self.robot.points, strict=True)]
 
     def _post_step(self, mbs: exu.MainSystem, t: float) -> bool:
+        if self._signals:  # Ctrl-C/SIGTERM noted: stop here, run() raises it again
+            return False
         if t <= self._t_last:  # Exudyn also calls it once at t = 0: not a step
             return True
         self._t_last = t
@@ -341,7 +351,8 @@ class Simulation:
         t0 = time.perf_counter()
         reason = ""
         try:
-            ok = solver.SolveSystem(self.robot.mbs, settings)
+            with _deferred_signals(self._signals):
+                ok = solver.SolveSystem(self.robot.mbs, settings)
             if not ok:
                 reason = "solver did not converge"
         except Exception as exc:  # noqa: BLE001 -- any solver failure is a failed result
@@ -355,6 +366,36 @@ class Simulation:
             ok, reason = False, f"stopped after {self._step} of {self.n_steps} steps"
         newton = int(getattr(solver.it, "newtonStepsCount", 0))
         return Result(p, ok, reason, self.trajectory(), self.robot, wall, newton, self._step)
+
+
+@contextmanager
+def _deferred_signals(noted: list[int]) -> Iterator[None]:
+    """Within the block SIGINT/SIGTERM with a Python handler are only noted in ``noted``.
+
+    A Python signal handler runs inside whatever Python code is executing, here an Exudyn user
+    function: its exception (KeyboardInterrupt) would become a solver error, and Ctrl-C a failed
+    run. Noted signals stop the solver at the next post-step call; at the end of the block the
+    original handlers are back and called for each noted signal (raising KeyboardInterrupt, ...).
+    Only in the main thread (the only one that receives signals); ignored signals stay ignored.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    saved = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(signum)
+        if callable(handler):
+            saved[signum] = handler
+            signal.signal(signum, lambda s, _frame: noted.append(s))
+    try:
+        yield
+    finally:
+        for signum, handler in saved.items():
+            signal.signal(signum, handler)
+        for signum in dict.fromkeys(noted):
+            handler = saved.get(signum)
+            if callable(handler):
+                handler(signum, None)
 
 
 def _foot(q, qt) -> tuple[float, ...]:
