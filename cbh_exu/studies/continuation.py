@@ -80,14 +80,13 @@ def run_continuation(p: HopperParams, omegas: Sequence[float], direction: str = 
     plans = {"up": w, "down": w[::-1]}
     names = ["up", "down"] if direction == "both" else [direction]
     if len(names) == 2 and (workers or 2) > 1:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
+        from . import pool as pools
 
-        from ..sweep import _worker_init
-
-        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn"),
-                                 initializer=_worker_init) as ex:
-            results = list(ex.map(branch, [p, p], [plans[n] for n in names]))
+        pool = pools.get_pool(2)
+        try:
+            results = [f.result() for f in [pool.submit(branch, p, plans[n]) for n in names]]
+        finally:
+            pools.release(pool)
     else:
         results = [branch(p, plans[n]) for n in names]
     return [{**r, "branch": n} for n, rows in zip(names, results, strict=True) for r in rows]

@@ -104,20 +104,21 @@ CSV_COLUMNS = ("start", "initial_angle", "omega", "success", "speed", "gait", "h
 def run_starts(p: HopperParams, n_phases: int, omega_deltas: Sequence[float] = (0.0,),
                workers: int | None = None) -> list[dict[str, Any]]:
     """Every start of ``p`` in parallel (spawned workers, as the sweeps): a row per start."""
-    import multiprocessing as mp
     import os
-    from concurrent.futures import ProcessPoolExecutor
 
-    from ..sweep import _worker_init, evaluate
+    from ..sweep import evaluate
+    from . import pool as pools
 
     starts = phase_starts(p, n_phases, omega_deltas)
     n_workers = max(1, min(workers or os.cpu_count() or 1, len(starts)))
     if n_workers == 1:
         results = [evaluate(q) for q in starts]
     else:
-        with ProcessPoolExecutor(n_workers, mp_context=mp.get_context("spawn"),
-                                 initializer=_worker_init) as ex:
-            results = list(ex.map(evaluate, starts))
+        pool = pools.get_pool(n_workers)
+        try:
+            results = [f.result() for f in [pool.submit(evaluate, q) for q in starts]]
+        finally:
+            pools.release(pool)
     rows = []
     for j, (q, m) in enumerate(zip(starts, results, strict=True)):
         rows.append({**m, "start": j, "initial_angle": q.head.initial_angle,
