@@ -154,10 +154,15 @@ def test_shape_task_rejects_a_circle_design():
 def test_every_shipped_task_file_loads():
     from cbh_exu.sweep import CONF_DIR, parse_stages
 
+    import yaml
+
+    sweeps = 0
     for path in sorted((CONF_DIR / "task").glob("*.yaml")):
-        if path.stem in ("simulate", "optimize", "fidelity", "fmu"):
-            continue
+        if yaml.safe_load(path.read_text()).get("kind", "sweep") != "sweep":
+            continue  # simulate, optimize, fidelity, fmu, robustness, ...: their own runners
         assert load_task(path.stem).n_points == 11
+        sweeps += 1
+    assert sweeps == 6  # frequency, stiffness, size, shape, offset_angle, leg_weight
     stages, rounds, accept = parse_stages(load_task_dict("optimize"))
     assert [s.task.name for s in stages] == ["frequency", "stiffness", "size", "shape"]
     assert rounds == 1 and accept == "improve"
