@@ -152,9 +152,9 @@ def test_shape_task_rejects_a_circle_design():
 
 
 def test_every_shipped_task_file_loads():
-    from cbh_exu.sweep import CONF_DIR, parse_stages
-
     import yaml
+
+    from cbh_exu.sweep import CONF_DIR, parse_stages
 
     sweeps = 0
     for path in sorted((CONF_DIR / "task").glob("*.yaml")):
