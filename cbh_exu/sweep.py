@@ -179,14 +179,17 @@ def plan_points(task: TaskSpec, base: HopperParams, eps: Sequence[float]) -> lis
     return out
 
 
-def row_hash(task: TaskSpec, base: HopperParams, pt: SweepPoint) -> str:
-    """The hash of the config that produces a point's row: its resolved parameters and the task."""
+def row_hash(task: TaskSpec, base: HopperParams, pt: SweepPoint,
+             robust: int | None = None) -> str:
+    """The hash of the config that produces a point's row: its resolved parameters (the sim
+    settings among them), the task and, for ``robust`` = K, the number of rotor phases."""
     made_of = ({"params": pt.params.to_dict()} if pt.params is not None
                else {"base": base.to_dict(), "eps": pt.eps})
-    return config_hash({"task": _task_map(task), **made_of})
+    one = config_hash({"task": _task_map(task), **made_of})
+    return one if robust is None else config_hash({"row": one, "robust": robust})
 
 
-def _legacy_checks(task: TaskSpec, base: HopperParams
+def _legacy_checks(task: TaskSpec, base: HopperParams, robust: int | None = None
                    ) -> tuple[Callable[[Mapping[str, str]], str | None],
                               Callable[[Mapping[str, str]], str]]:
     """Checks of the rows of a results.csv written before the store (see ResultsStore)."""
@@ -217,7 +220,7 @@ def _legacy_checks(task: TaskSpec, base: HopperParams
                              " the file to start over")
         return None
 
-    return check, lambda row: row_hash(task, base, point(float(row["eps"])))
+    return check, lambda row: row_hash(task, base, point(float(row["eps"])), robust)
 
 
 def _one_line(text: str) -> str:
@@ -239,11 +242,6 @@ def evaluate(p: HopperParams) -> dict[str, Any]:
     m["sim_wall_time"] = m.pop("wall_time", math.nan)
     m["wall_time"] = time.perf_counter() - t0
     return m
-
-
-def _import_exudyn() -> None:
-    """Worker initializer: pay the exudyn import (~1 s) once per worker, not per point."""
-    import exudyn  # noqa: F401
 
 
 def _success_code(m: Mapping[str, Any]) -> int:
@@ -354,23 +352,21 @@ def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: 
     t_start = time.perf_counter()
     outdir = Path(outdir)
     points = plan_points(task, base, eps)
-    check, hash_of = _legacy_checks(task, base)
     columns, config = columns_for(task), study_config(task, base)
     if robust is not None:
         from .studies.robustness import evaluate_robust
 
         if isinstance(robust, bool) or not isinstance(robust, int) or robust < 1:
             raise TaskError(f"robust must be an integer >= 1 (got {robust!r})")
-        evaluate_fn = functools.partial(evaluate_robust, n_phases=robust)
+        evaluate_fn = functools.partial(evaluate_robust, n_phases=robust, evaluate=evaluate_fn)
         columns = columns + list(ROBUST_COLUMNS)
         config = {**config, "robust": robust}
+    check, hash_of = _legacy_checks(task, base, robust)
     with ResultsStore(outdir, config, columns, check_row=check,
                       row_hash=hash_of) as store:
         if config_text is not None:
             _write_text(outdir / "config.yaml", config_text)
-        hashes = {pt.key: row_hash(task, base, pt) if robust is None else
-                  config_hash({"row": row_hash(task, base, pt), "robust": robust})
-                  for pt in points}
+        hashes = {pt.key: row_hash(task, base, pt, robust) for pt in points}
         done = store.finished(hashes)
         pending = [pt for pt in points if pt.key not in done]
         computed = 0
@@ -441,7 +437,7 @@ def _run_parallel(points: list[SweepPoint], fn: Callable, n_workers: int,
     A point is submitted only when a worker is free and no other writer has stored it yet.
     Ctrl-C: let the running points finish (a second Ctrl-C ends them); SIGTERM: end them now.
     """
-    pool = pools.get_pool(n_workers, _import_exudyn)
+    pool = pools.get_pool(n_workers)
     queue = list(points)
     running: dict[Future, SweepPoint] = {}
 
@@ -456,7 +452,7 @@ def _run_parallel(points: list[SweepPoint], fn: Callable, n_workers: int,
                 fut = pool.submit(fn, pt.params)
             except RuntimeError:  # a pool broken by a worker that died: start a new one
                 pools.drop(pool)
-                pool = pools.get_pool(n_workers, _import_exudyn, fresh=True)
+                pool = pools.get_pool(n_workers, fresh=True)
                 fut = pool.submit(fn, pt.params)
             running[fut] = pt
 

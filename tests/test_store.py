@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import logging
+import math
 import os
 import re
 import sqlite3
@@ -259,3 +260,25 @@ def test_collect_reads_old_job_folders_without_a_store(tmp_path):
     rows = read_table(collect(tmp_path)["results"])
     assert [(r["eps"], r["job"]) for r in rows] == [("0.9", "0"), ("1.1", "1")]
     assert "sim.t_end" not in rows[0]
+
+
+def phase_dependent_run(p):
+    """A stand-in run whose speed is depth ± 1 m/s for rotor phases 0 and π."""
+    return {"ok": True, "success": True, "wall_time": 0.0,
+            "speed": p.design.depth + math.cos(p.head.initial_angle)}
+
+
+def test_a_robust_sweep_scores_its_own_evaluation_and_resumes_from_an_old_csv(tmp_path):
+    task = load_task("size")
+    first = run_sweep(task, BASE, EPS, tmp_path / "a", workers=1, progress=False, plot=False,
+                      evaluate_fn=phase_dependent_run, robust=2)
+    # the median of depth + 1 and depth - 1 is the depth of each point
+    assert [float(r["speed"]) for r in first.rows] == pytest.approx(
+        [BASE.design.depth * e for e in EPS], abs=1e-12)
+    folder = legacy_folder(tmp_path, (tmp_path / "a" / "results.csv").read_bytes())
+    again = run_sweep(task, BASE, EPS, folder, workers=1, progress=False, plot=False,
+                      evaluate_fn=phase_dependent_run, robust=2)
+    assert again.computed == 0 and len(again.rows) == 3
+    with pytest.raises(StoreError, match="robust"):
+        run_sweep(task, BASE, EPS, folder, workers=1, progress=False, plot=False,
+                  evaluate_fn=phase_dependent_run, robust=3)

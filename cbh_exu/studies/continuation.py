@@ -80,13 +80,9 @@ def run_continuation(p: HopperParams, omegas: Sequence[float], direction: str = 
     plans = {"up": w, "down": w[::-1]}
     names = ["up", "down"] if direction == "both" else [direction]
     if len(names) == 2 and (workers or 2) > 1:
-        from . import pool as pools
+        from .pool import map_in_workers
 
-        pool = pools.get_pool(2)
-        try:
-            results = [f.result() for f in [pool.submit(branch, p, plans[n]) for n in names]]
-        finally:
-            pools.release(pool)
+        results = map_in_workers(branch, [(p, plans[n]) for n in names], 2)
     else:
         results = [branch(p, plans[n]) for n in names]
     return [{**r, "branch": n} for n, rows in zip(names, results, strict=True) for r in rows]

@@ -14,7 +14,8 @@ inherited: every worker imports the package anew, as on every platform). Its wor
 - import exudyn once (~1 s), not once per point.
 
 :func:`get_pool` keeps a pool per size for the next sweep of the process (task=optimize runs
-several); :func:`shutdown_pools` (also at exit) ends them. :func:`sigterm_as_interrupt` makes
+several); :func:`shutdown_pools` (also at exit) ends them; :func:`map_in_workers` runs a list of
+calls on a kept pool (task=robustness, continuation). :func:`sigterm_as_interrupt` makes
 SIGTERM raise :class:`Terminated` (a ``KeyboardInterrupt``) in the main thread, so that a study
 ends as after Ctrl-C: finished points kept, workers ended, exit status 128 + 15.
 """
@@ -30,7 +31,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from typing import Any
@@ -41,6 +42,8 @@ __all__ = [
     "drop",
     "get_pool",
     "interrupt_signal",
+    "map_in_workers",
+    "preload_exudyn",
     "release",
     "shutdown_pools",
     "sigterm_as_interrupt",
@@ -84,6 +87,11 @@ def _watch_parent(parent_pid: int) -> None:
         time.sleep(WATCHDOG_PERIOD_S)
 
 
+def preload_exudyn() -> None:
+    """The default worker initializer: pay the exudyn import (~1 s) once per worker."""
+    import exudyn  # noqa: F401
+
+
 def _worker_init(parent_pid: int, death_signal: bool,
                  initializer: Callable[[], None] | None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -102,9 +110,14 @@ def _worker_init(parent_pid: int, death_signal: bool,
 
 
 class WorkerPool:
-    """``n_workers`` spawned processes; ``initializer`` (picklable) runs once in each."""
+    """``n_workers`` spawned processes; ``initializer`` (picklable) runs once in each.
 
-    def __init__(self, n_workers: int, initializer: Callable[[], None] | None = None) -> None:
+    Use :meth:`shutdown` (let running calls end) or :meth:`terminate` (end them now) when done,
+    or :func:`get_pool` to keep one for the next study of the process.
+    """
+
+    def __init__(self, n_workers: int,
+                 initializer: Callable[[], None] | None = preload_exudyn) -> None:
         self.n_workers = n_workers
         self.initializer = initializer
         self.main_thread = threading.current_thread() is threading.main_thread()
@@ -143,7 +156,7 @@ class WorkerPool:
 _POOLS: dict[tuple[int, Any], WorkerPool] = {}
 
 
-def get_pool(n_workers: int, initializer: Callable[[], None] | None = None,
+def get_pool(n_workers: int, initializer: Callable[[], None] | None = preload_exudyn,
              *, fresh: bool = False) -> WorkerPool:
     """A pool of ``n_workers``: the one kept from an earlier sweep of this process, or a new one.
 
@@ -172,6 +185,30 @@ def drop(pool: WorkerPool) -> None:
     """Forget a pool (broken or terminated) so that the next :func:`get_pool` starts a new one."""
     if _POOLS.get((pool.n_workers, pool.initializer)) is pool:
         del _POOLS[(pool.n_workers, pool.initializer)]
+
+
+def map_in_workers(fn: Callable[..., Any], calls: Sequence[tuple], n_workers: int) -> list[Any]:
+    """``[fn(*args) for args in calls]`` on a kept pool of ``n_workers``, results in order.
+
+    Ctrl-C or SIGTERM (see :func:`sigterm_as_interrupt`) ends the workers at once and is raised
+    again; an exception of a call is raised when its result is taken (the pool stays usable).
+    """
+    pool = get_pool(n_workers)
+    try:
+        with sigterm_as_interrupt():
+            try:
+                futures = [pool.submit(fn, *args) for args in calls]
+            except RuntimeError:  # a kept pool broken by a worker that died: a new one
+                drop(pool)
+                pool = get_pool(n_workers, fresh=True)
+                futures = [pool.submit(fn, *args) for args in calls]
+            return [f.result() for f in futures]
+    except KeyboardInterrupt:
+        drop(pool)
+        pool.terminate()
+        raise
+    finally:
+        release(pool)
 
 
 @atexit.register

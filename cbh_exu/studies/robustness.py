@@ -114,11 +114,7 @@ def run_starts(p: HopperParams, n_phases: int, omega_deltas: Sequence[float] = (
     if n_workers == 1:
         results = [evaluate(q) for q in starts]
     else:
-        pool = pools.get_pool(n_workers)
-        try:
-            results = [f.result() for f in [pool.submit(evaluate, q) for q in starts]]
-        finally:
-            pools.release(pool)
+        results = pools.map_in_workers(evaluate, [(q,) for q in starts], n_workers)
     rows = []
     for j, (q, m) in enumerate(zip(starts, results, strict=True)):
         rows.append({**m, "start": j, "initial_angle": q.head.initial_angle,
