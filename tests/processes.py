@@ -68,19 +68,29 @@ def wait_for(cond: Callable[[], bool], timeout: float, every: float = 0.05) -> b
 
 def start(args: Sequence[str], *, cwd: Path, env: dict[str, str] | None = None
           ) -> subprocess.Popen:
-    """A process in its own session (its own process group: Ctrl-C is ``killpg(pid, SIGINT)``)."""
-    return subprocess.Popen(list(args), cwd=cwd, env=env, start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    """A process in its own session (its own process group: Ctrl-C is ``killpg(pid, SIGINT)``).
+
+    Its stdout/stderr go to files (``proc.out_path``/``proc.err_path`` in ``cwd``), not pipes: a
+    child that outlives it would hold a pipe open and make reading it wait for that child.
+    """
+    tag = f"{time.monotonic_ns()}"
+    out_path, err_path = Path(cwd) / f".out.{tag}.txt", Path(cwd) / f".err.{tag}.txt"
+    with out_path.open("w") as out, err_path.open("w") as err:
+        proc = subprocess.Popen(list(args), cwd=cwd, env=env, start_new_session=True,
+                                stdin=subprocess.DEVNULL, stdout=out, stderr=err, text=True)
+    proc.out_path, proc.err_path = out_path, err_path  # type: ignore[attr-defined]
+    return proc
 
 
 def reap(proc: subprocess.Popen, timeout: float) -> tuple[int, str, str]:
-    """Wait (bounded) for ``proc``; kill its whole session if it hangs. (code, stdout, stderr)."""
+    """Wait (bounded) for ``proc`` alone; kill its session if it hangs. (code, stdout, stderr)."""
     try:
-        out, err = proc.communicate(timeout=timeout)
+        proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
         kill_session(proc.pid)
-        out, err = proc.communicate(timeout=30)
-    return proc.returncode, out, err
+        proc.wait(timeout=30)
+    return (proc.returncode, proc.out_path.read_text(),  # type: ignore[attr-defined]
+            proc.err_path.read_text())  # type: ignore[attr-defined]
 
 
 def kill_session(sid: int) -> None:

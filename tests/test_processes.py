@@ -173,9 +173,9 @@ def test_a_pytest_run_leaves_no_process_behind(tmp_path):
         left = left_over(proc.pid)
     finally:
         kill_session(proc.pid)
+    assert gone, left
     assert code == 0, out + err
     assert re.search(r"\b1 passed\b", out), out
-    assert gone, left
 
 
 # ------------------------------------------------------------------------------------------------
