@@ -238,6 +238,7 @@ def test_a_best_point_at_the_edge_of_the_range_is_flagged(tmp_path):
     ax = figure().subplots()
     sweep.plot_on(ax, task, edge.rows)
     assert any("upper edge" in t for t in legend_texts(ax)), legend_texts(ax)
+    assert "best at the upper edge of the range" in ax.get_title()
     inside = run_sweep(task, BASE, [0.9, 1.0, 1.1], tmp_path / "inside", workers=1,
                        progress=False, plot=False, evaluate_fn=speed_peaks_at_base)
     assert float(inside.best["eps"]) == 1.0 and inside.edge == ""

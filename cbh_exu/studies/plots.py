@@ -117,23 +117,21 @@ def plot_on(ax: Any, task: TaskSpec, rows: Sequence[Mapping[str, Any]], title: s
         y = np.where(np.isfinite(speed[succ == -1]), speed[succ == -1], 0.0)
         ax.plot(eps[succ == -1], y, "x", color="C3", ms=9, mew=2, label="failed (-1)")
     best = best_row(rows)
+    edge = edge_of_range(rows, best)
     if best:
-        edge = edge_of_range(rows, best)
-        note = f" (at the {edge} edge of the range)" if edge else ""
         bx, by = _float(best["eps"]), _float(best["speed"])
         ax.plot([bx], [by], "*", color="gold", ms=16, mec="k",
-                label=f"best: {eps_text(task, bx)}{note}")
-        if edge:
-            ax.annotate("best at the range's edge:\nthe optimum may lie beyond", (bx, by),
-                        xytext=(0.5, 0.12), textcoords="axes fraction", ha="center",
-                        fontsize="small", color="C3", arrowprops={"arrowstyle": "->",
-                                                                   "color": "C3"})
+                label=f"best: {eps_text(task, bx)}" + (f" ({edge} edge)" if edge else ""))
     ax.axhline(0.0, color="0.7", lw=0.8)
     ax.set_xlabel(eps_axis_label(task, base_label))
     ax.set_ylabel("speed [m/s]")
-    ax.set_title(title or f"task {task.name}")
+    head = title or f"task {task.name}"
+    if edge:  # in the title, where it cannot cover a point
+        head += f"\nbest at the {edge} edge of the range: optimum beyond?"
+    ax.set_title(head, fontsize="medium" if not edge else "small",
+                 color="C3" if edge else "black")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
+    ax.legend(fontsize="x-small" if series else "small", loc="best")
 
 
 def plot_sweep(task: TaskSpec, rows: Sequence[Mapping[str, Any]], path: str | Path, *,
