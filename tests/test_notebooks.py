@@ -1,4 +1,5 @@
-"""Every notebook in notebooks/ runs top to bottom (quick mode: CBH_QUICK=1), so none can rot."""
+"""Every notebook in notebooks/ runs top to bottom (quick mode: CBH_QUICK=1), so none can rot;
+and the notebooks' result tables have rows (each notebook is executed once per session)."""
 
 from __future__ import annotations
 
@@ -10,17 +11,41 @@ import pytest
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 
-NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
+NB_DIR = Path(__file__).resolve().parent.parent / "notebooks"
+NOTEBOOKS = sorted(NB_DIR.glob("*.ipynb"))
+_EXECUTED: dict[Path, object] = {}
+
+
+@pytest.fixture(scope="session")
+def executed(tmp_path_factory: pytest.TempPathFactory):
+    """``executed(path)``: the notebook run in quick mode in a fresh folder (cached)."""
+
+    def run(path: Path):
+        if path not in _EXECUTED:
+            nb = nbformat.read(path, as_version=4)
+            with pytest.MonkeyPatch.context() as mp:
+                mp.setenv("CBH_QUICK", os.environ.get("CBH_QUICK", "1"))
+                mp.delenv("MPLBACKEND", raising=False)  # the kernel's inline backend shows figures
+                client = nbclient.NotebookClient(
+                    nb, timeout=900, kernel_name="python3",
+                    resources={"metadata": {"path": str(tmp_path_factory.mktemp(path.stem))}})
+                client.execute()
+            _EXECUTED[path] = nb
+        return _EXECUTED[path]
+
+    return run
+
+
+def stream_text(nb) -> list[str]:
+    """The printed non-blank lines of every code cell, in order."""
+    return [line for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+            if o.get("output_type") == "stream" for line in o["text"].splitlines()
+            if line.strip()]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_executes(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("CBH_QUICK", os.environ.get("CBH_QUICK", "1"))
-    monkeypatch.delenv("MPLBACKEND", raising=False)  # the kernel's inline backend shows figures
-    nb = nbformat.read(path, as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
-                                     resources={"metadata": {"path": str(tmp_path)}})
-    client.execute()
+def test_notebook_executes(path: Path, executed) -> None:
+    nb = executed(path)
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
               if o.get("output_type") == "error"]
     assert not errors
@@ -28,3 +53,26 @@ def test_notebook_executes(path: Path, tmp_path: Path, monkeypatch: pytest.Monke
         kinds = {o.get("output_type") for c in nb.cells if c.cell_type == "code"
                  for o in c.get("outputs", [])}
         assert "display_data" in kinds  # its figures were drawn
+
+
+def test_optimization_notebook_prints_the_initial_to_final_table(executed) -> None:
+    # optimize_summary.csv has no `key` column; read as a sweep table it gave an empty table
+    lines = stream_text(executed(NB_DIR / "optimization.ipynb"))
+    head = next(i for i, s in enumerate(lines) if s.split()[:4] == ["quantity", "initial",
+                                                                     "final", "ratio"])
+    rows = {s.split()[0]: s.split()[1:] for s in lines[head + 1:head + 8]}
+    for q in ("design.depth", "design.height", "design.thickness", "design.width",
+              "design.omega", "design.offset_angle", "speed"):
+        assert q in rows and len(rows[q]) == 3, (q, lines[head:head + 8])
+        float(rows[q][0]), float(rows[q][1])  # numbers, not placeholders
+    assert float(rows["design.depth"][0]) == pytest.approx(0.1516)  # Table 4.1 (current_param.m)
+
+
+def test_report_reproduction_gives_a_verdict_per_statement(executed) -> None:
+    lines = stream_text(executed(NB_DIR / "report_reproduction.ipynb"))
+    verdicts = [s for s in lines if s.split()[:1] in (["agrees"], ["differs"])]
+    topics = ("Table 4.1", "rotor speed", "stiffness", "initial size", "slender shape",
+              "too slender", "rotor period")
+    for t in topics:
+        assert any(t in s for s in verdicts), (t, verdicts)
+    assert len(verdicts) == len(topics)
