@@ -56,7 +56,7 @@ def test_notebook_executes(path: Path, executed) -> None:
 
 
 def test_optimization_notebook_prints_the_initial_to_final_table(executed) -> None:
-    # optimize_summary.csv has no `key` column; read as a sweep table it gave an empty table
+    # optimize_summary.csv has no `key` column; read as a sweep table it once gave no rows
     lines = stream_text(executed(NB_DIR / "optimization.ipynb"))
     head = next(i for i, s in enumerate(lines) if s.split()[:4] == ["quantity", "initial",
                                                                      "final", "ratio"])

@@ -4,9 +4,10 @@
 quantity -- the design parameters ``design.depth`` [m], ``design.height`` [m],
 ``design.thickness`` [m], ``design.width`` [m], ``design.omega`` [rad/s],
 ``design.offset_angle`` [rad], and ``speed`` [m/s] -- with the columns ``quantity, initial,
-final, ratio`` (ratio = final/initial, dimensionless). It is not a sweep's results table: it has
-no ``key`` column, so :func:`cbh_exu.sweep.read_table` (which keeps only complete sweep rows,
-recognised by their ``key``) returns nothing for it; :func:`read_optimize_summary` reads it.
+final, ratio`` (ratio = final/initial, dimensionless). It is not a sweep's results table (no
+``key`` column: the sweep reader of the time before the results store dropped every row of it and
+left the optimization notebook's table empty); :func:`read_optimize_summary` returns its rows as
+typed values and refuses a file without these columns.
 """
 
 from __future__ import annotations
