@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -70,11 +71,12 @@ def start(args: Sequence[str], *, cwd: Path, env: dict[str, str] | None = None
           ) -> subprocess.Popen:
     """A process in its own session (its own process group: Ctrl-C is ``killpg(pid, SIGINT)``).
 
-    Its stdout/stderr go to files (``proc.out_path``/``proc.err_path`` in ``cwd``), not pipes: a
-    child that outlives it would hold a pipe open and make reading it wait for that child.
+    Its stdout/stderr go to files (``proc.out_path``/``proc.err_path`` in a temporary folder, never
+    in ``cwd``, which may be the checkout), not pipes: a child that outlives it would hold a pipe
+    open and make reading it wait for that child.
     """
-    tag = f"{time.monotonic_ns()}"
-    out_path, err_path = Path(cwd) / f".out.{tag}.txt", Path(cwd) / f".err.{tag}.txt"
+    folder = Path(tempfile.mkdtemp(prefix="cbh_exu-proc-"))
+    out_path, err_path = folder / "stdout.txt", folder / "stderr.txt"
     with out_path.open("w") as out, err_path.open("w") as err:
         proc = subprocess.Popen(list(args), cwd=cwd, env=env, start_new_session=True,
                                 stdin=subprocess.DEVNULL, stdout=out, stderr=err, text=True)
