@@ -411,14 +411,16 @@ class Simulation:
 
             from tqdm import tqdm
 
-            self._bar = tqdm(total=float(self.p.sim.t_end), desc="simulate", unit="s",
-                             file=sys.stderr, mininterval=1.0, dynamic_ncols=True,
+            self._bar = tqdm(total=float(self.p.sim.t_end), initial=float(t), desc="simulate",
+                             unit="s", file=sys.stderr, mininterval=1.0, dynamic_ncols=True,
                              bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.3g} of"
                                         " {total:.3g} s simulated [{elapsed}<{remaining}]")
         self._bar.update(float(t) - self._bar.n)
 
     def _close_bar(self) -> None:
         if self._bar is not None:
+            if math.isfinite(self._t_last):
+                self._bar.update(self._t_last - self._bar.n)  # where the run ended
             self._bar.close()
             self._bar = None
 
