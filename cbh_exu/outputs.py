@@ -259,9 +259,9 @@ def animate(result: Result, path: str | Path, fps: float = 25.0, dpi: int = 80,
 
     Frames are subsampled to about ``fps`` frames per simulated second (played in real time).
     The title names the design, a legend every mark. ``progress`` shows a bar of the rendered
-    frames on stderr. A 10 s run (250 frames) renders in ~6 s on a loaded 2-core machine, 76 s
-    with matplotlib's PillowWriter (bench/bench_outputs.py). None (nothing written) when the run
-    has no trajectory.
+    frames on stderr. A 10 s run (250 frames) renders in 3.8 s, matplotlib's PillowWriter took
+    36 s (2 cores shared with other work, load ~9; bench/bench_outputs.py). None (nothing
+    written) when the run has no trajectory.
     """
     from PIL import Image
 
