@@ -1,6 +1,6 @@
 """cbh_exu: curved-beam hopper simulation and optimization on Exudyn.
 
-The physics modules (``geometry``, ``beams``, ``contact``, ``robot``, ``simulation``, ``metrics``)
+The physics modules (``geometry``, ``beams``, ``contact``, ``robots``, ``simulation``, ``metrics``)
 take typed parameters from :mod:`cbh_exu.params`; configs are converted at the edge (``config``).
 """
 

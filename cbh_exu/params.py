@@ -34,7 +34,6 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 SHAPES = ("ellipse", "circle", "ellipse_trim", "triangle", "polyline")
-BEAM_KINDS = ("rigid_chain", "hencky_chain", "ancf")
 CONTACT_BACKENDS = ("python", "symbolic")
 FORMULATIONS = ("tree", "bodies")
 CONTACT_UPDATES = ("auto", "step", "event")
@@ -389,6 +388,8 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
                    f" (allowed: {', '.join(CONTACT_BACKENDS)})")
 
     b = p.beam
+    from .beams.registry import BEAM_KINDS
+
     if b.kind not in BEAM_KINDS:
         out.append(f"beam.kind '{b.kind}' is unknown (allowed: {', '.join(BEAM_KINDS)})")
     if not isinstance(b.n_elements, int) or b.n_elements < 2:

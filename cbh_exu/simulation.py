@@ -54,7 +54,8 @@ import numpy as np
 
 from . import contact as cl
 from .params import HopperParams, ParameterError, validate
-from .robot import Robot, build_robot
+from .robots.protocol import HopperModel
+from .robots.registry import build_robot
 
 #: [N] change of a contact point's force per foot corner, |ΔF_x| + |ΔF_z| at the step end, that
 #: makes ``contact_update=event`` re-solve the step (per corner: contact.points 2 and 4 decide
@@ -91,7 +92,7 @@ class Result:
     ok: bool  # False when the solver failed or the state became non-finite
     reason: str  # empty when ok
     trajectory: Trajectory | None
-    robot: Robot | None  # or any robot of robot.build_robot
+    robot: HopperModel | None  # a robot of robots.build_robot
     wall_time: float  # [s]
     newton_iterations: int = 0
     steps: int = 0
@@ -200,7 +201,7 @@ class Simulation:
     def __init__(self, p: HopperParams, *, record: bool = True, physical: bool = True,
                  progress: bool = False, robot: Any = None):
         """``robot``: a robot of ``p`` built by the caller (e.g. around a custom beam); default
-        :func:`cbh_exu.robot.build_robot`."""
+        :func:`cbh_exu.robots.build_robot`."""
         self.p = validate(p, physical=physical)
         self.record = record
         self._t_last = -math.inf

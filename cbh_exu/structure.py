@@ -1,6 +1,6 @@
 """Statics and modes of the beam structure between foot and head, for every beam model.
 
-The structure is the robot of :func:`cbh_exu.robot.build_robot` with the foot clamped to the
+The structure is the robot of :func:`cbh_exu.robots.build_robot` with the foot clamped to the
 ground (its x, z, pitch fixed), gravity off and the rotor locked to the head, so the same Exudyn
 items are analysed that the hopping simulation integrates:
 
@@ -27,9 +27,10 @@ import exudyn.itemInterface as eii
 import numpy as np
 from scipy.linalg import eigh, null_space
 
-from .beams.chain import chain_beam
+from .beams.registry import chain_beam
 from .params import HopperParams
-from .robot import Robot
+from .robots.ancf import AncfRobot
+from .robots.chain_tree import Robot
 
 HEAD_FREE_MASS = 1e-12  # [kg] stand-in for "no head" in the chain models (M_top must be > 0)
 ROTOR_FREE_MASS = 1e-12  # [kg] (a massless tree link gives NaN in Exudyn's tree mass matrix)
@@ -76,8 +77,6 @@ def clamped(p: HopperParams, *, head: bool = True) -> Structure:
     if not head:
         q = without_head(q)
     if p.beam.kind == "ancf":
-        from .robot_ancf import AncfRobot
-
         robot = AncfRobot(q, with_head=head)
     else:  # static analyses of the chains use the kinematic tree (same physics as "bodies")
         q = q.replace(beam={"formulation": "tree"})

@@ -21,13 +21,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import exudyn.itemInterface as eii
 import numpy as np
 
-from ..params import HopperParams
 from .chain import bending_damping
 from .layout import design_layout
+
+if TYPE_CHECKING:
+    from ..params import HopperParams
 
 AXIAL_DAMPING_TIME = 1e-6  # τ [s]: axial damping = EA·τ
 REDUCED_INTEGRATION = 1  # 1: reduced-order axial-strain integration (less membrane locking)

@@ -19,12 +19,15 @@ damping at any N.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry import Discretization, discretize
-from ..params import HopperParams
 from .layout import BeamLayout, design_layout, wrap
+
+if TYPE_CHECKING:
+    from ..params import HopperParams
 
 
 @dataclass(frozen=True)
@@ -110,15 +113,3 @@ def rigid_chain(p: HopperParams) -> ChainBeam:
     d = p.design
     k = element_stiffness(d.E, d.width, d.thickness, disc.element_length)
     return chain_with_head(p, disc, layout, np.full(disc.n_elements + 1, k))
-
-
-def chain_beam(p: HopperParams) -> ChainBeam:
-    """The chain of ``beam.kind`` (rigid_chain: the report's; hencky_chain: the convergent one)."""
-    if p.beam.kind == "rigid_chain":
-        return rigid_chain(p)
-    if p.beam.kind == "hencky_chain":
-        from .hencky import hencky_chain
-
-        return hencky_chain(p)
-    raise ValueError(f"beam.kind '{p.beam.kind}' is not a chain (allowed: rigid_chain,"
-                     " hencky_chain)")

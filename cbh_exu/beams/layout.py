@@ -22,11 +22,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry import CenterCurve, discretize, make_curve
-from ..params import HopperParams
+
+if TYPE_CHECKING:
+    from ..params import HopperParams
 
 
 @dataclass(frozen=True)

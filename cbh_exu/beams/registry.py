@@ -1,0 +1,34 @@
+"""The chain beam builders by ``beam.kind``: the one place a new chain beam model is registered.
+
+A chain beam model is a function ``HopperParams -> ChainBeam`` (its own module under
+:mod:`cbh_exu.beams`); adding it to :data:`CHAIN_BEAMS` makes it a ``beam.kind`` every chain
+formulation (tree, bodies) and :mod:`cbh_exu.robots.registry` accept.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from .chain import ChainBeam, rigid_chain
+from .hencky import hencky_chain
+
+if TYPE_CHECKING:
+    from ..params import HopperParams
+
+CHAIN_BEAMS: dict[str, Callable[[HopperParams], ChainBeam]] = {
+    "rigid_chain": rigid_chain,  # the report's chain
+    "hencky_chain": hencky_chain,  # the convergent (trapezoidal) chain
+}
+
+# every beam.kind params accepts: the chains and the ANCF beam (its own robot, robots/ancf.py)
+BEAM_KINDS = (*CHAIN_BEAMS, "ancf")
+
+
+def chain_beam(p: HopperParams) -> ChainBeam:
+    """The chain of ``beam.kind`` (rigid_chain: the report's; hencky_chain: the convergent one)."""
+    builder = CHAIN_BEAMS.get(p.beam.kind)
+    if builder is None:
+        raise ValueError(f"beam.kind '{p.beam.kind}' is not a chain (allowed:"
+                         f" {', '.join(CHAIN_BEAMS)})")
+    return builder(p)

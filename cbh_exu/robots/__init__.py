@@ -1,0 +1,15 @@
+"""Robots: one hopper (foot, beam, head, rotor, ground contact) assembled into one Exudyn system.
+
+- :mod:`.protocol` -- :class:`HopperModel`, what every robot offers;
+- :mod:`.foot` -- the foot's contact points and the contact load (shared by all);
+- :mod:`.parts` -- rotor properties and outputs, the energy of a chain;
+- :mod:`.chain_base`, :mod:`.chain_tree`, :mod:`.chain_bodies` -- the chain formulations;
+- :mod:`.ancf` -- the ANCF beam robot;
+- :mod:`.contact_symbolic` -- the contact law as C++-evaluated symbolic connectors;
+- :mod:`.registry` -- ``{(beam.kind, beam.formulation): class}`` and :func:`build_robot`.
+"""
+
+from .protocol import HopperModel
+from .registry import ROBOTS, build_robot
+
+__all__ = ["ROBOTS", "HopperModel", "build_robot"]

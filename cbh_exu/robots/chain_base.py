@@ -1,0 +1,54 @@
+"""The base of the chain robots (rigid or Hencky chain): contact, chain beam, mass and energy.
+
+:class:`FootContactRobot` is shared by the kinematic tree (:class:`cbh_exu.robots.chain_tree.Robot`,
+``beam.formulation = tree``) and the bodies-and-joints chain
+(:class:`cbh_exu.robots.chain_bodies.BodyChainRobot`, ``beam.formulation = bodies``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import exudyn as exu
+import numpy as np
+
+from ..beams.chain import ChainBeam, rigid_chain
+from ..beams.registry import chain_beam
+from .foot import FootContact, foot_contact_points
+from .parts import chain_energy, rotor_properties
+
+if TYPE_CHECKING:
+    from ..params import HopperParams
+
+
+class FootContactRobot(FootContact):
+    """A chain hopper (rigid or Hencky chain): the contact of :class:`FootContact` and the chain.
+
+    Base of the chain formulations :class:`Robot` (kinematic tree) and
+    :class:`cbh_exu.robots.chain_bodies.BodyChainRobot` (bodies and joints).
+    """
+
+    def __init__(self, p: HopperParams, beam: ChainBeam | None = None):
+        self.p = p
+        self.beam = beam if beam is not None else rigid_chain(p)
+        self.points = foot_contact_points(p)
+        self.SC = exu.SystemContainer()
+        self.mbs = self.SC.AddSystem()
+
+    @classmethod
+    def from_params(cls, p: HopperParams) -> FootContactRobot:
+        """The robot of ``p`` with the chain of ``beam.kind`` (:func:`chain_beam`)."""
+        return cls(p, chain_beam(p))
+
+    def total_mass(self) -> float:
+        """Mass of the whole robot [kg]."""
+        m_rot, _, _ = rotor_properties(self.p)
+        return float(self.p.foot.mass_M + self.beam.masses.sum() + self.p.head.mass_top_M + m_rot)
+
+    def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
+        """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n)."""
+        return chain_energy(self.p, self.beam, self.kinematics(q, qt))
+
+    def adjust_settings(self, ss: exu.SimulationSettings) -> None:  # noqa: B027 -- optional hook
+        """Settings this formulation needs on top of :func:`cbh_exu.simulation.solver_settings`
+        (none by default)."""

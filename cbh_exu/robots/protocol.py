@@ -1,0 +1,70 @@
+"""What every robot of :mod:`cbh_exu.robots` offers (the simulation, metrics, FMU and tools use
+nothing else).
+
+A robot is one hopper assembled into one Exudyn system, whatever its beam model and formulation.
+Its coordinates ``q`` (length :attr:`HopperModel.n`) start with the foot's x [m], z [m] and pitch
+[rad] (``q[0:3]``, reference 0); the rest is the formulation's own business, read through
+:meth:`HopperModel.kinematics`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+if TYPE_CHECKING:
+    import exudyn as exu
+    import numpy as np
+
+    from ..params import HopperParams
+    from .foot import ContactPoint
+
+
+@runtime_checkable
+class HopperModel(Protocol):
+    """The interface of every robot (:func:`cbh_exu.robots.registry.build_robot` returns one)."""
+
+    p: HopperParams  # the parameters it was built from
+    mbs: exu.MainSystem  # the Exudyn system (assembled by the simulation)
+    n: int  # number of ODE2 coordinates of q
+    points: list[ContactPoint]  # foot contact points with their discrete states
+
+    def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
+        """Positions [m], angles [rad] and their rates of the robot's parts for samples (T, n):
+        the keys of :meth:`cbh_exu.robots.chain_tree.Robot.kinematics`."""
+        ...
+
+    def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
+        """Kinetic, potential, elastic and total energy [J] of samples (T, n)."""
+        ...
+
+    def total_mass(self) -> float:
+        """Mass of the whole robot [kg]."""
+        ...
+
+    def foot_marker(self, local_x: float) -> int:
+        """A position marker at ``local_x`` [m] on the foot plate's underside (symbolic contact)."""
+        ...
+
+    def contact_forces(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float]]:
+        """(F_x, F_z) [N] of every contact point for the current frozen states."""
+        ...
+
+    def update_contact_states(self, q: np.ndarray, qt: np.ndarray) -> None:
+        """Advance every contact point's state machine (once per accepted step)."""
+        ...
+
+    def reset_contact_states(self, q: np.ndarray) -> None:
+        """Initial contact states: airborne, anchored where each point is."""
+        ...
+
+    def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
+        """Head centre x, z [m], rotor angle [rad] and speed [rad/s] relative to the head."""
+        ...
+
+    def set_omega_command(self, omega: float) -> None:
+        """Commanded rotor speed ω_des [rad/s] (magnitude; ``head.direction`` gives the sense)."""
+        ...
+
+    def adjust_settings(self, ss: exu.SimulationSettings) -> None:
+        """Solver settings this formulation needs on top of the common ones (may do nothing)."""
+        ...

@@ -1,0 +1,61 @@
+"""cbh_exu.robots: the registry builds every (beam.kind, formulation), each robot offers
+HopperModel, and the old module names still give the same objects."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cbh_exu.beams.registry import BEAM_KINDS, CHAIN_BEAMS, chain_beam
+from cbh_exu.params import HopperParams
+from cbh_exu.robots import ROBOTS, HopperModel, build_robot
+from cbh_exu.robots.ancf import AncfRobot
+from cbh_exu.robots.chain_bodies import BodyChainRobot
+from cbh_exu.robots.chain_tree import Robot
+
+P = HopperParams()
+
+
+@pytest.mark.parametrize(("kind", "formulation"), sorted(ROBOTS))
+def test_every_registered_robot_offers_the_protocol(kind, formulation):
+    p = P.replace(beam={"kind": kind, "formulation": formulation})
+    robot = build_robot(p)
+    assert type(robot) is ROBOTS[(kind, formulation)]
+    assert isinstance(robot, HopperModel)
+    q = np.zeros((1, robot.n))
+    kin = robot.kinematics(q, q)
+    assert kin["foot"].shape == (1, 3) and kin["head"].shape == (1, 2)
+    # at rest in the reference state: no kinetic energy; the mass is the parts' sum (> foot)
+    assert robot.energy(q, q)["kinetic"][0] == 0.0
+    assert robot.total_mass() > p.foot.mass_M + p.head.mass_top_M
+
+
+def test_registry_classes_and_kinds():
+    assert ROBOTS[("rigid_chain", "tree")] is Robot
+    assert ROBOTS[("hencky_chain", "bodies")] is BodyChainRobot
+    assert ROBOTS[("ancf", "bodies")] is AncfRobot and ROBOTS[("ancf", "tree")] is AncfRobot
+    assert {k for k, _ in ROBOTS} == set(BEAM_KINDS) == {*CHAIN_BEAMS, "ancf"}
+    hencky = build_robot(P.replace(beam={"kind": "hencky_chain", "formulation": "tree"}))
+    assert hencky.beam.stiffness[0] == pytest.approx(2.0 * hencky.beam.stiffness[1])  # k_0 = 2EI/l
+
+
+def test_unknown_kind_and_formulation_are_refused_by_name():
+    with pytest.raises(ValueError, match="beam.kind 'spring' is unknown .*rigid_chain"):
+        build_robot(P.replace(beam={"kind": "spring"}))
+    with pytest.raises(ValueError, match="beam.formulation 'lumped' is unknown .*tree, bodies"):
+        build_robot(P.replace(beam={"formulation": "lumped"}))
+    with pytest.raises(ValueError, match="not a chain"):
+        chain_beam(P.replace(beam={"kind": "ancf"}))
+
+
+def test_old_module_names_are_the_same_objects():
+    import cbh_exu.contact_symbolic as old_sym
+    import cbh_exu.robot as old
+    import cbh_exu.robot_ancf as old_ancf
+    import cbh_exu.robot_bodies as old_bodies
+    from cbh_exu.robots import contact_symbolic, foot, parts, registry
+
+    assert old.Robot is Robot and old.build_robot is registry.build_robot
+    assert old.FootContact is foot.FootContact and old.rotor_properties is parts.rotor_properties
+    assert old_bodies.BodyChainRobot is BodyChainRobot and old_ancf.AncfRobot is AncfRobot
+    assert old_sym.SymbolicContact is contact_symbolic.SymbolicContact and old_sym.FOOT_LINK == 2
