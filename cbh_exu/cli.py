@@ -30,6 +30,8 @@ from typing import Any
 from omegaconf import DictConfig
 
 from .config import CONF_DIR, GROUPS, SCHEMAS, register_configs, to_params
+from .exit_status import EXIT_CODES as _EXIT_CODES
+from .exit_status import record_exit_codes  # noqa: F401 -- public name, kept here
 
 #: task kind → "module:function" of its runner
 TASKS: dict[str, str] = {
@@ -48,7 +50,6 @@ TOP_LEVEL_KEYS = ("eps", "n", "animate", "workers", "continuation", "robust", "t
 # Hydra flags that take the next argument as their value
 _VALUE_FLAGS = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
                 "--cfg", "-c", "--package", "-p", "--experimental-rerun"}
-_EXIT_CODES: list[int] = []
 _ARGV: list[str] = []  # the command line as the user gave it (for the resume command)
 _MAIN_PID: list[int] = []  # the process that runs main() (basic launcher: jobs run in it)
 _INTERRUPTED: list[str] = []  # resume command of an interrupted multirun (basic launcher)
@@ -107,11 +108,6 @@ def _progress_enabled() -> bool:
 
 #: task kinds whose runs record a trajectory with the config's sim settings (size refused early)
 RECORDING_KINDS = ("simulate", "sweep", "optimize", "robustness")
-
-
-def record_exit_codes(codes: Any) -> None:
-    """Add job exit statuses (e.g. of multirun jobs that ran in other processes)."""
-    _EXIT_CODES.extend(int(c) for c in codes)
 
 
 def resume_command(run_dir: Path, *, multirun: bool = False) -> str:

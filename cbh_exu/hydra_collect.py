@@ -33,6 +33,7 @@ from typing import Any
 
 import yaml
 
+from .exit_status import record_exit_codes
 from .studies.store import default_sort_key, format_value, read_csv, read_store, write_csv
 from .sweep import (
     TaskSpec,
@@ -231,6 +232,4 @@ class JobExitStatus(Callback):
             f.unlink(missing_ok=True)
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
-        from . import cli
-
-        cli.record_exit_codes(job_exit_codes(Path(str(config.hydra.sweep.dir))).values())
+        record_exit_codes(job_exit_codes(Path(str(config.hydra.sweep.dir))).values())

@@ -52,6 +52,8 @@ import yaml
 from .params import HopperParams
 from .simulation import simulate
 from .studies import pool as pools
+from .studies.evaluate import evaluate as _evaluate
+from .studies.evaluate import one_line
 from .studies.plots import (
     OPTIMIZE_BASE_LABEL,
     best_row,
@@ -224,25 +226,13 @@ def _legacy_checks(task: TaskSpec, base: HopperParams, robust: int | None = None
     return check, lambda row: row_hash(task, base, point(float(row["eps"])), robust)
 
 
-def _one_line(text: str) -> str:
-    lines = [s.strip() for s in str(text).strip().splitlines() if s.strip()]
-    return lines[-1] if lines else ""
+_one_line = one_line  # kept for callers of the old name
 
 
 def evaluate(p: HopperParams) -> dict[str, Any]:
-    """Simulate one point; never raises (an exception becomes a failed point with its reason).
-
-    An interruption (KeyboardInterrupt) is not a failure of the point: it propagates.
-    """
-    t0 = time.perf_counter()
-    try:
-        m = dict(simulate(p).metrics)
-    except Exception as exc:  # noqa: BLE001 -- a failing point must not stop the sweep
-        m = {"ok": False, "success": False, "speed": math.nan,
-             "reason": f"exception {type(exc).__name__}: {_one_line(exc)}"}
-    m["sim_wall_time"] = m.pop("wall_time", math.nan)
-    m["wall_time"] = time.perf_counter() - t0
-    return m
+    """:func:`cbh_exu.studies.evaluate.evaluate` with this module's ``simulate`` (looked up at
+    call time, so a test may replace ``sweep.simulate``)."""
+    return _evaluate(p, simulate)
 
 
 def _success_code(m: Mapping[str, Any]) -> int:

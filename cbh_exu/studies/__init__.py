@@ -4,6 +4,7 @@ Physics lives below (``cbh_exu.simulation``, ``cbh_exu.metrics``); a study turns
 into many runs and their results, and knows nothing of Hydra (the CLI adapters pass it typed
 parameters and plain values).
 
+- :mod:`cbh_exu.studies.evaluate` -- one point: simulate it, never raise (every study uses it);
 - :mod:`cbh_exu.studies.store` -- the results store of a run folder (SQLite, ``results.csv`` its
   export): nothing lost with several writers, nothing mixed from another config;
 - :mod:`cbh_exu.studies.pool` -- the worker pool (spawned processes that end with their parent)

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..params import HopperParams
+from .evaluate import evaluate as evaluate_one
 
 #: keys :func:`summarize` adds (units: m/s for speeds, shares in [0, 1])
 SUMMARY_KEYS = ("speed_median", "speed_min", "speed_max", "hop_fraction", "success_fraction",
@@ -78,8 +79,6 @@ def evaluate_robust(p: HopperParams, n_phases: int,
     summary: ``speed`` is then the median speed, ``success`` that of the median start and
     ``wall_time`` the sum over the starts [s]."""
     if evaluate is None:
-        from ..sweep import evaluate as evaluate_one
-
         evaluate = evaluate_one
     runs = [evaluate(q) for q in phase_starts(p, n_phases, omega_deltas)]
     summary = summarize(runs)
@@ -106,15 +105,14 @@ def run_starts(p: HopperParams, n_phases: int, omega_deltas: Sequence[float] = (
     """Every start of ``p`` in parallel (spawned workers, as the sweeps): a row per start."""
     import os
 
-    from ..sweep import evaluate
     from . import pool as pools
 
     starts = phase_starts(p, n_phases, omega_deltas)
     n_workers = max(1, min(workers or os.cpu_count() or 1, len(starts)))
     if n_workers == 1:
-        results = [evaluate(q) for q in starts]
+        results = [evaluate_one(q) for q in starts]
     else:
-        results = pools.map_in_workers(evaluate, [(q,) for q in starts], n_workers)
+        results = pools.map_in_workers(evaluate_one, [(q,) for q in starts], n_workers)
     rows = []
     for j, (q, m) in enumerate(zip(starts, results, strict=True)):
         rows.append({**m, "start": j, "initial_angle": q.head.initial_angle,
