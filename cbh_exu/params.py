@@ -388,10 +388,10 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
                    f" (allowed: {', '.join(CONTACT_BACKENDS)})")
 
     b = p.beam
-    from .beams.registry import BEAM_KINDS
+    from .beams.registry import beam_kinds  # the registry: one place for beam kinds
 
-    if b.kind not in BEAM_KINDS:
-        out.append(f"beam.kind '{b.kind}' is unknown (allowed: {', '.join(BEAM_KINDS)})")
+    if b.kind not in beam_kinds():
+        out.append(f"beam.kind '{b.kind}' is unknown (allowed: {', '.join(beam_kinds())})")
     if not isinstance(b.n_elements, int) or b.n_elements < 2:
         out.append(f"beam.n_elements must be an integer >= 2 (got {b.n_elements!r}): N counts"
                    " the head, the beam has N - 1 elastic elements")

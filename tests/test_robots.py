@@ -59,3 +59,27 @@ def test_old_module_names_are_the_same_objects():
     assert old.FootContact is foot.FootContact and old.rotor_properties is parts.rotor_properties
     assert old_bodies.BodyChainRobot is BodyChainRobot and old_ancf.AncfRobot is AncfRobot
     assert old_sym.SymbolicContact is contact_symbolic.SymbolicContact and old_sym.FOOT_LINK == 2
+
+
+def test_a_chain_beam_registered_in_one_place_runs_everywhere(monkeypatch):
+    """ARCHITECTURE.md's claim: a new chain beam model is its builder plus one CHAIN_BEAMS entry.
+    A chain twice as stiff as the report's is accepted by validation, built in both formulations
+    with exactly doubled springs, and simulated."""
+    from cbh_exu import simulate
+    from cbh_exu.beams import chain as chain_mod
+    from cbh_exu.beams.registry import CHAIN_BEAMS
+
+    def stiff_chain(p):
+        b = chain_mod.rigid_chain(p)
+        return chain_mod.ChainBeam(b.lengths, b.masses, b.inertias, 2.0 * b.stiffness, b.damping,
+                                   b.rest_angles, b.discretization)
+
+    monkeypatch.setitem(CHAIN_BEAMS, "stiff_chain", stiff_chain)
+    ref = chain_mod.rigid_chain(P)
+    for formulation in ("tree", "bodies"):
+        p = P.replace(beam={"kind": "stiff_chain", "formulation": formulation},
+                      sim={"t_end": 0.2})
+        robot = build_robot(p)
+        np.testing.assert_array_equal(robot.beam.stiffness, 2.0 * ref.stiffness)
+        res = simulate(p, with_metrics=False)
+        assert res.ok, res.reason

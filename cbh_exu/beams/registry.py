@@ -21,8 +21,17 @@ CHAIN_BEAMS: dict[str, Callable[[HopperParams], ChainBeam]] = {
     "hencky_chain": hencky_chain,  # the convergent (trapezoidal) chain
 }
 
-# every beam.kind params accepts: the chains and the ANCF beam (its own robot, robots/ancf.py)
-BEAM_KINDS = (*CHAIN_BEAMS, "ancf")
+#: beam kinds that are not chains: their own robot (``ancf``: :mod:`cbh_exu.robots.ancf`)
+OTHER_BEAMS: tuple[str, ...] = ("ancf",)
+
+
+def beam_kinds() -> tuple[str, ...]:
+    """Every ``beam.kind`` the package accepts (the chains first), read when asked, so that a
+    chain registered in :data:`CHAIN_BEAMS` at run time is accepted too."""
+    return (*CHAIN_BEAMS, *OTHER_BEAMS)
+
+
+BEAM_KINDS = beam_kinds()  # as registered at import
 
 
 def chain_beam(p: HopperParams) -> ChainBeam:

@@ -5,14 +5,16 @@ formulations: a minimal-coordinate kinematic tree (:class:`~cbh_exu.robots.chain
 ``tree``) and rigid bodies with joints in redundant coordinates
 (:class:`~cbh_exu.robots.chain_bodies.BodyChainRobot`, ``bodies``). The ANCF beam is always
 bodies (:class:`~cbh_exu.robots.ancf.AncfRobot`, whatever ``beam.formulation`` says). Every class
-has ``from_params(p)`` and offers :class:`~cbh_exu.robots.protocol.HopperModel`.
+has ``from_params(p)`` and offers :class:`~cbh_exu.robots.protocol.HopperModel`. The table is
+read from the beam registry when asked (:func:`robot_classes`), so registering a chain beam there
+is all a new chain model needs.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ..beams.registry import BEAM_KINDS, CHAIN_BEAMS
+from ..beams.registry import CHAIN_BEAMS, beam_kinds
 from .ancf import AncfRobot
 from .chain_bodies import BodyChainRobot
 from .chain_tree import Robot
@@ -21,24 +23,30 @@ if TYPE_CHECKING:
     from ..params import HopperParams
     from .protocol import HopperModel
 
-CHAIN_FORMULATIONS = {"tree": Robot, "bodies": BodyChainRobot}
-
-ROBOTS: dict[tuple[str, str], type] = {
-    **{(kind, f): cls for kind in CHAIN_BEAMS for f, cls in CHAIN_FORMULATIONS.items()},
-    **{("ancf", f): AncfRobot for f in CHAIN_FORMULATIONS},  # ANCF: bodies, always
-}
-
+CHAIN_FORMULATIONS: dict[str, type] = {"tree": Robot, "bodies": BodyChainRobot}
 FORMULATIONS = tuple(CHAIN_FORMULATIONS)
-assert {kind for kind, _ in ROBOTS} == set(BEAM_KINDS), "a beam.kind without a robot"
+#: robots of the beam kinds that are not chains, one per formulation name
+OTHER_ROBOTS: dict[str, type] = {"ancf": AncfRobot}
+
+
+def robot_classes() -> dict[tuple[str, str], type]:
+    """``{(beam.kind, beam.formulation): robot class}`` of every registered beam kind."""
+    table = {(kind, f): cls for kind in CHAIN_BEAMS for f, cls in CHAIN_FORMULATIONS.items()}
+    table.update({(kind, f): cls for kind, cls in OTHER_ROBOTS.items() for f in FORMULATIONS})
+    return table
+
+
+ROBOTS = robot_classes()  # as registered at import
+assert {kind for kind, _ in ROBOTS} == set(beam_kinds()), "a beam.kind without a robot"
 
 
 def build_robot(p: HopperParams) -> HopperModel:
-    """The robot for ``beam.kind`` and ``beam.formulation`` (see :data:`ROBOTS`)."""
+    """The robot for ``beam.kind`` and ``beam.formulation`` (see :func:`robot_classes`)."""
     kind = p.beam.kind
     formulation = getattr(p.beam, "formulation", "tree")
-    if kind not in BEAM_KINDS:
-        raise ValueError(f"beam.kind '{kind}' is unknown (allowed: {', '.join(BEAM_KINDS)})")
-    cls = ROBOTS.get((kind, formulation))
+    if kind not in beam_kinds():
+        raise ValueError(f"beam.kind '{kind}' is unknown (allowed: {', '.join(beam_kinds())})")
+    cls = robot_classes().get((kind, formulation))
     if cls is None:
         raise ValueError(f"beam.formulation '{formulation}' is unknown"
                          f" (allowed: {', '.join(FORMULATIONS)})")
