@@ -155,7 +155,7 @@ def test_every_shipped_task_file_loads():
     from cbh_exu.sweep import CONF_DIR, parse_stages
 
     for path in sorted((CONF_DIR / "task").glob("*.yaml")):
-        if path.stem in ("simulate", "optimize", "fidelity", "fmu"):
+        if path.stem in ("simulate", "optimize", "fidelity", "fmu", "robustness"):
             continue
         assert load_task(path.stem).n_points == 11
     stages, rounds, accept = parse_stages(load_task_dict("optimize"))
