@@ -7,7 +7,8 @@ writes, into the output folder:
 - ``results.db`` -- the results store (:mod:`cbh_exu.studies.store`, SQLite): one row per point,
   committed as soon as the point finishes (an interrupted sweep keeps every finished point; two
   sweeps into one folder store each point once);
-- ``results.csv`` -- its export, rewritten atomically after every point, sorted by ε. Columns:
+- ``results.csv`` -- its export, rewritten atomically after points (at most once a second,
+  :data:`EXPORT_EVERY_S`) and at the end, sorted by ε. Columns:
   ``task, index, eps``, ``xi`` (tasks with ξ couplings), every coupled parameter's value,
   ``success`` (1 ran to the end without falling, 0 fell, -1 failed: solver failure, non-finite
   state or an exception -- the report's -1), ``speed`` [m/s] and the other metrics, ``reason``,
@@ -111,6 +112,10 @@ METRIC_COLUMNS = ["ok", "fallen", "t_fall", "distance", "hop_height_mean", "hop_
 #: columns of a robust=K sweep (cbh_exu.studies.robustness.SUMMARY_KEYS)
 ROBUST_COLUMNS = ("speed_median", "speed_min", "speed_max", "hop_fraction", "success_fraction",
                   "n_starts")
+#: [s] results.csv is rewritten from the store after a point at most this often (and at the
+#: end, also of an interrupted sweep); the store itself commits every point at once. Measured:
+#: an export of 100 rows takes ~12 ms, of 1000 rows ~0.1 s (bench/RESULTS.md).
+EXPORT_EVERY_S = 1.0
 #: columns that differ between two runs of the same point (left out of determinism checks)
 TIMING_COLUMNS = ("wall_time", "sim_wall_time")
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
@@ -375,6 +380,8 @@ def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: 
         failures = sum(1 for r in done.values() if r.get("success") == "-1")
         bar.set_postfix(failed=failures, refresh=False)
 
+        exported = [-math.inf]  # time.monotonic() of the last export
+
         def record(pt: SweepPoint, m: Mapping[str, Any] | None) -> None:
             """Store a finished point (None: another writer stored it meanwhile)."""
             nonlocal computed, failures
@@ -384,7 +391,9 @@ def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: 
                 if store.add(row, hashes[pt.key], final=not lost):
                     computed += 1
                     failures += row["success"] == "-1"
-                store.export_csv()
+                if time.monotonic() - exported[0] >= EXPORT_EVERY_S:
+                    store.export_csv()
+                    exported[0] = time.monotonic()
             bar.update(1)
             bar.set_postfix(failed=failures, refresh=False)
 

@@ -17,8 +17,9 @@ job); a CSV file appended by several writers and rewritten at the end loses or c
   (host:pid) and ``row`` (the whole row, JSON of the strings that ``results.csv`` shows).
 
 ``results.csv`` (same columns as before this store: a public interface) is rewritten from the
-database after every point, atomically (temporary file + ``os.replace``) and under the database's
-write lock, so that it always shows every committed point, sorted.
+database by :meth:`ResultsStore.export_csv` (a sweep calls it as points finish, at most once a
+second, and at its end), atomically (temporary file + ``os.replace``) and under the database's
+write lock, so that an export shows every point committed before it, sorted.
 
 Opening a folder whose study config differs raises :class:`StoreError` (one line: the differing
 keys and the way out) before anything is written. A folder that holds only ``results.csv`` (from
