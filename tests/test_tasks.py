@@ -152,12 +152,17 @@ def test_shape_task_rejects_a_circle_design():
 
 
 def test_every_shipped_task_file_loads():
+    import yaml
+
     from cbh_exu.sweep import CONF_DIR, parse_stages
 
+    sweeps = 0
     for path in sorted((CONF_DIR / "task").glob("*.yaml")):
-        if path.stem in ("simulate", "optimize", "fidelity", "fmu", "robustness"):
-            continue
+        if yaml.safe_load(path.read_text()).get("kind", "sweep") != "sweep":
+            continue  # simulate, optimize, fidelity, fmu, robustness, ...: their own runners
         assert load_task(path.stem).n_points == 11
+        sweeps += 1
+    assert sweeps == 6  # frequency, stiffness, size, shape, offset_angle, leg_weight
     stages, rounds, accept = parse_stages(load_task_dict("optimize"))
     assert [s.task.name for s in stages] == ["frequency", "stiffness", "size", "shape"]
     assert rounds == 1 and accept == "improve"
@@ -169,3 +174,20 @@ def load_task_dict(name):
     from cbh_exu.sweep import CONF_DIR
 
     return yaml.safe_load((CONF_DIR / "task" / f"{name}.yaml").read_text())
+
+
+# ------------------------------------------------------------------------------------------------
+# value sweeps far outside their range
+
+
+def test_value_sweep_far_outside_its_range_is_flagged() -> None:
+    from cbh_exu.tasks import range_warning
+
+    freq = load_task("frequency")
+    msg = range_warning(freq, [0.8, 1.0, 1.2])  # reads like a scale factor: ω = 0.8 rad/s
+    assert msg and "design.omega" in msg and "rad/s" in msg and "\n" not in msg
+    assert range_warning(freq, [18.0, 21.0]) is None
+    assert range_warning(freq, [10.0, 30.0]) is None  # wider, same order: fine
+    assert range_warning(load_task("stiffness"), [0.1, 5.0]) is None  # scale tasks: no rule
+    assert range_warning(load_task("offset_angle"), [0.0, 0.05]) is None
+    assert range_warning(load_task("offset_angle"), [0.0, 3.14]) is not None
