@@ -28,16 +28,31 @@ converted into the time the solver itself reaches after the corresponding number
 same sum), so the last step of an interval is neither shortened by a few ulps nor followed by a
 micro-step of ~1e-18 s.
 
+Communication steps that are not multiples of ``sim.dt``
+-------------------------------------------------------
+A communication step ``h`` that is a multiple of ``sim.dt`` is integrated with steps of ``sim.dt``
+(as above). Any other ``h`` > 0 is split into ``n = ceil(h / sim.dt)`` equal sub-steps of
+``h / n`` <= ``sim.dt`` that end exactly on the communication point: the solver's step
+(``it.maxStepSize`` and ``it.currentStepSize``) is set to ``h / n`` for that interval and back to
+``sim.dt`` for the next multiple. A run at such steps is a run at the smaller step (measured:
+bit-identical to ``simulate`` with ``sim.dt = h / n`` in tests/test_stepper.py), so it is at
+least as accurate as one at ``sim.dt``; the cost is the larger number of solver steps.
+
 Other details
 -------------
 - ``SolveSteps`` calls the post-step function at its start (step index 0) as well as after every
   step; the contact state machine must advance once per accepted step, so only the first such
   call (t = 0, as in the continuous run) is passed on.
-- Communication steps must be multiples of ``sim.dt`` (checked): a point inside a solver step
-  would cut that step.
+- A communication point is reached when the solver's time is within :data:`END_TOL` of it (the
+  tolerance with which Exudyn itself ends ``SolveSteps``); steps shorter than :data:`MIN_STEP` are
+  refused for that reason (:meth:`Stepper.step_problem`).
 - Where the continuous run had halved its step (Newton failure at a contact kink) its step
   times can fall off the ``sim.dt`` grid; a communication point there cuts a step, and the runs
   part (by ~1e-3 in q over the following second in a trial).
+- An invalid request (a step that does not start where the model is, a non-finite or negative
+  size) raises ``ValueError`` and changes nothing; a solver failure ends the run:
+  :attr:`Stepper.failure` says why, and every later step returns False until
+  :meth:`Stepper.initialize` or :meth:`Stepper.set_state`.
 - :meth:`get_state` / :meth:`set_state` are exact: a state is the journal of everything done since
   initialization (steps and commands) plus a snapshot for checking; :meth:`set_state` rebuilds the
   model and replays the journal. (Exudyn's system state alone is not enough: the generalized-α
@@ -62,6 +77,14 @@ from .simulation import Simulation, solver_settings
 #: Names of the scalar outputs of :meth:`Stepper.outputs` besides the per-contact-point ones.
 OUTPUT_NAMES = ("foot_x", "foot_z", "foot_pitch", "head_x", "head_z", "rotor_angle",
                 "rotor_speed", "forward_speed")
+
+
+#: [s] the solver's time counts as at a communication point within this distance of it: Exudyn
+#: ends ``SolveSteps`` when its time is within 1e-10 s of ``it.endTime``, so the stepper must hand
+#: over to the master no later than that.
+END_TOL = 1e-10
+#: [s] shortest communication step: a step shorter than a few END_TOL cannot be integrated.
+MIN_STEP = 1e-9
 
 
 def contact_output_names(n_points: int) -> list[str]:
@@ -132,6 +155,8 @@ class Stepper:
         self.omega_command = float(self.p.design.omega)
         self._pending_omega = None
         self._target = 0.0
+        self._sub = self._dt  # the solver's step for the current interval (see module doc)
+        self._next_sub = self._dt
         self._stop = False
         self._go = threading.Event()
         self._paused = threading.Event()
@@ -172,16 +197,24 @@ class Stepper:
             pass
 
     # ----------------------------------------------------------------------------------------
-    def _end_time(self, target: float) -> float:
-        """``target`` expressed on the solver's accumulated time grid when it lies on it."""
-        dt = self._dt
+    def _end_time(self, target: float, step: float) -> float:
+        """``target`` expressed on the solver's accumulated time grid of ``step`` when it lies on
+        it (the solver then lands on it without a shortened last step)."""
         t = float(self.solver.it.currentTime)
-        n = round((target - t) / dt)
-        if n >= 1 and abs(t + n * dt - target) <= 1e-6 * dt:
+        n = round((target - t) / step)
+        if n >= 1 and abs(t + n * step - target) <= 1e-6 * step:
             for _ in range(n):
-                t += dt  # the same additions the solver makes
+                t += step  # the same additions the solver makes
             return t
         return target
+
+    def _sub_step(self, h: float) -> float:
+        """The solver step for a communication step ``h``: ``sim.dt`` for a multiple of it, else
+        ``h / ceil(h / sim.dt)`` (equal sub-steps of at most ``sim.dt``)."""
+        k = h / self._dt
+        if round(k) >= 1 and abs(k - round(k)) <= 1e-6 * max(1.0, k):
+            return self._dt
+        return h / math.ceil(k)
 
     def _resume(self) -> bool:
         """In the solver thread, when the master released it: apply commands, set the end time."""
@@ -190,7 +223,12 @@ class Stepper:
         if self._pending_omega is not None:
             self._apply_omega(self._pending_omega)
             self._pending_omega = None
-        self.solver.it.endTime = self._end_time(self._target)
+        sub = self._next_sub
+        if sub != self._sub:  # the interval needs another solver step (not a multiple of sim.dt)
+            self.solver.it.maxStepSize = sub
+            self.solver.it.currentStepSize = sub
+            self._sub = sub
+        self.solver.it.endTime = self._end_time(self._target, sub)
         return True
 
     def _solver_thread(self) -> None:
@@ -220,7 +258,7 @@ class Stepper:
             self._started = True
         if not self._record_step(mbs, t):
             return False
-        if t > 0.0 and t >= float(self.solver.it.endTime) - 1e-9 * self._dt:
+        if t > 0.0 and t >= float(self.solver.it.endTime) - END_TOL:
             # communication point reached: hand over to the master, wait for the next do_step
             self._paused.set()
             self._go.wait()
@@ -235,27 +273,38 @@ class Stepper:
         self.steps = self.sim._step
         return ok
 
-    def do_step(self, t: float, h: float) -> bool:
-        """Advance from ``t`` (the current time) by ``h`` (a multiple of ``sim.dt``).
+    def step_problem(self, t: float, h: float) -> str:
+        """Why :meth:`do_step` ``(t, h)`` cannot be done ("" when it can), one sentence."""
+        if not (isinstance(t, (int, float)) and math.isfinite(t)):
+            return f"the communication point t must be a finite number [s] (got {t!r})"
+        if not (isinstance(h, (int, float)) and math.isfinite(h)) or h < 0:
+            return f"the communication step h must be a finite number >= 0 [s] (got {h!r})"
+        if 0 < h < MIN_STEP:
+            return (f"the communication step h = {h!r} s is shorter than {MIN_STEP:g} s, the"
+                    " shortest step the solver can take")
+        if abs(t - self.time) > 1e-9 * max(1.0, abs(t)) + END_TOL:
+            return (f"the step starts at t = {t!r} s but the model is at t = {self.time!r} s"
+                    " (steps must be contiguous)")
+        return ""
 
-        Returns False (and sets :attr:`failure`) when the solver failed or the request is
-        invalid; the stepper then stays failed until :meth:`initialize`.
+    def do_step(self, t: float, h: float) -> bool:
+        """Advance from ``t`` (the current time) by ``h`` [s] (any h > 0: a multiple of
+        ``sim.dt`` is integrated at ``sim.dt``, another h in equal sub-steps of at most ``sim.dt``).
+
+        Raises ``ValueError`` (changing nothing) for a request :meth:`step_problem` refuses.
+        Returns False (and sets :attr:`failure`) when the solver failed; the stepper then stays
+        failed until :meth:`initialize` or :meth:`set_state`.
         """
         if self.solver is None:
             raise StepperError("call initialize() first")
         if self.failure:
             return False
+        problem = self.step_problem(t, h)
+        if problem:
+            raise ValueError(problem)
         if h == 0:
             return True
-        k = h / self._dt
-        if not (h > 0 and math.isfinite(h)) or abs(k - round(k)) > 1e-6 * max(1.0, k):
-            self.failure = (f"communication step {h!r} s is not a positive multiple of"
-                            f" sim.dt = {self.p.sim.dt!r} s")
-            return False
-        if abs(t - self.time) > 1e-9 * max(1.0, abs(t)) + 1e-6 * self._dt:
-            self.failure = (f"do_step from t = {t!r} s but the model is at t = {self.time!r} s"
-                            " (steps must be contiguous)")
-            return False
+        self._next_sub = self._sub_step(h)
         self._journal.append(("step", t, h))
         self._target = t + h
         if self._thread is None:

@@ -63,10 +63,33 @@ def test_outputs_and_record_off(reference):
     st.close()
 
 
-def test_off_grid_step_is_refused():
+@pytest.mark.parametrize("h, sub", [(1.5e-3, 7.5e-4), (2.5e-3, 2.5e-3 / 3), (4e-4, 4e-4)])
+def test_off_grid_steps_run_in_equal_sub_steps(h, sub):
+    """A communication step that is not a multiple of sim.dt is integrated in ceil(h/dt) equal
+    sub-steps: the run is the continuous run at sim.dt = h/ceil(h/dt)."""
+    t_end = 0.3
+    ref = simulate(P.replace(sim={"dt": sub, "t_end": t_end}), with_metrics=False)
+    assert ref.ok, ref.reason
     st = Stepper(P).initialize()
-    assert not st.do_step(0.0, 1.5e-3)
-    assert "multiple of sim.dt" in st.failure
+    for k in range(round(t_end / h)):
+        assert st.do_step(k * h, h), st.failure
+    tr, rt = st.trajectory(), ref.trajectory
+    assert tr.t.shape == rt.t.shape  # the same number of solver steps
+    assert np.max(np.abs(tr.t - rt.t)) < 1e-12
+    assert np.max(np.abs(tr.q - rt.q)) < 1e-9  # measured 0 for 1.5e-3, 2e-11 for 4e-4
+    st.close()
+
+
+def test_bad_step_request_raises_and_changes_nothing(reference):
+    st = Stepper(P, record=False).initialize()
+    assert st.do_step(0.0, 1e-2)
+    for t, h, words in [(0.5, 1e-2, "contiguous"), (1e-2, float("nan"), "finite"),
+                        (1e-2, -1e-3, ">= 0"), (1e-2, 1e-12, "shorter")]:
+        with pytest.raises(ValueError, match=words):
+            st.do_step(t, h)
+        assert st.failure == ""
+    advance(st, 1e-2, 2)  # goes on as if nothing had happened
+    assert st.outputs()["foot_x"] == pytest.approx(reference.q[30, 0], abs=TOL)
     st.close()
 
 
