@@ -6,9 +6,14 @@ directory (``task.dest`` overrides it). :func:`build_fmu` is the Python API:
 - the slave ``fmu/CurvedBeamHopper.py``, the ``cbh_exu`` package, ``fmu/requirements.txt`` (for
   ``pythonfmu deploy -f CurvedBeamHopper.fmu``) and ``defaults.json`` (the parameters the FMU was
   built from: the parameters' start values) go into the FMU's resources;
-- pythonfmu writes no units: the ``modelDescription.xml`` inside the zip is post-processed to add
-  ``UnitDefinitions`` and each Real variable's ``unit`` (:data:`PARAMETER_INFO`,
-  :data:`OUTPUT_UNITS`).
+- pythonfmu writes no units and no bounds: the ``modelDescription.xml`` inside the zip is
+  post-processed to add ``UnitDefinitions``, each Real variable's ``unit`` (:data:`PARAMETER_INFO`,
+  :data:`OUTPUT_UNITS`) and ``min``/``max`` (:data:`PARAMETER_BOUNDS`: the bounds that
+  :func:`cbh_exu.params.problems` enforces; tests/test_fmu_hosts.py checks them against it);
+- on Linux the status shim ``fmu/shim/fmi2_status_shim.c`` is compiled (``cc``) and becomes
+  ``binaries/linux64/CurvedBeamHopper.so`` in front of pythonfmu's wrapper, which moves to
+  ``binaries/linux64/libpythonfmu-export.so``: it turns the slave's logged errors into fmi2Error
+  (pythonfmu alone can only return fmi2Discard or fmi2Fatal; see :mod:`cbh_exu.fmu_slave`).
 
 The tables below name every FMU parameter: each scalar field of the groups design, foot, head,
 contact, beam and sim (``design.points`` is not scalar and stays at the built value).
@@ -17,7 +22,11 @@ contact, beam and sim (``design.points`` is not scalar and stays at the built va
 from __future__ import annotations
 
 import json
+import logging
+import os
 import shutil
+import subprocess
+import sys
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -67,7 +76,8 @@ PARAMETER_INFO: dict[str, tuple[str, str]] = {
     "beam.joint_damping_d": ("N.m.s/rad", "beam joint damping d_elem"),
     "beam.formulation": ("", "chain assembly: tree (minimal coordinates) or bodies (redundant)"),
     "sim.t_end": ("s", "nominal end time (sets the solver's step count; the run may go on)"),
-    "sim.dt": ("s", "fixed solver step; communication steps must be multiples of it"),
+    "sim.dt": ("s", "solver step; a communication step that is not a multiple of it is"
+                    " integrated in equal sub-steps of at most sim.dt"),
     "sim.spectral_radius": ("", "spectral radius rho_inf of generalized-alpha"),
     "sim.newton_rel_tol": ("", "relative Newton tolerance"),
     "sim.newton_abs_tol": ("N", "absolute Newton residual tolerance"),
@@ -84,6 +94,38 @@ PARAMETER_INFO: dict[str, tuple[str, str]] = {
 OPTIONAL_FLOATS = ("design.youngs_modulus", "design.density")
 #: parameters that fix the FMU's interface (number of outputs)
 STRUCTURAL = ("contact.points",)
+
+#: ``group.field`` → (min, max) for FMI's ``min``/``max`` (None: unbounded): the static bounds of
+#: :func:`cbh_exu.params.problems`. FMI bounds are inclusive; where the validation demands > 0,
+#: min is 0 and 0 itself is refused at initialization (the description says "> 0").
+PARAMETER_BOUNDS: dict[str, tuple[float | None, float | None]] = {
+    **{f"design.{k}": (0.0, None) for k in (
+        "depth", "height", "thickness", "width", "omega", "youngs_modulus", "density", "radius",
+        "total_length")},
+    **{f"foot.{k}": (0.0, None) for k in ("length_L", "width_W", "mass_M")},
+    **{f"head.{k}": (0.0, None) for k in (
+        "mass_top_M", "rotor_mass_m", "link_mass_m", "rotor_radius_r", "gain_k_ctrl")},
+    "head.direction": (-1, 1),
+    **{f"contact.{k}": (0.0, None) for k in (
+        "mu_slide", "mu_stick", "k_z", "d_z", "k_xy", "d_xy", "stickyness")},
+    "contact.points": (2, 4),
+    "beam.n_elements": (1, None),
+    "beam.joint_damping_d": (0.0, None),
+    **{f"sim.{k}": (0.0, None) for k in (
+        "t_end", "dt", "newton_rel_tol", "newton_abs_tol", "gravity_g", "speed_window")},
+    "sim.spectral_radius": (0.0, 1.0),
+    "sim.newton_max_iter": (1, None),
+    "sim.record_every": (1, None),
+}
+#: parameters whose validation excludes the bound itself (``> 0``)
+STRICT_MIN = frozenset({
+    *(f"design.{k}" for k in ("depth", "height", "thickness", "width", "omega", "youngs_modulus",
+                              "density", "radius", "total_length")),
+    "foot.length_L", "foot.width_W", "foot.mass_M", "head.mass_top_M", "head.rotor_radius_r",
+    "sim.t_end", "sim.dt", "sim.newton_rel_tol", "sim.newton_abs_tol", "sim.speed_window",
+    # issue 12 has these refused at 0 (a contact that cannot carry the robot, no gravity)
+    "contact.k_z", "sim.gravity_g",
+})
 
 #: output name (without the ``contact{j}_`` prefix) → (unit, description)
 OUTPUT_UNITS: dict[str, tuple[str, str]] = {
@@ -112,8 +154,21 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
 REPO = Path(__file__).resolve().parent.parent
 SLAVE = REPO / "fmu" / "CurvedBeamHopper.py"
 REQUIREMENTS = REPO / "fmu" / "requirements.txt"
+SHIM_SOURCE = REPO / "fmu" / "shim" / "fmi2_status_shim.c"
 PACKAGE = Path(__file__).resolve().parent
 FMU_NAME = "CurvedBeamHopper.fmu"
+#: the FMU's linux64 binary (the shim when there is one) and pythonfmu's wrapper behind it
+LINUX_BINARY = "binaries/linux64/CurvedBeamHopper.so"
+LINUX_INNER = "binaries/linux64/libpythonfmu-export.so"
+
+log = logging.getLogger(__name__)
+
+
+def default_step_size(dt: float) -> float:
+    """DefaultExperiment stepSize [s]: the multiple of ``dt`` nearest to 10 ms, at least ``dt``
+    (100 output samples per simulated second at the default sim.dt = 1 ms)."""
+    k = max(1, round(0.01 / dt))
+    return float(f"{k * dt:.12g}")
 
 
 def variable_units() -> dict[str, str]:
@@ -157,23 +212,88 @@ def add_units(model_description: bytes) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def _rewrite_model_description(fmu: Path) -> None:
+def _bound_text(value: float, integer: bool) -> str:
+    return str(int(value)) if integer else repr(float(value))
+
+
+def add_bounds(model_description: bytes) -> bytes:
+    """modelDescription.xml with ``min``/``max`` on the parameters of :data:`PARAMETER_BOUNDS`
+    and on the contact states (0 … 2)."""
+    root = ET.fromstring(model_description)
+    for sv in root.iter("ScalarVariable"):
+        name = sv.get("name", "")
+        bounds = PARAMETER_BOUNDS.get(name)
+        if bounds is None and name.startswith("contact") and name.endswith("_state"):
+            bounds = (0, 2)
+        if bounds is None:
+            continue
+        elem = sv.find("Real")
+        integer = elem is None
+        if integer:
+            elem = sv.find("Integer")
+        if elem is None:
+            continue
+        for attr, value in zip(("min", "max"), bounds, strict=True):
+            if value is not None:
+                elem.set(attr, _bound_text(value, integer))
+        if name in STRICT_MIN and name in PARAMETER_INFO:
+            desc = sv.get("description", "")
+            if "> 0" not in desc:  # min is inclusive in FMI
+                sv.set("description", f"{desc} (must be > 0)")
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def build_status_shim(out: Path) -> str:
+    """Compile the status shim into the shared library ``out``; "" when done, else why not."""
+    if not sys.platform.startswith("linux"):
+        return f"the status shim is built on Linux only (this is {sys.platform})"
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        return "no C compiler (cc, gcc or $CC) found"
+    cmd = [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o", str(out),
+           str(SHIM_SOURCE), "-ldl", "-lpthread"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"{cc} failed: {exc}"
+    if proc.returncode != 0:
+        lines = (proc.stderr or proc.stdout).strip().splitlines()
+        return f"{cc} failed: {lines[-1] if lines else proc.returncode}"
+    return ""
+
+
+def _finish_fmu(fmu: Path, shim: Path | None) -> None:
+    """Post-process the zip pythonfmu wrote: units and bounds in the model description; the
+    status shim (when built) in front of pythonfmu's linux64 wrapper."""
     tmp = fmu.with_suffix(".tmp")
     with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
             data = zin.read(item.filename)
             if item.filename == "modelDescription.xml":
-                data = add_units(data)
+                data = add_bounds(add_units(data))
+            if item.filename == LINUX_BINARY and shim is not None:
+                inner = zipfile.ZipInfo(LINUX_INNER, date_time=item.date_time)
+                inner.external_attr = item.external_attr or (0o755 << 16)
+                inner.compress_type = zipfile.ZIP_DEFLATED
+                zout.writestr(inner, data)
+                outer = zipfile.ZipInfo(LINUX_BINARY, date_time=item.date_time)
+                outer.external_attr = 0o755 << 16
+                outer.compress_type = zipfile.ZIP_DEFLATED
+                zout.writestr(outer, shim.read_bytes())
+                continue
             zout.writestr(item, data)
     tmp.replace(fmu)
 
 
 def build_fmu(params: Any = None, dest: str | Path = ".", *,
-              can_get_and_set_state: bool = True) -> Path:
+              can_get_and_set_state: bool = True, status_shim: bool | None = None) -> Path:
     """Build the FMU with ``params`` (a HopperParams; default: params.py's defaults) as defaults.
 
     ``dest`` is a directory (the FMU is ``dest/CurvedBeamHopper.fmu``) or a ``.fmu`` path.
-    Returns the FMU's path.
+    ``status_shim``: None builds the linux64 status shim when a C compiler is there (with a
+    warning when not), True requires it (RuntimeError when it cannot be built), False leaves
+    pythonfmu's statuses (fmi2Discard/fmi2Fatal). Returns the FMU's path.
     """
     from pythonfmu.builder import FmuBuilder
 
@@ -192,10 +312,24 @@ def build_fmu(params: Any = None, dest: str | Path = ".", *,
         defaults.write_text(json.dumps(p.to_dict(), indent=1))
         req = tmp / "requirements.txt"
         shutil.copy2(REQUIREMENTS, req)
-        out = FmuBuilder.build_FMU(tmp / SLAVE.name, dest=tmp / "out",
-                                   project_files=[pkg, defaults, req],
-                                   canGetAndSetFMUstate=can_get_and_set_state)
-        _rewrite_model_description(Path(out))
+        shim: Path | None = None
+        if status_shim is not False:
+            shim = tmp / "shim.so"
+            why = build_status_shim(shim)
+            if why:
+                if status_shim:
+                    raise RuntimeError(f"cannot build the FMU's status shim: {why}")
+                log.warning("FMU without the status shim (%s): hosts get pythonfmu's statuses,"
+                            " fmi2Discard for a failed step and fmi2Fatal for invalid input", why)
+                shim = None
+        try:
+            out = FmuBuilder.build_FMU(tmp / SLAVE.name, dest=tmp / "out",
+                                       project_files=[pkg, defaults, req],
+                                       canGetAndSetFMUstate=can_get_and_set_state)
+        finally:
+            while str(tmp) in sys.path:  # pythonfmu's builder leaves its folder on sys.path
+                sys.path.remove(str(tmp))
+        _finish_fmu(Path(out), shim)
         shutil.move(str(out), target)
     return target
 

@@ -1,50 +1,101 @@
-"""FMI 2.0 co-simulation slave of the curved-beam hopper (pythonfmu).
+"""FMI 2.0 co-simulation slave of the curved-beam hopper (pythonfmu entry point).
 
 Built by :mod:`cbh_exu.fmu_build` (``python -m cbh_exu task=fmu``), which ships this file, the
 ``cbh_exu`` package, ``requirements.txt`` and ``defaults.json`` (the parameters of the config the
-FMU was built from) in the FMU's resources. Every scalar field of the parameter groups design,
-foot, head, contact, beam and sim is a parameter named ``group.field``; the model is built in
-``exit_initialization_mode`` from the values the importer set, and driven by
-:class:`cbh_exu.stepper.Stepper`. See fmu/README.md.
+FMU was built from) in the FMU's resources. The model itself is
+:class:`cbh_exu.fmu_slave.SlaveModel`; this file only loads it and forwards the FMI calls. See
+fmu/README.md.
+
+Why the package is loaded this way
+----------------------------------
+pythonfmu imports this file once per process (as the module ``CurvedBeamHopper``) and then
+creates every instance from that class, whatever FMU file and resources folder the instance
+came from; hosts extract each FMU into a temporary folder that they delete when the instance is
+freed. A package imported as ``cbh_exu`` from the first instance's folder would be reused by
+every later instance and would fail as soon as a submodule is imported lazily after that folder
+is gone (``ModuleNotFoundError: cbh_exu.beams.ancf``). So each instance loads the ``cbh_exu`` of
+its *own* resources: all of its source files are read into memory and imported under a private
+name derived from their content (``_cbh_fmu_<hash>``). Instances of the same FMU share one copy;
+FMUs built from different code each run their own; no file is read after instantiation; a
+``cbh_exu`` the host may have imported itself is never touched.
 """
 
 from __future__ import annotations
 
-import json
-import math
+import ctypes
+import hashlib
+import importlib.abc
+import importlib.util
 import os
 import sys
-from dataclasses import fields
 from pathlib import Path
+from typing import Any
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
-from pythonfmu.enums import Fmi2Initial, Fmi2Status
+from pythonfmu import Fmi2Slave
 
-_HERE = Path(__file__).resolve().parent
-if (_HERE / "cbh_exu").is_dir() and str(_HERE) not in sys.path:
-    sys.path.insert(0, str(_HERE))  # the cbh_exu package shipped in the FMU's resources
-
-from cbh_exu.fmu_build import (  # noqa: E402 -- needs the path above
-    GROUPS,
-    OPTIONAL_FLOATS,
-    OUTPUT_UNITS,
-    PARAMETER_INFO,
-    STRUCTURAL,
-)
-from cbh_exu.params import HopperParams, problems  # noqa: E402
-
-_INITIAL_CACHE: dict[str, dict[str, float]] = {}
+_PREFIX = "_cbh_fmu_"
 
 
-def _initial_outputs(p: HopperParams) -> dict[str, float]:
-    key = json.dumps(p.to_dict(), sort_keys=True)
-    if key not in _INITIAL_CACHE:
-        from cbh_exu.stepper import Stepper
+class _InMemoryPackage(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """Imports a package's modules from sources read once into memory, under a private name."""
 
-        st = Stepper(p, record=False).initialize()
-        _INITIAL_CACHE[key] = st.outputs()
-        st.close()
-    return _INITIAL_CACHE[key]
+    def __init__(self, name: str, sources: dict[str, tuple[bytes, str, bool]]):
+        self.name = name
+        self.sources = sources  # module name -> (source, file name, is package)
+
+    def find_spec(self, fullname: str, path: Any = None, target: Any = None):
+        entry = self.sources.get(fullname)
+        if entry is None:
+            return None
+        return importlib.util.spec_from_loader(fullname, self, origin=entry[1],
+                                               is_package=entry[2])
+
+    def create_module(self, spec):
+        return None
+
+    def exec_module(self, module) -> None:
+        source, filename, _ = self.sources[module.__name__]
+        module.__file__ = filename
+        exec(compile(source, filename, "exec", dont_inherit=True), module.__dict__)  # noqa: S102
+
+
+def load_package(root: Path):
+    """The package in folder ``root`` (the FMU's ``resources/cbh_exu``), imported from memory
+    under the name ``_cbh_fmu_<sha256 of its sources>`` (once per content and process)."""
+    files = sorted(p for p in root.rglob("*.py") if "__pycache__" not in p.parts)
+    if not files:
+        raise ImportError(f"no Python package in {root}")
+    digest = hashlib.sha256()
+    raw = []
+    for path in files:
+        rel = path.relative_to(root).as_posix()
+        data = path.read_bytes()
+        digest.update(rel.encode() + b"\0" + data + b"\0")
+        raw.append((rel, data, str(path)))
+    name = _PREFIX + digest.hexdigest()[:16]
+    if name not in sys.modules:
+        sources = {}
+        for rel, data, filename in raw:
+            parts = rel[:-3].split("/")
+            is_pkg = parts[-1] == "__init__"
+            if is_pkg:
+                parts = parts[:-1]
+            sources[".".join([name, *parts])] = (data, filename, is_pkg)
+        sys.meta_path.append(_InMemoryPackage(name, sources))
+        importlib.import_module(name)
+    return importlib.import_module(name + ".fmu_slave")
+
+
+def behind_status_shim(resources: Path) -> bool:
+    """Whether the host loaded this FMU's status shim (binaries/linux64, see fmu/README.md)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    lib = resources.parent / "binaries" / "linux64" / "CurvedBeamHopper.so"
+    try:
+        handle = ctypes.CDLL(str(lib), mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+    except OSError:
+        return False
+    return hasattr(handle, "cbh_fmi2_status_shim_version")
 
 
 class CurvedBeamHopper(Fmi2Slave):
@@ -57,167 +108,75 @@ class CurvedBeamHopper(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        res = Path(self.resources) if self.resources else _HERE
-        path = res / "defaults.json"
-        data = json.loads(path.read_text()) if path.is_file() else HopperParams().to_dict()
-        self._base = HopperParams.from_dict(data)
-        self._values: dict[str, object] = {}
-        for group in GROUPS:
-            sub = getattr(self._base, group)
-            for f in fields(sub):
-                key = f"{group}.{f.name}"
-                if key not in PARAMETER_INFO:
-                    continue
-                value = getattr(sub, f.name)
-                if key in OPTIONAL_FLOATS and value is None:
-                    value = 0.0
-                self._values[key] = value
-                self._register_parameter(key, value)
-        self._n_points = int(self._base.contact.points)
-        self._omega_input = float(self._base.design.omega)
-        self._omega_input_set = False
-        self.register_variable(Real(
-            "omega_command", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-            start=self._omega_input, getter=lambda: self._omega_input, setter=self._set_omega,
-            description="commanded rotor speed omega_des [rad/s] (magnitude; head.direction sets"
-                        " the sense); until set, design.omega"))
-        from cbh_exu.stepper import OUTPUT_NAMES, contact_output_names
+        res = Path(self.resources) if self.resources else Path(__file__).resolve().parent
+        self._sys_path_entry = str(res)
+        module = load_package(res / "cbh_exu")
+        self._model = module.SlaveModel(self, shim=behind_status_shim(res))
 
-        self._out: dict[str, float] = {}
-        names = list(OUTPUT_NAMES) + contact_output_names(self._n_points)
-        initial = _initial_outputs(self._base)  # the outputs at t = 0 of the built defaults
-        for name in names:
-            self._out[name] = int(initial[name]) if name.endswith("_state") else initial[name]
-            unit, desc = OUTPUT_UNITS[name.split("_", 1)[1] if name.startswith("contact") else
-                                      name]
-            if name.startswith("contact"):
-                desc = f"contact point {name[7]} (0 = back): {desc}"
-            cls = Integer if name.endswith("_state") else Real
-            var = Fmi2Variability.discrete if cls is Integer else Fmi2Variability.continuous
-            self.register_variable(cls(
-                name, causality=Fmi2Causality.output, variability=var,
-                initial=Fmi2Initial.exact, start=self._out[name], description=desc,
-                getter=lambda n=name: self._out[n]))
-        self.stepper = None
+    def _leave_sys_path(self) -> None:
+        """pythonfmu's wrapper puts each instance's resources folder first on sys.path and leaves
+        it there: a host's later ``import cbh_exu`` would find this instance's temporary copy.
+        Nothing needs the entry after instantiation (the package is in memory): remove it."""
+        entry, self._sys_path_entry = self._sys_path_entry, None
+        if entry is not None and entry in sys.path:
+            sys.path.remove(entry)
 
-    # ----------------------------------------------------------------------------------------
-    def _register_parameter(self, key: str, value: object) -> None:
-        unit, desc = PARAMETER_INFO[key]
-        if key in STRUCTURAL:
-            desc += " (structural: fixed when the FMU was built)"
-        kw = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                  description=f"{desc} [{unit}]" if unit else desc,
-                  getter=lambda k=key: self._values[k],
-                  setter=lambda v, k=key: self._values.__setitem__(k, v))
-        if isinstance(value, bool) or isinstance(value, str):
-            self.register_variable(String(key, start=str(value), **kw))
-        elif isinstance(value, int):
-            self.register_variable(Integer(key, start=int(value), **kw))
-        else:
-            self.register_variable(Real(key, start=float(value), **kw))
+    # every FMI call goes to the model; behind the status shim none of them raises ------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._leave_sys_path()
+        m = self._model
+        return m.guard("fmi2SetupExperiment",
+                       lambda: m.setup_experiment(start_time, stop_time, tolerance))
 
-    def _set_omega(self, value: float) -> None:
-        self._omega_input = float(value)
-        self._omega_input_set = True
-        if self.stepper is not None and self.stepper.solver is not None:
-            self.stepper.set_omega_command(self._omega_input)
+    def enter_initialization_mode(self):
+        self._leave_sys_path()
 
-    def _params(self) -> tuple[HopperParams | None, list[str]]:
-        data = self._base.to_dict()
-        for key, value in self._values.items():
-            group, name = key.split(".")
-            if key in OPTIONAL_FLOATS:
-                value = None if float(value) == 0.0 else float(value)
-            data[group][name] = value
-        found = []
-        if int(self._values["contact.points"]) != self._n_points:
-            found.append(f"contact.points is structural: this FMU was built with"
-                         f" {self._n_points} contact points"
-                         f" (outputs contact0..{self._n_points - 1});"
-                         f" rebuild it with contact.points={self._values['contact.points']}")
-        try:
-            p = HopperParams.from_dict(data)
-        except Exception as exc:  # noqa: BLE001 -- reported as problems
-            return None, found + [str(exc)]
-        return p, found + problems(p)
-
-    def _error(self, msg: str) -> None:
-        self.log(msg, Fmi2Status.error)
-        # fmpy/libcosim print the log through their logger; a host without one still sees stderr
-        print(f"[{self.instance_name}] {msg}", file=sys.stderr)
-
-    # ----------------------------------------------------------------------------------------
     def exit_initialization_mode(self):
-        from cbh_exu.stepper import Stepper
-
-        p, found = self._params()
-        if found:
-            for msg in found:
-                self._error(f"invalid parameter: {msg}")
-            raise ValueError("invalid parameters: " + "; ".join(found))
-        record = os.environ.get("CBH_FMU_RECORD", "0") == "1"
-        self.stepper = Stepper(p, record=record).initialize()
-        if self._omega_input_set:
-            self.stepper.set_omega_command(self._omega_input)
-        else:
-            self._omega_input = float(p.design.omega)
-        self._update_outputs()
+        m = self._model
+        return m.guard("fmi2ExitInitializationMode", m.exit_initialization_mode)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        st = self.stepper
-        if st is None:
-            self._error("do_step before the model was initialized")
-            return False
-        ok = st.do_step(current_time, step_size)
-        if not ok:
-            self._error(f"step from t = {current_time:.6g} s failed: {st.failure}")
-            return False
-        self._update_outputs()
-        return True
-
-    def _update_outputs(self) -> None:
-        out = self.stepper.outputs()
-        for name in self._out:
-            v = out[name]
-            self._out[name] = int(v) if name.endswith("_state") else float(v)
-            if isinstance(v, float) and not math.isfinite(v):
-                self._error(f"output {name} is not finite")
+        m = self._model
+        return bool(m.guard("fmi2DoStep", lambda: m.do_step(current_time, step_size), False))
 
     def terminate(self):
-        if self.stepper is not None:
-            self.stepper.close()
-            self.stepper = None
+        m = self._model
+        return m.guard("fmi2Terminate", m.close)
 
-    def __del__(self):
-        try:
-            self.terminate()
-        except Exception:  # noqa: BLE001
-            pass
+    def get_real(self, vrs):
+        return self._model.guard("fmi2GetReal", lambda: Fmi2Slave.get_real(self, vrs),
+                                 [float("nan")] * len(vrs))
 
-    # ----------------------------------------------------------------------------------------
+    def get_integer(self, vrs):
+        return self._model.guard("fmi2GetInteger", lambda: Fmi2Slave.get_integer(self, vrs),
+                                 [0] * len(vrs))
+
+    def get_boolean(self, vrs):
+        return self._model.guard("fmi2GetBoolean", lambda: Fmi2Slave.get_boolean(self, vrs),
+                                 [False] * len(vrs))
+
+    def get_string(self, vrs):
+        return self._model.guard("fmi2GetString", lambda: Fmi2Slave.get_string(self, vrs),
+                                 [""] * len(vrs))
+
+    def set_real(self, vrs, values):
+        return self._model.guard("fmi2SetReal", lambda: Fmi2Slave.set_real(self, vrs, values))
+
+    def set_integer(self, vrs, values):
+        return self._model.guard("fmi2SetInteger",
+                                 lambda: Fmi2Slave.set_integer(self, vrs, values))
+
+    def set_boolean(self, vrs, values):
+        return self._model.guard("fmi2SetBoolean",
+                                 lambda: Fmi2Slave.set_boolean(self, vrs, values))
+
+    def set_string(self, vrs, values):
+        return self._model.guard("fmi2SetString", lambda: Fmi2Slave.set_string(self, vrs, values))
+
     def _get_fmu_state(self):
-        state = super()._get_fmu_state()
-        state["__omega_input"] = [self._omega_input, self._omega_input_set]
-        if self.stepper is not None:
-            state["__stepper"] = self.stepper.get_state()
-        return state
+        m = self._model
+        return m.guard("fmi2GetFMUstate", m.get_state, {})
 
     def _set_fmu_state(self, state):
-        state = dict(state)
-        st = state.pop("__stepper", None)
-        omega, omega_set = state.pop("__omega_input", [self._omega_input, False])
-        for name in list(state):
-            if name in self._out or name == "omega_command":
-                state.pop(name)  # outputs are recomputed, the input is restored below
-        super()._set_fmu_state(state)
-        self._omega_input, self._omega_input_set = float(omega), bool(omega_set)
-        if st is not None:
-            if self.stepper is None:
-                p, found = self._params()
-                if found:
-                    raise ValueError("; ".join(found))
-                from cbh_exu.stepper import Stepper
-
-                self.stepper = Stepper(p, record=False)
-            self.stepper.set_state(st)
-            self._update_outputs()
+        m = self._model
+        return m.guard("fmi2SetFMUstate", lambda: m.set_state(state))
