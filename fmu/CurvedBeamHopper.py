@@ -90,12 +90,17 @@ def behind_status_shim(resources: Path) -> bool:
     """Whether the host loaded this FMU's status shim (binaries/linux64, see fmu/README.md)."""
     if not sys.platform.startswith("linux"):
         return False
+    import _ctypes
+
     lib = resources.parent / "binaries" / "linux64" / "CurvedBeamHopper.so"
-    try:
+    try:  # only if the host has loaded it: RTLD_NOLOAD
         handle = ctypes.CDLL(str(lib), mode=os.RTLD_NOLOAD | os.RTLD_NOW)
     except OSError:
         return False
-    return hasattr(handle, "cbh_fmi2_status_shim_version")
+    try:
+        return hasattr(handle, "cbh_fmi2_status_shim_version")
+    finally:  # give back the reference dlopen took, so that the host can unload the library
+        _ctypes.dlclose(handle._handle)
 
 
 class CurvedBeamHopper(Fmi2Slave):
