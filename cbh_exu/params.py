@@ -12,7 +12,14 @@ Report ambiguities decided here
 -------------------------------
 - ``design.depth`` is the report's "depth of the beam shape a/2": the ellipse's horizontal
   semi-axis. ``design.height`` is the report's "height b": the full height of the beam shape, i.e.
-  twice the ellipse's vertical semi-axis. Table 4.1 (depth 0.15 m, height 0.3 m) is a semicircle.
+  twice the ellipse's vertical semi-axis.
+- Table 4.1's depth 0.15 m and height 0.3 m are rounded: ``current_param.m`` (appendix D.5.1)
+  builds the shape from ``.3032/2``, so the defaults are depth 0.1516 m and height 0.3032 m (a
+  semicircle of radius 0.1516 m). See README "Reading the report".
+- The foot's pitch inertia is read in the report simulation's y-up frame (see :class:`Foot`).
+- The head (the report's top element, carrying M_top) is a part of the design: the last of the
+  ``design.head_n_chords`` = 16 equal chords of the centre curve, whatever the beam model
+  (see :mod:`cbh_exu.beams.layout`).
 - Table 2.5 prints k_z, d_z, k_xy, d_xy with rotational units ([Nm/rad], [Nm/(rad/s)]); they act on
   displacements, so they are read as N/m and N·s/m, per foot corner.
 - The head mass M_top is distributed uniformly on the top beam element, in addition to that
@@ -21,6 +28,7 @@ Report ambiguities decided here
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
@@ -73,12 +81,14 @@ class Design:
     total_length              N·l_elem           m            ellipse_trim / triangle
     end_x, end_z              x_trim, y_trim     m            ellipse_trim / triangle end point
     points                    --                 m            polyline: [[x, z], ...]
+    head_n_chords             N (for the head)   --           the head is the last of this many
+                                                              equal chords of the centre curve
     ========================  =================  ===========  ===============================
     """
 
     shape: str = "ellipse"
-    depth: float = 0.15
-    height: float = 0.30
+    depth: float = 0.1516
+    height: float = 0.3032
     thickness: float = 1.1e-3
     width: float = 30e-3
     omega: float = 19.45
@@ -91,6 +101,7 @@ class Design:
     end_x: float = 0.0
     end_z: float = 0.30
     points: tuple[tuple[float, float], ...] = ()
+    head_n_chords: int = 16
 
     @property
     def E(self) -> float:
@@ -122,18 +133,36 @@ class Design:
         return {"points": self.points}
 
 
+FOOT_INERTIA_MODELS = ("report_simulation", "thin_plate")
+
+
 @dataclass(frozen=True)
 class Foot:
-    """The foot plate (Table 2.2); the beam is clamped at its middle."""
+    """The foot plate (Table 2.2); the beam is clamped at its middle.
+
+    Pitch inertia (about the lateral axis), ``pitch_inertia_model``:
+
+    - ``"report_simulation"`` (default): M·(L² + W²)/12 [kg·m²] = 8.34e-4 kg·m² for Table 2.2.
+      The report's SimMechanics model is y-up (the contact function C.5 takes F_y as the normal
+      force; ``current_param.m``: "ground reaction parameters (y-Axis)"), and its foot tensor
+      ``I.B = 1/12*M.B*[B.B^2 0 0; 0 L.B^2 0; 0 0 (B.B^2+L.B^2)]`` is the thin plate's tensor of a
+      z-up plate; entered in the y-up model its entry about the lateral axis (z there) is
+      M·(L² + W²)/12. That is the value the report's simulation ran with.
+    - ``"thin_plate"``: M·L²/12 [kg·m²] = 4.60e-4 kg·m², the physical thin plate's pitch inertia
+      (the tensor's middle entry, read z-up).
+    """
 
     length_L: float = 0.275  # L_foot [m], along x (running direction)
     width_W: float = 0.248  # W_foot [m], along y (out of plane)
     mass_M: float = 0.073  # M_foot [kg]
+    pitch_inertia_model: str = "report_simulation"  # report_simulation | thin_plate
 
     @property
     def pitch_inertia(self) -> float:
-        """I_foot about the lateral axis, M·L²/12 [kg·m²] (Table 2.2, middle entry)."""
-        return self.mass_M * self.length_L**2 / 12.0
+        """I_foot about the lateral axis [kg·m²], see ``pitch_inertia_model``."""
+        if self.pitch_inertia_model == "thin_plate":
+            return self.mass_M * self.length_L**2 / 12.0
+        return self.mass_M * (self.length_L**2 + self.width_W**2) / 12.0
 
 
 @dataclass(frozen=True)
@@ -179,6 +208,8 @@ class BeamModel:
     """How the curved beam is discretized (section 2.1.3)."""
 
     kind: str = "rigid_chain"
+    # N, counted as the report counts its chain: the rigid head (fixed by the design, see
+    # Design.head_n_chords) is the N-th element; the elastic beam has N - 1 elements
     n_elements: int = 16  # N
     joint_damping_d: float = 0.003  # d_elem [N·m·s/rad]
     # chain models' assembly: "bodies" (rigid bodies + revolute joints, redundant coordinates,
@@ -204,7 +235,7 @@ class Sim:
     # where the contact state advances (see simulation.py): "step" = once after each accepted
     # step (a switch acts from the next step on); "event" = event-consistent steps (a step whose
     # end state switches the contact force is re-solved with the new state; every beam kind);
-    # "auto" = event for beam.kind ancf, step for the chains (HopperParams.contact_update_mode)
+    # "auto" = event for every beam kind (HopperParams.contact_update_mode)
     contact_update: str = "auto"
 
 
@@ -254,15 +285,14 @@ class HopperParams:
     def contact_update_mode(self) -> str:
         """The contact update a run uses: ``sim.contact_update`` with ``"auto"`` resolved.
 
-        ``"auto"`` is ``"event"`` for the ANCF beam, whose step update misses the 1 % rule at the
-        default 1 ms (-2.9 % vs its converged speed; event -0.2 % at the same cost,
-        bench/bench_ancf.py), and ``"step"`` for the chains (-0.8 % at 1 ms: within the rule;
-        kept so that published chain results stay as they are; event there: +0.13 %, ~4 %
-        slower).
+        ``"auto"`` is ``"event"`` for every beam kind. On the report's robot (which hops, exact
+        Table 4.1 geometry) the step update is 2.2 % slow at the default 1 ms on the rigid chain
+        (5 % at 2 ms) while event stays within 0.6 % up to 2.5 ms at a similar cost; the ANCF
+        beam's step update is off by more (bench/RESULTS.md).
         """
         mode = self.sim.contact_update
         if mode == "auto":
-            return "event" if self.beam.kind == "ancf" else "step"
+            return "event"
         return mode
 
     def replace(self, **groups: dict[str, Any]) -> HopperParams:
@@ -286,8 +316,15 @@ def _finite(problems_: list[str], key: str, value: Any, unit: str) -> None:
         problems_.append(f"{key} must be a finite number {unit} (got {value!r})")
 
 
-def problems(p: HopperParams) -> list[str]:
-    """All problems of a parameter set, one sentence each naming the key; [] when valid."""
+def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
+    """All problems of a parameter set, one sentence each naming the key; [] when valid.
+
+    With ``physical`` (the default) a parameter set that is valid key by key is also checked for
+    a robot that cannot be (:func:`physical_problems`: a design that starts inside the ground, a
+    ground that cannot carry the robot, no gravity, a speed window longer than the run).
+    ``physical=False`` is for analyses of such systems on purpose (free flight without ground in
+    tests, the clamped structure without gravity).
+    """
     out: list[str] = []
     d = p.design
     if d.shape not in SHAPES:
@@ -319,9 +356,17 @@ def problems(p: HopperParams) -> list[str]:
     if d.density is not None:
         _positive(out, "design.density", d.density, "[kg/m^3]")
 
+    if not isinstance(d.head_n_chords, int) or isinstance(d.head_n_chords, bool) \
+            or d.head_n_chords < 2:
+        out.append(f"design.head_n_chords must be an integer >= 2 (got {d.head_n_chords!r}):"
+                   " the head is the last of that many equal chords of the centre curve")
+
     f = p.foot
     for key in ("length_L", "width_W", "mass_M"):
         _positive(out, f"foot.{key}", getattr(f, key), "")
+    if f.pitch_inertia_model not in FOOT_INERTIA_MODELS:
+        out.append(f"foot.pitch_inertia_model '{f.pitch_inertia_model}' is unknown"
+                   f" (allowed: {', '.join(FOOT_INERTIA_MODELS)})")
 
     h = p.head
     _positive(out, "head.mass_top_M", h.mass_top_M, "[kg]")
@@ -346,8 +391,9 @@ def problems(p: HopperParams) -> list[str]:
     b = p.beam
     if b.kind not in BEAM_KINDS:
         out.append(f"beam.kind '{b.kind}' is unknown (allowed: {', '.join(BEAM_KINDS)})")
-    if not isinstance(b.n_elements, int) or b.n_elements < 1:
-        out.append(f"beam.n_elements must be an integer >= 1 (got {b.n_elements!r})")
+    if not isinstance(b.n_elements, int) or b.n_elements < 2:
+        out.append(f"beam.n_elements must be an integer >= 2 (got {b.n_elements!r}): N counts"
+                   " the head, the beam has N - 1 elastic elements")
     elif d.shape in ("ellipse", "circle", "ellipse_trim", "triangle") and b.n_elements % 2:
         out.append(f"beam.n_elements must be even for shape {d.shape} (got {b.n_elements});"
                    " the report discretizes these shapes with a pair number of elements")
@@ -379,12 +425,148 @@ def problems(p: HopperParams) -> list[str]:
     if s.contact_update not in CONTACT_UPDATES:
         out.append(f"sim.contact_update {s.contact_update!r} is unknown"
                    f" (allowed: {', '.join(CONTACT_UPDATES)})")
+    if physical and not out:  # the physics of a set that is valid key by key
+        out += physical_problems(p)
     return out
 
 
-def validate(p: HopperParams) -> HopperParams:
+def validate(p: HopperParams, *, physical: bool = True) -> HopperParams:
     """Return ``p`` unchanged, or raise :class:`ParameterError` listing every problem."""
-    found = problems(p)
+    found = problems(p, physical=physical)
     if found:
         raise ParameterError("; ".join(found))
     return p
+
+
+# ------------------------------------------------------------------------------------------------
+# a robot that cannot be
+
+#: [m] numerical tolerance of "below the ground" for the undeformed geometry (the report's
+#: OffsAngle.m sweep ends exactly where the first joint reaches z = 0: that end is allowed)
+GROUND_TOL = 1e-9
+#: foot corners that carry the robot's weight (the plane's two contact points carry two each)
+FOOT_CORNERS = 4
+#: [-] largest static sinkage of the foot m·g/(4·k_z) as a fraction of the head's initial height.
+#: The model measures everything from the undeformed ground z = 0 (a fall is the head at
+#: z <= 0, a hop a foot edge above it) and has no contact between beam and ground, so the foot must
+#: rest near that surface. Table 2.5's k_z = 140 N/m sinks the Table 4.1 robot (0.245 kg) by
+#: 4.3 mm, 1.4 % of its head height 0.30 m; the bound 5 % (15 mm: k_z >= 40 N/m) leaves room for
+#: softer grounds, it does not promise a hop. Measured (Table 4.1 at ω = 20 rad/s, 2.5 ms event
+#: steps, 10 s): a 1:1 hop at 4.3 mm, a shuffle (no lift of 5 mm) from 8.6 mm of sinkage on
+#: (k_z <= 70 N/m), a fall from 120 mm on (k_z <= 5 N/m); with k_z = 0 the foot sinks without
+#: end (-0.07 m after 3 s) while the run "succeeds".
+MAX_SINKAGE_FRACTION = 0.05
+
+
+def _undeformed(d: Design, n_elements: int) -> tuple[Any, float]:
+    """Joint positions (N+1, 2) [m] of the undeformed robot's beam, foot to head end (offset
+    applied), and the beam's length [m] (elastic chords plus the head chord).
+
+    The chains' equal-chord joints of the elastic curve plus the head's end
+    (:mod:`cbh_exu.beams.layout`: the head is the last of ``design.head_n_chords`` chords); the
+    ANCF beam's nodes lie at equal arc length on the same curve (the same points on a circle,
+    within a fraction of a millimetre on the report's ellipses). Cached: a run validates its
+    parameters several times.
+    """
+    try:
+        return _undeformed_cached(d, n_elements)
+    except TypeError:  # unhashable field (a list instead of a tuple): not cached
+        return _undeformed_cached.__wrapped__(d, n_elements)
+
+
+@functools.lru_cache(maxsize=256)
+def _undeformed_cached(d: Design, n_elements: int) -> tuple[Any, float]:
+    import numpy as np
+
+    from .beams.chain import discretize_design
+    from .beams.layout import design_layout
+
+    p = HopperParams(design=d, beam=BeamModel(n_elements=n_elements))
+    layout = design_layout(p)
+    disc = discretize_design(p, layout)
+    nodes = np.vstack([disc.nodes, layout.head_end])
+    return nodes, (n_elements - 1) * disc.element_length + layout.head_length
+
+
+def _offset_range(nodes: Any, offset: float) -> tuple[float, float] | None:
+    """The offset angles [rad] that keep every joint (not the foot's) at z >= 0, or None.
+
+    A rotation about the foot keeps each joint's distance and adds to its polar angle θ_k, so
+    joint k stays above the ground for offsets in the half-circle [-θ_k, π - θ_k] (mod 2π);
+    half-circles meet in one arc, found on the real line once every start lies within π of the
+    first one. Returned with its middle in (-π, π].
+    """
+    import numpy as np
+
+    theta = np.arctan2(nodes[1:, 1], nodes[1:, 0]) - offset  # polar angles, unrotated joints
+    a = -theta
+    a = a[0] + (a - a[0] + np.pi) % (2 * np.pi) - np.pi  # starts within π of the first
+    lo, hi = float(np.max(a)), float(np.min(a) + np.pi)
+    if lo > hi:
+        return None
+    shift = 2 * np.pi * np.round(0.5 * (lo + hi) / (2 * np.pi))
+    return lo - shift, hi - shift
+
+
+def physical_problems(p: HopperParams) -> list[str]:
+    """Parameters valid key by key that make a robot that cannot be (one sentence each).
+
+    - a design that starts inside the ground: a joint of the undeformed beam below z = 0, or
+      the head (either end of the top element, what the fall check watches) at z <= 0;
+    - a ground that cannot carry the robot: static sinkage m·g/(4·k_z) above
+      :data:`MAX_SINKAGE_FRACTION` of the head's initial height;
+    - no gravity: a hopper needs it to land again (and the cost of transport divides by m·g);
+    - a speed window that does not fit the run (the speed would be measured over another one).
+    Called by :func:`problems` once every key is valid on its own.
+    """
+    out: list[str] = []
+    d, s, c = p.design, p.sim, p.contact
+    n = p.beam.n_elements
+    if not s.gravity_g > 0:
+        out.append(f"sim.gravity_g must be > 0 [m/s^2] (got {s.gravity_g!r}): without gravity a"
+                   " hopper never lands again, and the cost of transport divides by m*g")
+    default_window = Sim.__dataclass_fields__["speed_window"].default
+    if s.speed_window >= s.t_end and s.speed_window != default_window:
+        out.append(f"sim.speed_window ({s.speed_window:g} s) must be shorter than sim.t_end"
+                   f" ({s.t_end:g} s): the speed is the distance over the run's last"
+                   f" speed_window seconds (runs shorter than the default {default_window:g} s"
+                   " window use their last 80 %)")
+    elif s.speed_window < s.dt * s.record_every:
+        out.append(f"sim.speed_window ({s.speed_window:g} s) is shorter than one recorded sample"
+                   f" (sim.dt * sim.record_every = {s.dt * s.record_every:g} s)")
+    try:
+        nodes, beam_length = _undeformed(d, n)
+    except ValueError as exc:
+        out.append(f"design.shape {d.shape} with beam.n_elements={n}: {exc}")
+        return out
+    z = nodes[:, 1]
+    keys = "design.points" if d.shape == "polyline" else f"design.shape {d.shape}"
+    k_low = 1 + int(min(range(n), key=lambda k: z[k + 1]))
+    head_z = float(min(z[-2], z[-1]))
+    if head_z <= GROUND_TOL or z[k_low] < -GROUND_TOL:
+        where = (f"the head (top element end) at z = {head_z:.3g} m" if head_z <= GROUND_TOL
+                 else f"beam joint {k_low} of {n} at z = {z[k_low]:.3g} m")
+        rng = _offset_range(nodes, d.offset_angle)
+        fix = (f"offsets in [{rng[0]:.4g}, {rng[1]:.4g}] rad keep it above the ground with"
+               f" beam.n_elements = {n}" if rng else "no offset lifts it out")
+        out.append(f"design starts inside the ground: {where} at t = 0 ({keys},"
+                   f" design.offset_angle = {d.offset_angle:.4g} rad; {fix})")
+    if out:
+        return out
+    mass = (p.foot.mass_M + d.rho * d.width * d.thickness * beam_length + p.head.mass_top_M
+            + p.head.rotor_mass_m + p.head.link_mass_m)
+    weight = mass * s.gravity_g
+    head_height = 0.5 * float(z[-2] + z[-1])
+    bound = MAX_SINKAGE_FRACTION * head_height
+    sink = weight / (FOOT_CORNERS * c.k_z) if c.k_z > 0 else math.inf
+    if c.k_z == 0:
+        out.append(f"contact.k_z = 0 N/m cannot carry the robot: nothing holds its"
+                   f" {mass:.3g} kg up, the foot sinks without end; use contact.k_z >="
+                   f" {weight / (FOOT_CORNERS * bound):.3g} N/m (static sinkage at most"
+                   f" {MAX_SINKAGE_FRACTION:.0%} of the head's height {head_height * 1e3:.0f} mm)")
+    elif sink > bound:
+        out.append(f"contact.k_z = {c.k_z:g} N/m cannot carry the robot: its {mass:.3g} kg would"
+                   f" rest {sink * 1e3:.3g} mm deep in the ground (m*g/(4*k_z)), more than"
+                   f" {MAX_SINKAGE_FRACTION:.0%} of the head's height {head_height * 1e3:.0f} mm;"
+                   f" use contact.k_z >= {weight / (FOOT_CORNERS * bound):.3g} N/m")
+    return out

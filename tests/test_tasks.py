@@ -16,11 +16,11 @@ BASE = HopperParams().replace(beam={"n_elements": 8})
 EPS = (0.8, 0.9, 1.0, 1.1, 1.3)
 
 
-def chains(name: str, eps=EPS):
+def chains(name: str, eps=EPS, base: HopperParams = BASE):
     task = load_task(name)
     out = []
     for e in eps:
-        p, info = coupled_point(task, BASE, e)
+        p, info = coupled_point(task, base, e)
         out.append((e, p, info, rigid_chain(p)))
     return out
 
@@ -47,13 +47,16 @@ def test_size_keeps_the_small_deflection_force_and_k_over_m():
 
 
 def test_shape_keeps_k_over_m_with_xi_from_the_rediscretized_curve():
-    c0 = rigid_chain(BASE)
-    for e, p, info, c in chains("shape", (0.6, 0.8, 1.0, 1.2)):
+    # ξ is the report's l_elem ratio at its N = 16 (design.head_n_chords): exact for the N = 16
+    # chain (its 15 elastic chords and the head chord are the 16 equal chords)
+    base = BASE.replace(beam={"n_elements": 16})
+    c0 = rigid_chain(base)
+    for e, p, info, c in chains("shape", (0.6, 0.8, 1.0, 1.2), base):
         xi = c.lengths[0] / c0.lengths[0]
         assert info["xi"] == pytest.approx(xi, rel=1e-12)
-        assert p.design.depth == pytest.approx(BASE.design.depth * e)
-        assert p.design.height == BASE.design.height
-        assert p.design.thickness == pytest.approx(BASE.design.thickness * xi, rel=1e-12)
+        assert p.design.depth == pytest.approx(base.design.depth * e)
+        assert p.design.height == base.design.height
+        assert p.design.thickness == pytest.approx(base.design.thickness * xi, rel=1e-12)
         np.testing.assert_allclose(c.stiffness / c.masses, c0.stiffness / c0.masses, rtol=1e-9)
         np.testing.assert_allclose(c.masses, c0.masses * xi**2, rtol=1e-9)
         if e != 1.0:
@@ -149,12 +152,17 @@ def test_shape_task_rejects_a_circle_design():
 
 
 def test_every_shipped_task_file_loads():
+    import yaml
+
     from cbh_exu.sweep import CONF_DIR, parse_stages
 
+    sweeps = 0
     for path in sorted((CONF_DIR / "task").glob("*.yaml")):
-        if path.stem in ("simulate", "optimize", "fidelity", "fmu"):
-            continue
+        if yaml.safe_load(path.read_text()).get("kind", "sweep") != "sweep":
+            continue  # simulate, optimize, fidelity, fmu, robustness, ...: their own runners
         assert load_task(path.stem).n_points == 11
+        sweeps += 1
+    assert sweeps == 6  # frequency, stiffness, size, shape, offset_angle, leg_weight
     stages, rounds, accept = parse_stages(load_task_dict("optimize"))
     assert [s.task.name for s in stages] == ["frequency", "stiffness", "size", "shape"]
     assert rounds == 1 and accept == "improve"
@@ -166,3 +174,20 @@ def load_task_dict(name):
     from cbh_exu.sweep import CONF_DIR
 
     return yaml.safe_load((CONF_DIR / "task" / f"{name}.yaml").read_text())
+
+
+# ------------------------------------------------------------------------------------------------
+# value sweeps far outside their range
+
+
+def test_value_sweep_far_outside_its_range_is_flagged() -> None:
+    from cbh_exu.tasks import range_warning
+
+    freq = load_task("frequency")
+    msg = range_warning(freq, [0.8, 1.0, 1.2])  # reads like a scale factor: ω = 0.8 rad/s
+    assert msg and "design.omega" in msg and "rad/s" in msg and "\n" not in msg
+    assert range_warning(freq, [18.0, 21.0]) is None
+    assert range_warning(freq, [10.0, 30.0]) is None  # wider, same order: fine
+    assert range_warning(load_task("stiffness"), [0.1, 5.0]) is None  # scale tasks: no rule
+    assert range_warning(load_task("offset_angle"), [0.0, 0.05]) is None
+    assert range_warning(load_task("offset_angle"), [0.0, 3.14]) is not None
