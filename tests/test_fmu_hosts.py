@@ -186,6 +186,66 @@ def test_instances_freed_by_reset_leave_no_solver_thread(fmu):
     assert stepper_threads() == before
 
 
+PYSTATE_SCRIPT = r"""
+import ctypes, json, os, sys
+import fmpy
+fmpy.simulate_fmu(sys.argv[1], stop_time=0.02)  # FMPy frees the instance and unloads the FMU
+offset = int(sys.argv[2])
+mapped = {}
+for line in open("/proc/self/maps"):
+    parts = line.split()
+    if len(parts) >= 6 and int(parts[2], 16) == 0:
+        mapped.setdefault(parts[5], int(parts[0].split("-")[0], 16))
+dirs_with_inner = {os.path.dirname(p) for p in mapped if p.endswith("/libpythonfmu-export.so")}
+states = []
+for path, base in mapped.items():
+    name, folder = os.path.basename(path), os.path.dirname(path)
+    # pythonfmu's wrapper: behind the shim, or (an FMU without the shim) under the model's name
+    if name == "libpythonfmu-export.so" or (name == "CurvedBeamHopper.so"
+                                            and folder not in dirs_with_inner):
+        states.append([ctypes.c_void_p.from_address(base + offset + 8 * i).value or 0
+                       for i in range(2)])
+print(json.dumps(states))
+"""
+
+
+def _pystate_offset() -> int | None:
+    """Where pythonfmu 0.7's wrapper keeps ``(anonymous namespace)::pyState`` (its symbol table)."""
+    import shutil
+
+    import pythonfmu
+
+    lib = Path(pythonfmu.__file__).parent / "resources/binaries/linux64/libpythonfmu-export.so"
+    nm = shutil.which("nm")
+    if nm is None or not lib.is_file():
+        return None
+    out = subprocess.run([nm, "-C", str(lib)], capture_output=True, text=True, timeout=60)
+    for line in out.stdout.splitlines():
+        if line.endswith("(anonymous namespace)::pyState"):
+            return int(line.split()[0], 16)
+    return None
+
+
+@pytest.mark.skipif(not LINUX, reason="the exit-order bug and its fix are linux64 only")
+def test_pythonfmu_state_is_reset_when_the_fmu_is_unloaded(fmu, tmp_path):
+    """pythonfmu resets its static interpreter state (a std::shared_ptr) from its ELF destructor,
+    which at process exit runs after that shared_ptr's own destructor: a write into freed memory,
+    the "corrupted double-linked list" abort at exit (exit 134) that was hidden with os._exit.
+    Its first loaded copy is never unloaded (pinned by C++ unique symbols), so the hazard is in
+    every Python host that ran the FMU. The status shim resets the state itself: when the host
+    unloads the FMU (checked here: the pinned copy's shared_ptr is empty afterwards) and at exit
+    before the destructors (an exit handler)."""
+    offset = _pystate_offset()
+    if offset is None:
+        pytest.skip("nm or pythonfmu's linux64 wrapper not available")
+    out = subprocess.run([sys.executable, "-c", PYSTATE_SCRIPT, fmu, str(offset)],
+                         capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    states = json.loads(out.stdout.strip().splitlines()[-1])
+    assert states, "pythonfmu's wrapper stays loaded after its first use (pinned)"
+    assert all(ptr == [0, 0] for ptr in states), states  # [object, control block]
+
+
 # --------------------------------------------------------------------- defaults and steps
 def test_default_experiment_and_defaults_run(fmu):
     md = fmpy.read_model_description(fmu)

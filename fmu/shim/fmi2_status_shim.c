@@ -23,6 +23,20 @@
  *    shim then refuses every further call with fmi2Fatal and, on fmi2FreeInstance, frees only
  *    its own record (the dead instance's few bytes are leaked rather than freed twice).
  *
+ * 4. Exit. pythonfmu keeps its interpreter state in a static std::shared_ptr (pyState) and resets
+ *    it from the library's ELF destructor (finalizePythonInterpreter). When the library is still
+ *    loaded at process exit, exit() runs the shared_ptr's own destructor first (C++ statics are
+ *    atexit handlers) and the ELF destructor after it, which then releases the freed control
+ *    block again: a write into freed heap memory, seen as "corrupted double-linked list" or
+ *    "free(): corrupted unsorted chunks" aborts after all results were out (valgrind:
+ *    "Invalid read ... in finalizePythonInterpreter ... block free'd ... in
+ *    __run_exit_handlers"). pythonfmu's first loaded copy is never unloaded (its C++ unique
+ *    symbols pin it), so a Python host that ran the FMU always met this at exit. The shim
+ *    calls finalizePythonInterpreter itself before the shared_ptr's destructor runs: from an
+ *    exit handler registered after pythonfmu's library was loaded (handlers run in reverse
+ *    order), and, when the host unloads the shim but pythonfmu's library stays loaded, right
+ *    then (what pythonfmu itself does when its library is unloaded).
+ *
  * Python can ask whether it runs behind this shim: cbh_fmi2_status_shim_version() (1).
  */
 #define _GNU_SOURCE
@@ -115,10 +129,20 @@ typedef struct {
 #define DECLARE_POINTER(ret, name, args) ret(*name) args;
 static struct {
     void *handle;
+    void (*finalize)(void); /* pythonfmu's finalizePythonInterpreter */
+    char path[4096];
     char error[4096 + 256];
     FMI2_FUNCTIONS(DECLARE_POINTER)
 } inner;
 static pthread_once_t inner_once = PTHREAD_ONCE_INIT;
+static int exit_handler_ran, destructor_ran;
+
+static void at_exit_or_unload(void) {
+    /* At process exit this runs before pythonfmu's static destructors (it was registered after
+     * them); when the host unloads the shim it runs after unload_inner (see there). */
+    exit_handler_ran = 1;
+    if (!destructor_ran && inner.handle && inner.finalize) inner.finalize();
+}
 
 static void load_inner(void) {
     Dl_info info;
@@ -135,6 +159,7 @@ static void load_inner(void) {
     }
     memcpy(path, info.dli_fname, dir);
     memcpy(path + dir, INNER_NAME, sizeof INNER_NAME);
+    memcpy(inner.path, path, sizeof path);
     void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!handle) {
         snprintf(inner.error, sizeof inner.error, "status shim: cannot load %s: %s", path,
@@ -149,12 +174,25 @@ static void load_inner(void) {
         return; \
     }
     FMI2_FUNCTIONS(LOAD_POINTER)
+    *(void **)(&inner.finalize) = dlsym(handle, "finalizePythonInterpreter");
     inner.handle = handle;
+    atexit(at_exit_or_unload);
 }
 
 __attribute__((destructor)) static void unload_inner(void) {
-    /* the host unloads this library: unload pythonfmu's as it would have been without the shim */
-    if (inner.handle) dlclose(inner.handle);
+    destructor_ran = 1;
+    if (exit_handler_ran || !inner.handle) return; /* process exit: done by at_exit_or_unload */
+    /* The host unloads the shim: unload pythonfmu's library as it would have been without the
+     * shim. If it stays loaded (pinned), reset its state now, as its own unloading would. */
+    dlclose(inner.handle);
+    inner.handle = NULL;
+    void *still = dlopen(inner.path, RTLD_NOW | RTLD_NOLOAD);
+    if (still) {
+        void (*finalize)(void);
+        *(void **)(&finalize) = dlsym(still, "finalizePythonInterpreter");
+        if (finalize) finalize();
+        dlclose(still);
+    }
 }
 
 /* ---- one instance --------------------------------------------------------------------------- */
