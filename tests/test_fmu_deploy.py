@@ -9,6 +9,7 @@ Needs the package registry (as CI has); it is skipped when pip cannot reach it.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import venv
 from pathlib import Path
@@ -50,13 +51,15 @@ def test_deploy_recipe_in_a_fresh_venv(tmp_path: Path) -> None:
     deploy = subprocess.run([str(env_dir / "bin" / "pythonfmu"), "deploy", "-f", str(fmu)],
                             capture_output=True, text=True, timeout=900)
     assert deploy.returncode == 0, deploy.stderr
-    # the host environment has exudyn now, and no cbh_exu: the FMU carries its own copy
+    # the host environment has exudyn now, and no cbh_exu: the FMU carries its own copy (and a
+    # PYTHONPATH pointing at this checkout, as for the test run itself, must not add one)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     probe = subprocess.run([str(py), "-c", "import exudyn, importlib.util as u;"
                             " print(u.find_spec('cbh_exu') is None)"],
-                           capture_output=True, text=True, timeout=120, cwd=tmp_path)
+                           capture_output=True, text=True, timeout=120, cwd=tmp_path, env=env)
     assert probe.stdout.strip() == "True", probe.stderr
     run = subprocess.run([str(py), "-c", RUN, str(fmu)], capture_output=True, text=True,
-                         timeout=600, cwd=tmp_path)
+                         timeout=600, cwd=tmp_path, env=env)
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout.strip().splitlines()[-1])
 
