@@ -109,7 +109,7 @@ PARAMETER_BOUNDS: dict[str, tuple[float | None, float | None]] = {
     **{f"contact.{k}": (0.0, None) for k in (
         "mu_slide", "mu_stick", "k_z", "d_z", "k_xy", "d_xy", "stickyness")},
     "contact.points": (2, 4),
-    "beam.n_elements": (1, None),
+    "beam.n_elements": (2, None),  # N counts the head (issue 10)
     "beam.joint_damping_d": (0.0, None),
     **{f"sim.{k}": (0.0, None) for k in (
         "t_end", "dt", "newton_rel_tol", "newton_abs_tol", "gravity_g", "speed_window")},

@@ -10,6 +10,7 @@ import importlib.util
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import threading
@@ -101,6 +102,7 @@ class Host:
     def free(self) -> None:
         self.s.terminate()
         self.s.freeInstance()
+        shutil.rmtree(self.unzip, ignore_errors=True)
 
 
 # --------------------------------------------------------------------- several instances
@@ -211,8 +213,6 @@ print(json.dumps(states))
 
 def _pystate_offset() -> int | None:
     """Where pythonfmu 0.7's wrapper keeps ``(anonymous namespace)::pyState`` (its symbol table)."""
-    import shutil
-
     import pythonfmu
 
     lib = Path(pythonfmu.__file__).parent / "resources/binaries/linux64/libpythonfmu-export.so"
@@ -383,7 +383,6 @@ def test_bounds_in_the_model_description_are_the_validation_bounds(fmu):
     # groups to change so that the key is validated and no other rule mentions it
     base = {"design.radius": {"design": {"shape": "circle"}},
             "design.total_length": {"design": {"shape": "triangle"}},
-            "beam.n_elements": {"design": {"shape": "polyline"}},
             "sim.spectral_radius": {"beam": {"formulation": "tree"}}}
     for key, (lo, hi) in PARAMETER_BOUNDS.items():
         v = names[key]
