@@ -139,3 +139,15 @@ def test_sweep_robust_scores_by_the_median_over_phases(tmp_path: Path) -> None:
     assert float(row["speed"]) == pytest.approx(v[1], rel=1e-9)
     assert float(row["speed_min"]) == pytest.approx(v[0], rel=1e-9)
     assert row["n_starts"] == "3"
+
+
+def test_continuation_reaches_every_point_after_halved_steps() -> None:
+    """The downward branch through 21 … 19.5 rad/s halves steps at contact kinks; every segment
+    must still end on its communication point (before the Stepper's fix the last one ended with
+    "the solver ended unexpectedly")."""
+    from cbh_exu.studies.continuation import branch
+
+    p = HopperParams().replace(sim={"t_end": 4.0, "speed_window": 3.0})
+    rows = branch(p, [21.0, 20.5, 20.0, 19.5])
+    assert [r["ok"] for r in rows] == [True] * 4, [r["reason"] for r in rows]
+    assert rows[-1]["hop_1to1"]  # the hop carried down to 19.5 rad/s (from rest it shuffles)
