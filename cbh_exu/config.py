@@ -58,6 +58,7 @@ DESIGN_UNITS: dict[str, str] = {
     "material": "aluminium | steel (or set youngs_modulus and density)",
     "youngs_modulus": "[Pa] E, null = the material's",
     "density": "[kg/m^3] rho, null = the material's",
+    "yield_strength": "[Pa] sigma_y, null = the material's (stress_ratio, yield check)",
     "radius": "[m] R, shape circle",
     "total_length": "[m] N*l_elem, shapes ellipse_trim / triangle",
     "end_x": "[m] x_trim, shapes ellipse_trim / triangle",

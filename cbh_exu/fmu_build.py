@@ -38,6 +38,8 @@ PARAMETER_INFO: dict[str, tuple[str, str]] = {
     "design.material": ("", "beam material: aluminium or steel"),
     "design.youngs_modulus": ("Pa", "Young's modulus E; 0 = the material's"),
     "design.density": ("kg/m3", "density rho; 0 = the material's"),
+    "design.yield_strength": ("Pa", "yield strength sigma_y; 0 = the material's (unused by the"
+                                    " FMU)"),
     "design.radius": ("m", "radius R (shape circle)"),
     "design.total_length": ("m", "beam length N*l_elem (shapes ellipse_trim, triangle)"),
     "design.end_x": ("m", "end point x_trim (shapes ellipse_trim, triangle)"),
@@ -81,7 +83,7 @@ PARAMETER_INFO: dict[str, tuple[str, str]] = {
 }
 
 #: parameters that may be None in params.py: 0 in the FMU means None
-OPTIONAL_FLOATS = ("design.youngs_modulus", "design.density")
+OPTIONAL_FLOATS = ("design.youngs_modulus", "design.density", "design.yield_strength")
 #: parameters that fix the FMU's interface (number of outputs)
 STRUCTURAL = ("contact.points",)
 

@@ -6,7 +6,7 @@ key                    unit    meaning
 speed                  m/s     the report's criterion: forward (+x) distance of the foot's
                                middle over the last ``sim.speed_window`` s (8 s of a 10 s
                                run) divided by that window; for a fallen run, up to the fall
-success                bool    ran to the end and did not fall
+success                bool    ran to the end, did not fall and the beam did not yield
 fallen                 bool    the head touched the ground: either end of the top element
                                (the head's extent) reached z <= 0
 t_fall                 s       first time the head touched the ground (NaN if never)
@@ -30,6 +30,12 @@ hop_1to1               bool    1:1 hop: the lifting edge lifts once per rotor tu
                                (±10 %) by a median apex >= 5 mm (:func:`gait_metrics`)
 gait                   --      ``hop_1to1``; ``hop_other`` (lifts >= 5 mm, not one per turn,
                                e.g. every other turn); ``shuffle`` (no lift of 5 mm)
+max_bending_stress     Pa      largest bending stress E·(t/2)·|Δκ| in the beam over the run
+                               (up to a fall; :mod:`cbh_exu.analysis.stress`)
+stress_ratio           --      max_bending_stress / design.yield_strength (>= 1: yields)
+yielded                bool    stress_ratio >= 1 (the run is then not a success)
+t_max_stress           s       when the peak stress occurred
+max_stress_position    --      where: arc length from the foot / elastic beam length
 =====================  ======  ==========================================================
 
 Gait detection uses the contact states the simulation recorded (the report's contact law decides
@@ -45,6 +51,8 @@ import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from .analysis.stress import stress_metrics
 
 if TYPE_CHECKING:
     from .simulation import Result
@@ -123,9 +131,12 @@ def compute_metrics(res: Result) -> dict[str, Any]:
     x = kin["foot"][:, 0]
     window = p.sim.t_end - t0
     distance = float(x[i1] - x[i0]) if i1 > i0 else 0.0
+    out.update(stress_metrics(p, robot, t[:i1 + 1], q[:i1 + 1],
+                              {"foot": kin["foot"][:i1 + 1], "angles": kin["angles"][:i1 + 1]}))
+    yielded = bool(out["stress_ratio"] >= 1.0)
     out.update(fallen=bool(fallen), t_fall=float(t[fallen_idx[0]]) if fallen else math.nan,
-               speed=distance / window, distance=distance,
-               success=bool(res.ok and not fallen
+               speed=distance / window, distance=distance, yielded=yielded,
+               success=bool(res.ok and not fallen and not yielded
                             and t_end_reached >= p.sim.t_end - 0.5 * p.sim.dt))
 
     if i1 <= i0:  # ended (fell or failed) before the window: no window metrics

@@ -45,17 +45,24 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class Material:
-    """Beam material: Young's modulus E [Pa] and density ρ [kg/m³]."""
+    """Beam material: Young's modulus E [Pa], density ρ [kg/m³] and yield strength σ_y [Pa]."""
 
     name: str
     youngs_modulus_E: float
     density_rho: float
+    yield_strength_sigma_y: float  # 0.2 % offset tensile yield strength [Pa]
 
 
-#: The report's materials (appendix D.5.1): aluminium is the default (section 2.1.4).
+#: The report's materials (appendix D.5.1: E and ρ; aluminium is the default, section 2.1.4).
+#: The report gives no yield strengths (its conclusion asks for a plastic-deformation check);
+#: σ_y are the minimum specified values of common grades with the report's E and ρ:
+#: aluminium 6061-T6 sheet 0.021-0.249 in thick, F_ty = 35 ksi = 241 MPa (ASTM B209 /
+#: Aluminum Association mechanical property limits; typical 276 MPa); structural steel
+#: ASTM A36, F_y = 36 ksi = 248 MPa (ASTM A36/A36M). A spring-steel or 7075 beam yields far
+#: higher: set design.yield_strength.
 MATERIALS: dict[str, Material] = {
-    "aluminium": Material("aluminium", 69e9, 2.7e3),
-    "steel": Material("steel", 200e9, 7.8e3),
+    "aluminium": Material("aluminium", 69e9, 2.7e3, 241e6),
+    "steel": Material("steel", 200e9, 7.8e3, 248e6),
 }
 
 
@@ -76,6 +83,7 @@ class Design:
     material                  material           --           aluminium or steel, or custom
     youngs_modulus            E                  Pa           overrides the material's E
     density                   ρ                  kg/m³        overrides the material's ρ
+    yield_strength            σ_y                Pa           overrides the material's σ_y
     radius                    R                  m            circle only
     total_length              N·l_elem           m            ellipse_trim / triangle
     end_x, end_z              x_trim, y_trim     m            ellipse_trim / triangle end point
@@ -95,6 +103,7 @@ class Design:
     material: str = "aluminium"
     youngs_modulus: float | None = None
     density: float | None = None
+    yield_strength: float | None = None
     radius: float = 0.15
     total_length: float = 0.5
     end_x: float = 0.0
@@ -115,6 +124,15 @@ class Design:
         if self.density is not None:
             return float(self.density)
         return MATERIALS[self.material].density_rho
+
+    @property
+    def sigma_y(self) -> float:
+        """Yield strength σ_y [Pa] (custom value or the material's; NaN for a custom material
+        without ``yield_strength``: then no yield check is possible)."""
+        if self.yield_strength is not None:
+            return float(self.yield_strength)
+        m = MATERIALS.get(self.material)
+        return m.yield_strength_sigma_y if m is not None else math.nan
 
     @property
     def second_moment_I(self) -> float:
@@ -348,6 +366,8 @@ def problems(p: HopperParams) -> list[str]:
         _positive(out, "design.youngs_modulus", d.youngs_modulus, "[Pa]")
     if d.density is not None:
         _positive(out, "design.density", d.density, "[kg/m^3]")
+    if d.yield_strength is not None:
+        _positive(out, "design.yield_strength", d.yield_strength, "[Pa]")
 
     if not isinstance(d.head_n_chords, int) or isinstance(d.head_n_chords, bool) \
             or d.head_n_chords < 2:

@@ -83,7 +83,7 @@ def numeric_parameters() -> list[str]:
             v = getattr(group, f.name)
             if isinstance(v, (int, float)) and not isinstance(v, bool):
                 out.append(f"{gname}.{f.name}")
-            elif f.name in ("youngs_modulus", "density"):  # Optional[float]
+            elif f.name in ("youngs_modulus", "density", "yield_strength"):  # Optional
                 out.append(f"{gname}.{f.name}")
     return out
 
@@ -303,6 +303,8 @@ def get_value(p: HopperParams, path: str) -> float:
         return p.design.E
     if v is None and path == "design.density":
         return p.design.rho
+    if v is None and path == "design.yield_strength":
+        return p.design.sigma_y
     return float(v)
 
 

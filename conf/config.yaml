@@ -53,6 +53,8 @@ hydra:
         design.offset_angle  rad     beam angle at the foot, + = CCW            (now ${design.offset_angle})
         design.material      --      aluminium|steel, or set design.youngs_modulus [Pa]
                                      and design.density [kg/m^3]                (now ${design.material})
+        design.yield_strength Pa     sigma_y, the yield check (null = the material's:
+                                     aluminium 241e6, steel 248e6)  (now ${design.yield_strength})
         beam                 --      beam model: rigid_chain|hencky_chain|ancf  (now ${beam.kind})
         beam.n_elements      --      N, beam elements (even for ellipse/circle) (now ${beam.n_elements})
         sim.t_end            s       simulated time                             (now ${sim.t_end})

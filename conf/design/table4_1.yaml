@@ -13,6 +13,8 @@ offset_angle: 0.0     # [rad]   Alpha_offs: beam angle at the foot, + = counter-
 material: aluminium   # aluminium (E 69 GPa, rho 2700 kg/m^3) | steel (200 GPa, 7800 kg/m^3)
 youngs_modulus: null  # [Pa]    E: null = the material's; set with density for a custom material
 density: null         # [kg/m^3] rho: null = the material's
+yield_strength: null  # [Pa]    sigma_y: null = the material's (aluminium 6061-T6 241 MPa, steel
+                      #         A36 248 MPa; minimum specified values, see params.MATERIALS)
 radius: 0.15          # [m]     R: shape circle only
 total_length: 0.5     # [m]     N*l_elem: arc length, shapes ellipse_trim / triangle only
 end_x: 0.0            # [m]     x_trim: end point x, shapes ellipse_trim / triangle only
