@@ -32,6 +32,9 @@ TASKS: dict[str, str] = {
     "optimize": "cbh_exu.sweep:run_optimize_from_config",
     "fidelity": "cbh_exu.fidelity:run_from_config",
     "fmu": "cbh_exu.fmu_build:run_from_config",
+    "search": "cbh_exu.studies.search:run_from_config",
+    "compare_methods": "cbh_exu.studies.compare:run_from_config",
+    "sensitivity": "cbh_exu.studies.sensitivity:run_from_config",
 }
 
 #: keys whose bare comma lists become lists without -m (besides every ``task.*`` key)

@@ -1,0 +1,67 @@
+"""What the study tasks' CLI adapters share: the task mapping, top-level keys, workers, progress.
+
+(The sweep runner has its own copies in :mod:`cbh_exu.sweep`; these keep the studies independent
+of its private helpers.)
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import yaml
+
+
+class StudyConfigError(ValueError):
+    """A study task's config is invalid (one line)."""
+
+
+def _plain(value: Any) -> Any:
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+
+
+def task_dict(cfg: Any) -> dict[str, Any]:
+    """``cfg.task`` as a plain dict (``cfg`` a DictConfig or a mapping)."""
+    task = cfg.get("task") if hasattr(cfg, "get") else None
+    return dict(_plain(task) or {})
+
+
+def refuse_sweep_keys(cfg: Any, kind: str) -> None:
+    """The top-level sweep keys ``eps`` and ``n`` mean nothing to a study: refuse them."""
+    for key in ("eps", "n"):
+        if hasattr(cfg, "get") and cfg.get(key) is not None:
+            raise StudyConfigError(f"task={kind} takes no {key} (a key of the sweep tasks; see"
+                                   f" conf/task/{kind}.yaml for this task's keys)")
+
+
+def workers_of(cfg: Any) -> int | None:
+    """The top-level ``workers`` (None = all cores); one-line error for a bad value."""
+    w = _plain(cfg.get("workers")) if hasattr(cfg, "get") else None
+    if w is None:
+        return None
+    if isinstance(w, bool) or not isinstance(w, int) or w < 1:
+        raise StudyConfigError(f"workers must be an integer >= 1 or null for all cores"
+                               f" (got {w!r})")
+    return w
+
+
+def n_workers(workers: int | None, cap: int) -> int:
+    """Processes to start: ``workers`` (None = all cores), at most ``cap``, at least 1."""
+    return max(1, min(workers or os.cpu_count() or 1, cap))
+
+
+def config_text(cfg: Any) -> str | None:
+    """The resolved config as YAML (the run folder's ``config.yaml``)."""
+    try:
+        from omegaconf import OmegaConf
+
+        return OmegaConf.to_yaml(cfg, resolve=True)
+    except Exception:  # noqa: BLE001 -- a plain dict
+        return yaml.safe_dump(_plain(cfg), sort_keys=False) if cfg is not None else None
+
+
+def progress_enabled() -> bool:
+    """Progress bars on stderr unless ``CBH_PROGRESS=0``."""
+    return os.environ.get("CBH_PROGRESS", "1") != "0"

@@ -1,0 +1,344 @@
+"""``task=search``: a full-dimensional optimization of the design with Optuna.
+
+The report reduced a six-dimensional search to four one-parameter sweeps because one run took
+minutes; here a run takes under a second, so a sampler can move every parameter at once. The box
+(``task.params``, :mod:`cbh_exu.studies.space`) defaults to the six design parameters of
+Table 4.1 in a factor-2 box around it (``conf/task/search.yaml``).
+
+- **Samplers** (``task.sampler``): ``cmaes`` (CMA-ES through the ``cmaes`` package), ``tpe``
+  (multivariate TPE with the constant liar for trials in flight), ``random``; ``task.seed``.
+- **Objective**: :func:`cbh_exu.studies.constraints.score` of the run's metrics: the speed
+  [m/s] of a feasible run (it ran, did not fall, the beam did not yield, the gait limits
+  ``task.min_hop_height`` / ``task.max_slide_share`` hold), a penalty below every feasible speed
+  otherwise (``task.constraint_mode=filter``: the trial fails instead). ``task.robust=K`` scores
+  the median speed over K initial rotor phases (:mod:`cbh_exu.studies.evaluation`).
+- **Start**: trial 0 is the composed design (``task.start``), the report's starting point.
+- **Storage** (``task.storage``, :mod:`cbh_exu.studies.study`): by default ``study.db``
+  (SQLite) in the run folder; ``journal`` (``study.journal`` there), a path (``*.db``: SQLite,
+  else an Optuna journal file) or a database URL (``postgresql://...``, ``mysql://...``) that
+  several machines reach. ``optuna-dashboard sqlite:///<run>/study.db`` inspects a study.
+- **Resume and sharing**: ``task.n_trials`` is the size of the whole study. Running the command
+  again with the same storage (``hydra.run.dir=<run folder>``, or a shared ``task.storage``)
+  continues it: trials of a process that died are evaluated again, Ctrl-C keeps every finished
+  trial. Several processes (``-m task.worker=0,1,2`` through any Hydra launcher: joblib, Ray,
+  Slurm) with one shared storage fill one study together.
+- **Determinism**: one process asks trials in a fixed order and tells them in that order with
+  ``task.window`` trials in flight, whatever the number of workers: the same config gives the same
+  trials, serial or parallel. A resumed or shared study is not bit-identical to an uninterrupted
+  one (the sampler's random state restarts).
+
+Outputs in the run folder: ``trials.csv`` (a row per evaluated trial: parameters, score,
+feasibility, speed and the gait and stress metrics), ``best_design.yaml`` and
+``conf/design/best.yaml`` (the best feasible trial; ``python -m cbh_exu -cd <run>/conf
+design=best``), ``search_summary.json`` (best trial, parameters at a bound of the box, settings)
+and the plots of :mod:`cbh_exu.studies.search_plots`.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import sys
+import time
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from ..params import HopperParams
+from .common import (
+    config_text,
+    n_workers,
+    progress_enabled,
+    refuse_sweep_keys,
+    task_dict,
+    workers_of,
+)
+from .constraints import MODES, Constraints, score, violation
+from .evaluation import evaluate_design, executor, plain, submit, terminate
+from .space import SearchSpace, parse_space
+from .study import SAMPLERS, counted, open_study, owner, recover_stale
+from .trials import BUDGET_VOID, OWNER, trial_rows, write_trials
+
+log = logging.getLogger(__name__)
+
+#: keys a search task file may have (besides the ones of the constraints)
+TASK_KEYS = ("name", "kind", "params", "sampler", "n_trials", "seed", "storage", "study_name",
+             "window", "robust", "constraint_mode", "max_stress_ratio", "min_hop_height",
+             "max_slide_share", "start", "worker", "plots")
+
+
+class SearchError(ValueError):
+    """A search setting is invalid (one line)."""
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """A validated ``task=search`` (see the module docstring for the keys)."""
+
+    space: SearchSpace
+    sampler: str = "cmaes"
+    n_trials: int = 200
+    seed: int = 0
+    storage: str | None = None
+    study_name: str = "search"
+    window: int = 8  # trials in flight (asked, not yet told)
+    robust: int | None = None  # K initial rotor phases, None = one start
+    constraints: Constraints = field(default_factory=Constraints)
+    constraint_mode: str = "penalty"
+    start: bool = True  # trial 0 = the composed design
+    worker: int = 0  # index of this process among several sharing one study
+    plots: bool = True
+
+
+def _int(key: str, v: Any, low: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < low:
+        raise SearchError(f"task.{key} must be an integer >= {low} (got {v!r})")
+    return v
+
+
+def settings_from_task(task: Mapping[str, Any], base: HopperParams) -> SearchSettings:
+    """Validate a search task's keys (a mapping as composed by Hydra); one-line errors."""
+    unknown = sorted(set(task) - set(TASK_KEYS))
+    if unknown:
+        raise SearchError(f"task {task.get('name')!r}: unknown key(s) {', '.join(unknown)}"
+                          f" (allowed: {', '.join(TASK_KEYS)})")
+    sampler = task.get("sampler", "cmaes")
+    if sampler not in SAMPLERS:
+        raise SearchError(f"task.sampler must be one of {', '.join(SAMPLERS)} (got {sampler!r})")
+    mode = task.get("constraint_mode", "penalty")
+    if mode not in MODES:
+        raise SearchError(f"task.constraint_mode must be one of {', '.join(MODES)}"
+                          f" (got {mode!r})")
+    robust = task.get("robust")
+    if robust is not None:
+        robust = _int("robust", robust, 1)
+    storage = task.get("storage")
+    if storage is not None and (not isinstance(storage, str) or not storage.strip()):
+        raise SearchError(f"task.storage must be null, 'journal', a file path or a database URL"
+                          f" (got {storage!r})")
+    for key in ("start", "plots"):
+        if not isinstance(task.get(key, True), bool):
+            raise SearchError(f"task.{key} must be true or false (got {task.get(key)!r})")
+    cons = Constraints(max_stress_ratio=task.get("max_stress_ratio", 1.0),
+                       min_hop_height=task.get("min_hop_height"),
+                       max_slide_share=task.get("max_slide_share"))
+    space = parse_space(task.get("params"), base)
+    if math.isnan(base.design.sigma_y) and "design.yield_strength" not in space.names:
+        raise SearchError("design.yield_strength [Pa] is needed for the stress limit of a custom"
+                          " material (design.material is not aluminium or steel)")
+    return SearchSettings(
+        space=space, sampler=sampler, n_trials=_int("n_trials", task.get("n_trials", 200), 1),
+        seed=_int("seed", task.get("seed", 0), 0), storage=storage,
+        study_name=str(task.get("study_name") or "search"),
+        window=_int("window", task.get("window", 8), 1), robust=robust, constraints=cons,
+        constraint_mode=mode, start=task.get("start", True),
+        worker=_int("worker", task.get("worker", 0), 0), plots=task.get("plots", True))
+
+
+# ------------------------------------------------------------------------------------------------
+# the search
+
+
+def _identity(s: SearchSettings) -> dict[str, Any]:
+    """What a resumed study must share with this search (else its trials mean something else)."""
+    return {"space": s.space.describe(), "sampler": s.sampler, "robust": s.robust,
+            "constraints": s.constraints.as_dict(), "constraint_mode": s.constraint_mode}
+
+
+@dataclass
+class SearchResult:
+    settings: SearchSettings
+    outdir: Path
+    rows: list[dict[str, Any]]  # trials.csv
+    best: dict[str, Any] | None  # the best feasible row
+    best_params: HopperParams | None
+    at_bounds: dict[str, str]
+    computed: int = 0  # trials evaluated by this call
+    interrupted: bool = False
+    wall_time: float = 0.0
+    files: dict[str, Path] = field(default_factory=dict)
+
+
+def _metrics_attr(m: Mapping[str, Any], s: SearchSettings) -> dict[str, Any]:
+    out = {k: plain(v) for k, v in m.items()}
+    out["violation"] = violation(m, s.constraints)
+    out["feasible"] = out["violation"] == 0.0
+    return out
+
+
+def _progress(total: int, initial: int, enabled: bool, desc: str) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=initial, desc=desc, unit="trial", disable=not enabled,
+                dynamic_ncols=True, file=sys.stderr)
+
+
+def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
+               workers: int | None = None, progress: bool = True,
+               config_text: str | None = None,
+               evaluate_fn: Callable[[HopperParams], dict[str, Any]] | None = None,
+               write_outputs: bool = True) -> SearchResult:
+    """Run (or continue) the study of ``s`` from the design ``base`` into ``outdir``."""
+    import optuna
+    from optuna.distributions import FloatDistribution
+    from optuna.trial import TrialState
+
+    t_start = time.perf_counter()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    if config_text is not None:
+        (outdir / "config.yaml").write_text(config_text)
+    study = open_study(s.storage, s.study_name, _identity(s), outdir, s.sampler, s.seed,
+                       s.worker, {"base_design": base.to_dict()["design"]})
+    if recover_stale(study):
+        log.info("re-queued the trials of a process that died")
+    if s.start and not study.get_trials(deepcopy=False):
+        start = {d.path: d.clip(v) for d, v in zip(s.space.dims, s.space.values_of(base).values(),
+                                                   strict=True)}
+        study.enqueue_trial(start, user_attrs={"start": True})
+    dists = {d.path: FloatDistribution(d.low, d.high, log=d.log) for d in s.space.dims}
+    fn = evaluate_fn or partial(evaluate_design, robust=s.robust)
+    n_proc = n_workers(workers, s.window)
+    who = owner()
+    done0 = counted(study)
+    bar = _progress(s.n_trials, min(done0, s.n_trials), progress, f"search {s.sampler}")
+    ex = executor(n_proc) if n_proc > 1 and done0 < s.n_trials else None
+    inflight: deque[tuple[Any, Any]] = deque()
+    computed, interrupted, asking = 0, False, True
+    try:
+        while True:
+            while asking and len(inflight) < s.window and counted(study) < s.n_trials:
+                trial = study.ask(dists)
+                if counted(study, below=trial.number) >= s.n_trials:  # another process won
+                    trial.set_user_attr(BUDGET_VOID, "over budget")
+                    study.tell(trial, state=TrialState.FAIL)
+                    asking = False
+                    break
+                trial.set_user_attr(OWNER, who)
+                inflight.append((trial, submit(ex, fn, s.space.apply(base, trial.params))))
+            if not inflight:
+                break
+            trial, fut = inflight[0]  # told in ask order; popped once told
+            try:
+                m = fut.result()
+            except Exception as exc:  # noqa: BLE001 -- e.g. a worker that died
+                m = {"ok": False, "success": False, "speed": math.nan,
+                     "reason": f"worker error {type(exc).__name__}: {exc}"}
+            attr = _metrics_attr(m, s)
+            trial.set_user_attr("metrics", attr)
+            value = score(m, s.constraints, s.constraint_mode)
+            if value is None or not math.isfinite(value):
+                study.tell(trial, state=TrialState.FAIL)
+            else:
+                study.tell(trial, value)
+            inflight.popleft()
+            computed += 1
+            bar.update(1)
+    except KeyboardInterrupt:
+        interrupted = True
+        print(f"\ninterrupted: {len(inflight)} trial(s) in flight are dropped and queued again;"
+              " finished trials are kept in the study", file=sys.stderr)
+        for trial, fut in inflight:
+            fut.cancel()
+            trial.set_user_attr(BUDGET_VOID, "interrupted")
+            study.tell(trial, state=TrialState.FAIL)
+            study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
+        if ex is not None:
+            terminate(ex)
+            ex = None
+    finally:
+        bar.close()
+        if ex is not None:
+            ex.shutdown(wait=True, cancel_futures=True)
+    res = collect(study, s, base, outdir)
+    res.computed, res.interrupted = computed, interrupted
+    res.wall_time = time.perf_counter() - t_start
+    if write_outputs:
+        write_search_outputs(res, study)
+    return res
+
+
+def collect(study: Any, s: SearchSettings, base: HopperParams, outdir: Path) -> SearchResult:
+    """The study's evaluated trials as rows, the best feasible one and its bound flags."""
+    rows = trial_rows(study, s.space)
+    ok = [r for r in rows if r.get("feasible") and isinstance(r.get("value"), float)
+          and math.isfinite(r["value"])]
+    best = max(ok, key=lambda r: (r["value"], -r["number"])) if ok else None
+    best_params = at_bounds = None
+    if best is not None:
+        values = {k: best[k] for k in s.space.names}
+        best_params = s.space.apply(base, values)
+        at_bounds = s.space.at_bounds(values)
+    return SearchResult(s, outdir, rows, best, best_params, at_bounds or {})
+
+
+def write_search_outputs(res: SearchResult, study: Any) -> None:
+    """trials.csv, best_design.yaml (+ conf/design/best.yaml), search_summary.json, plots."""
+    from ..sweep import write_best
+
+    s, out = res.settings, res.outdir
+    res.files["trials"] = write_trials(res.rows, s.space, out / "trials.csv")
+    b = res.best
+    if res.best_params is not None and b is not None:
+        bounds = ", ".join(f"{k} ({v})" for k, v in res.at_bounds.items())
+        header = (f"best feasible trial {b['number']} of task=search ({s.sampler}):"
+                  f" speed {b['speed']:.6g} m/s, gait {b.get('gait')}"
+                  + (f"; at the box's bound: {bounds}" if bounds else ""))
+        res.files.update(write_best(res.best_params, out, header))
+    summary = {
+        "sampler": s.sampler, "seed": s.seed, "n_trials": s.n_trials, "robust": s.robust,
+        "constraints": s.constraints.as_dict(), "constraint_mode": s.constraint_mode,
+        "space": s.space.describe(), "trials": len(res.rows),
+        "feasible": sum(1 for r in res.rows if r.get("feasible")),
+        "computed": res.computed, "interrupted": res.interrupted, "wall_time": res.wall_time,
+        "best": {k: plain(v) for k, v in b.items()} if b else None,
+        "at_bounds": res.at_bounds,
+    }
+    path = out / "search_summary.json"
+    path.write_text(json.dumps(summary, indent=2, default=str))
+    res.files["summary"] = path
+    if s.plots and res.rows:
+        from .search_plots import plot_search
+
+        res.files.update(plot_search(res, study))
+
+
+def summary_line(res: SearchResult) -> str:
+    """One line for the terminal: best speed, its gait and stress, bound flags."""
+    s, b = res.settings, res.best
+    n_feas = sum(1 for r in res.rows if r.get("feasible"))
+    head = (f"search ({s.sampler}, seed {s.seed}): {len(res.rows)} trials ({res.computed}"
+            f" computed, {len(res.rows) - n_feas} infeasible) in {res.wall_time:.1f} s")
+    if b is None:
+        return f"{head}; no feasible design; trials in {res.outdir / 'trials.csv'}"
+    gait = (f"gait {b.get('gait')}, lift {1e3 * float(b.get('lift_height_median', math.nan)):.1f}"
+            f" mm, slide {100 * float(b.get('slide_share', math.nan)):.0f} %, stress"
+            f" {float(b.get('max_bending_stress', math.nan)) / 1e6:.0f} MPa"
+            f" ({float(b.get('stress_ratio', math.nan)):.2f} of yield)")
+    bounds = ("; AT THE BOX'S BOUND: " + ", ".join(f"{k} ({v})" for k, v in res.at_bounds.items())
+              if res.at_bounds else "")
+    return (f"{head}; best speed {b['speed']:.4g} m/s (trial {b['number']}; {gait}){bounds};"
+            f" results in {res.outdir}")
+
+
+# ------------------------------------------------------------------------------------------------
+# CLI
+
+
+def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
+    """``task.kind == search``: the study of ``cfg.task`` from ``params``; 130 after Ctrl-C."""
+    refuse_sweep_keys(cfg, "search")
+    s = settings_from_task(task_dict(cfg), params)
+    res = run_search(params, s, outdir, workers=workers_of(cfg), progress=progress_enabled(),
+                     config_text=config_text(cfg))
+    print(summary_line(res))
+    if res.interrupted:
+        print(f"search interrupted; run the same command with hydra.run.dir={res.outdir} to"
+              " continue the study", file=sys.stderr)
+        return 130
+    return 0

@@ -1,0 +1,92 @@
+"""An Optuna study's trials as a table: ``trials.csv`` of ``task=search`` (one row per trial).
+
+Columns: ``number`` (Optuna's trial number), ``state`` (COMPLETE, or FAIL for a run that failed
+in filter mode), ``value`` (the score the sampler saw, :func:`cbh_exu.studies.constraints.score`),
+``feasible`` (1/0), ``violation`` [-], the box's parameters (SI units, e.g. ``design.thickness``
+[m]), then the run's metrics (:mod:`cbh_exu.metrics`): ``success``, ``speed`` [m/s], the gait
+(``gait``, ``hop_1to1``, ``lift_height_median`` [m], ``lifts_per_turn``, ``flight_share``,
+``slide_share``, ``hop_height_mean``/``hop_height_max`` [m], ``hop_frequency`` [Hz],
+``duty_factor``), the stress (``max_bending_stress`` [Pa], ``stress_ratio``, ``yielded``),
+``cost_of_transport``, ``motor_power_mean`` [W], with ``task.robust`` the start summary
+(``speed_median``/``min``/``max`` [m/s], ``hop_fraction``, ``success_fraction``), ``reason``,
+``wall_time`` [s] and ``worker`` (host:pid that evaluated it). Trials that were never evaluated
+(interrupted, left by a dead process, over the budget) are not rows.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .space import SearchSpace
+
+#: user attribute: host:pid of the process that evaluates a trial
+OWNER = "worker"
+#: user attribute of trials that do not count towards the budget (and are no rows)
+BUDGET_VOID = "void"
+
+METRIC_COLUMNS = ["success", "speed", "gait", "hop_1to1", "lift_height_median", "lifts_per_turn",
+                  "flight_share", "slide_share", "hop_height_mean", "hop_height_max",
+                  "hop_frequency", "duty_factor", "max_bending_stress", "stress_ratio",
+                  "yielded", "t_max_stress", "max_stress_position", "cost_of_transport",
+                  "motor_power_mean", "fallen", "ok", "speed_median", "speed_min", "speed_max",
+                  "hop_fraction", "success_fraction", "n_starts", "reason", "wall_time",
+                  "sim_wall_time"]
+
+
+def columns(space: SearchSpace) -> list[str]:
+    return ["number", "state", "value", "feasible", "violation", *space.names, *METRIC_COLUMNS,
+            OWNER]
+
+
+def trial_rows(study: Any, space: SearchSpace) -> list[dict[str, Any]]:
+    """The evaluated trials of ``study`` as rows (module docstring), by trial number."""
+    from optuna.trial import TrialState
+
+    rows = []
+    for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.FAIL)):
+        m = t.user_attrs.get("metrics")
+        if m is None or BUDGET_VOID in t.user_attrs:
+            continue
+        row: dict[str, Any] = {"number": t.number, "state": t.state.name,
+                               "value": float(t.value) if t.value is not None else math.nan,
+                               "feasible": bool(m.get("feasible", False)),
+                               "violation": m.get("violation", math.nan),
+                               OWNER: t.user_attrs.get(OWNER, "")}
+        row.update({k: float(t.params[k]) for k in space.names if k in t.params})
+        row.update({k: m[k] for k in METRIC_COLUMNS if k in m})
+        rows.append(row)
+    return sorted(rows, key=lambda r: r["number"])
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v).replace("\n", " ")
+
+
+def write_trials(rows: Sequence[dict[str, Any]], space: SearchSpace, path: Path) -> Path:
+    """Write ``trials.csv`` atomically (temp file + rename)."""
+    cols = columns(space)
+    tmp = path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, restval="", extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: _fmt(v) for k, v in r.items()})
+    os.replace(tmp, path)
+    return path
+
+
+def read_trials(path: Path) -> list[dict[str, str]]:
+    """Rows of a ``trials.csv`` (strings, as written)."""
+    with Path(path).open(newline="") as fh:
+        return list(csv.DictReader(fh))
