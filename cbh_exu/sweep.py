@@ -7,8 +7,9 @@ writes, into the output folder:
 - ``results.csv`` -- one row per point, appended as soon as the point finishes (an interrupted sweep
   keeps every finished point), rewritten sorted by ε at the end. Columns: ``task, index, eps``,
   ``xi`` (tasks with ξ couplings), every coupled parameter's value, ``success`` (1 ran to the end
-  without falling, 0 fell, -1 failed: solver failure, non-finite state or an exception -- the
-  report's -1), ``speed`` [m/s] and the other metrics, ``reason``, ``wall_time`` [s] and ``key``;
+  without falling and the beam did not yield, 0 fell or yielded, -1 failed: solver failure,
+  non-finite state or an exception -- the report's -1), ``speed`` [m/s] and the other metrics
+  (bending stress and gait among them), ``reason``, ``wall_time`` [s] and ``key``;
 - ``speed_vs_eps.png`` -- speed versus ε, fallen and failed points marked (report Fig. 4.1-4.4);
 - ``best_design.yaml`` -- the fastest successful point's ``design`` group, and the same file as
   ``conf/design/best.yaml`` so that a later run takes it with
@@ -74,7 +75,8 @@ __all__ = [
 METRIC_COLUMNS = ["ok", "fallen", "t_fall", "distance", "hop_height_mean", "hop_height_max",
                   "hop_frequency", "duty_factor", "omega_error_rms", "omega_error_max",
                   "motor_power_mean", "cost_of_transport", "total_mass", "steps",
-                  "newton_iterations", "sim_wall_time"]
+                  "newton_iterations", "sim_wall_time", "max_bending_stress", "stress_ratio",
+                  "yielded", "gait", "lift_height_median", "slide_share", "flight_share"]
 #: columns that differ between two runs of the same point (left out of determinism checks)
 TIMING_COLUMNS = ("wall_time", "sim_wall_time")
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"

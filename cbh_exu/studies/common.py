@@ -7,6 +7,8 @@ of its private helpers.)
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -65,3 +67,15 @@ def config_text(cfg: Any) -> str | None:
 def progress_enabled() -> bool:
     """Progress bars on stderr unless ``CBH_PROGRESS=0``."""
     return os.environ.get("CBH_PROGRESS", "1") != "0"
+
+
+def write_csv(path: Path, rows: Sequence[Mapping[str, Any]], cols: Sequence[str]) -> Path:
+    """A small table as CSV (floats as repr: exact round trip)."""
+    import csv
+
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(cols), extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    return path

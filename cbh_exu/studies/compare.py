@@ -1,0 +1,277 @@
+"""``task=compare_methods``: the report's procedure against CMA-ES, TPE and random search.
+
+The question the report could not ask: for the same number of simulations, how good is its ε
+procedure (``task=optimize``: the initial design, then frequency → stiffness → size → shape, 11
+points each: 45 runs) against a sampler that moves all six parameters at once? Every method
+starts from the composed design (Table 4.1): the procedure's first run, the samplers' trial 0.
+
+- the procedure runs once (:func:`cbh_exu.sweep.run_optimize`; deterministic) into ``report/``;
+- each sampler of ``task.samplers`` runs one study of max(``task.budgets``) trials per seed of
+  ``task.seeds`` (:func:`cbh_exu.studies.search.run_search` with the box and constraints of the
+  search task ``task.search``, plus ``task.search_overrides``) into ``studies/<sampler>_seed<s>/``;
+  a study's first B trials are the B-trial study, so one study gives every budget;
+- a method's value at budget B is the best **feasible** speed [m/s] among its first B
+  simulations (feasible as in :mod:`cbh_exu.studies.constraints`, the same rule for all; the
+  procedure's runs in the order it made them, a stage's points in ε order).
+
+Files: ``compare.csv`` (method, seed, budget, best_speed), ``compare_table.csv`` and
+``compare_table.md`` (per method and budget: median, min and max over the seeds), ``compare.png``
+(best feasible speed against the number of simulations: median and min–max band per sampler, the
+procedure's curve), ``compare_summary.json``. Re-running into the same folder resumes every part.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ..params import HopperParams
+from .common import (
+    StudyConfigError,
+    config_text,
+    progress_enabled,
+    refuse_sweep_keys,
+    task_dict,
+    workers_of,
+    write_csv,
+)
+from .constraints import Constraints, violation
+from .search import SearchSettings, run_search, settings_from_task
+
+log = logging.getLogger(__name__)
+
+TASK_KEYS = ("name", "kind", "samplers", "seeds", "budgets", "search", "search_overrides",
+             "optimize", "n_points")
+REPORT = "report procedure"
+
+
+def _task_file(name: str) -> dict[str, Any]:
+    from ..sweep import task_dirs
+
+    for d in task_dirs():
+        path = d / f"{name}.yaml"
+        if path.exists():
+            return yaml.safe_load(path.read_text()) or {}
+    raise StudyConfigError(f"no task file conf/task/{name}.yaml")
+
+
+def best_so_far(speeds: Sequence[float], feasible: Sequence[bool]) -> np.ndarray:
+    """Best feasible speed [m/s] after each simulation (NaN until the first feasible one)."""
+    out, best = [], -math.inf
+    for v, ok in zip(speeds, feasible, strict=True):
+        if ok and math.isfinite(v):
+            best = max(best, v)
+        out.append(best if math.isfinite(best) else math.nan)
+    return np.array(out)
+
+
+def at_budget(curve: np.ndarray, budget: int) -> float:
+    """The curve's value after ``budget`` simulations (its last value if it ran fewer)."""
+    if len(curve) == 0:
+        return math.nan
+    return float(curve[min(budget, len(curve)) - 1])
+
+
+def _row_metrics(row: Mapping[str, str]) -> dict[str, Any]:
+    """A results.csv row of a sweep as metrics (strings → values) for :func:`violation`."""
+    def f(k: str) -> float:
+        try:
+            return float(row.get(k, "nan") or "nan")
+        except ValueError:
+            return math.nan
+
+    code = row.get("success", "")
+    m = {k: f(k) for k in ("speed", "stress_ratio", "lift_height_median", "slide_share")}
+    m.update(ok=code in ("1", "0") and row.get("ok", "1") != "0", success=code == "1",
+             fallen=row.get("fallen") == "1", yielded=row.get("yielded") == "1")
+    return m
+
+
+def report_curve(base: HopperParams, outdir: Path, optimize_task: str, n_points: int | None,
+                 constraints: Constraints, workers: int | None, progress: bool) -> np.ndarray:
+    """Run (or resume) the report's procedure; best feasible speed after each of its runs."""
+    from ..sweep import parse_stages, run_optimize
+
+    stages, rounds, accept = parse_stages(_task_file(optimize_task))
+    res = run_optimize(base, stages, outdir, rounds=rounds, accept=accept, n=n_points,
+                       workers=workers, progress=progress)
+    from ..sweep import read_table
+
+    rows = read_table(outdir / "00_initial" / "results.csv")
+    for sw in res.sweeps:
+        rows += sw.rows
+    ms = [_row_metrics(r) for r in rows]
+    return best_so_far([m["speed"] for m in ms], [violation(m, constraints) == 0 for m in ms])
+
+
+def sampler_curve(base: HopperParams, s: SearchSettings, outdir: Path, workers: int | None,
+                  progress: bool) -> np.ndarray:
+    """Run (or resume) one study; best feasible speed after each trial (by trial number)."""
+    res = run_search(base, s, outdir, workers=workers, progress=progress, write_outputs=False)
+    rows = sorted(res.rows, key=lambda r: r["number"])
+    return best_so_far([float(r.get("speed", math.nan)) for r in rows],
+                       [bool(r.get("feasible")) for r in rows])
+
+
+def run_compare(base: HopperParams, outdir: str | Path, *,
+                samplers: Sequence[str] = ("cmaes", "tpe", "random"),
+                seeds: Sequence[int] = (0, 1, 2), budgets: Sequence[int] = (45, 100, 200),
+                search: Mapping[str, Any] | None = None, optimize_task: str = "optimize",
+                n_points: int | None = None, workers: int | None = None,
+                progress: bool = True) -> dict[str, Any]:
+    """The comparison of the module docstring; returns its summary (also written)."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    spec = dict(search if search is not None else _task_file("search"))
+    n_max = int(max(budgets))
+    base_settings = replace(settings_from_task(spec, base), n_trials=n_max, plots=False,
+                            worker=0, storage=None)
+    curves: dict[str, list[np.ndarray]] = {}
+    curves[REPORT] = [report_curve(base, outdir / "report", optimize_task, n_points,
+                                   base_settings.constraints, workers, progress)]
+    for name in samplers:
+        for seed in seeds:
+            s = replace(base_settings, sampler=name, seed=int(seed))
+            log.info("compare_methods: %s seed %s", name, seed)
+            curves.setdefault(name, []).append(
+                sampler_curve(base, s, outdir / "studies" / f"{name}_seed{seed}", workers,
+                              progress))
+    return write_compare(curves, list(budgets), list(seeds), outdir)
+
+
+def write_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[int],
+                  seeds: Sequence[int], outdir: Path) -> dict[str, Any]:
+    """compare.csv, compare_table.csv/.md, compare.png and compare_summary.json."""
+    rows, table = [], []
+    n_report = len(curves[REPORT][0])
+    for method, cs in curves.items():
+        for k, c in enumerate(cs):
+            for b in budgets:
+                rows.append({"method": method, "seed": "" if method == REPORT else seeds[k],
+                             "budget": b, "best_speed": at_budget(c, b),
+                             "simulations": min(b, len(c))})
+        for b in budgets:
+            v = np.array([at_budget(c, b) for c in cs])
+            fin = v[np.isfinite(v)]
+            table.append({"method": method, "budget": b, "runs": min(b, max(len(c) for c in cs)),
+                          "median": float(np.median(fin)) if fin.size else math.nan,
+                          "min": float(fin.min()) if fin.size else math.nan,
+                          "max": float(fin.max()) if fin.size else math.nan,
+                          "seeds": len(cs)})
+    write_csv(outdir / "compare.csv", rows, ["method", "seed", "budget", "best_speed",
+                                              "simulations"])
+    write_csv(outdir / "compare_table.csv", table, ["method", "budget", "runs", "median", "min",
+                                                     "max", "seeds"])
+    md = markdown_table(table, budgets, n_report)
+    (outdir / "compare_table.md").write_text(md)
+    plot_compare(curves, budgets, outdir / "compare.png")
+    summary = {"budgets": list(budgets), "seeds": list(seeds), "report_runs": n_report,
+               "table": table}
+    (outdir / "compare_summary.json").write_text(json.dumps(summary, indent=2))
+    summary["markdown"] = md
+    return summary
+
+
+def markdown_table(table: Sequence[Mapping[str, Any]], budgets: Sequence[int],
+                   n_report: int) -> str:
+    """Best feasible speed [m/s] per method (rows) and budget (columns): median [min, max]."""
+    head = "| method | " + " | ".join(f"{b} simulations" for b in budgets) + " |"
+    lines = [head, "|---" * (len(budgets) + 1) + "|"]
+    for method in dict.fromkeys(r["method"] for r in table):
+        cells = []
+        for b in budgets:
+            r = next(x for x in table if x["method"] == method and x["budget"] == b)
+            if method == REPORT:
+                note = "" if b <= n_report else f" (ends at {n_report})"
+                cells.append(f"{r['median']:.4g}{note}")
+            else:
+                cells.append(f"{r['median']:.4g} [{r['min']:.4g}, {r['max']:.4g}]")
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + ("\n\nbest feasible speed [m/s]; samplers: median [min, max] over"
+                               " the seeds\n")
+
+
+def plot_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[int],
+                 path: Path) -> Path:
+    from ..outputs import figure
+
+    fig = figure(figsize=(7.0, 4.4))
+    ax = fig.subplots()
+    for k, (method, cs) in enumerate(curves.items()):
+        n = max(len(c) for c in cs)
+        x = np.arange(1, n + 1)
+        if method == REPORT:
+            ax.step(x, cs[0], where="post", color="k", lw=2, label=f"{REPORT} ({n} runs)")
+            continue
+        m = np.array([np.pad(c, (0, n - len(c)), mode="edge") for c in cs])
+        color = f"C{k - 1}"
+        with np.errstate(all="ignore"):
+            ax.step(x, np.nanmedian(m, axis=0), where="post", color=color,
+                    label=f"{method} (median of {len(cs)} seeds)")
+            ax.fill_between(x, np.nanmin(m, axis=0), np.nanmax(m, axis=0), step="post",
+                            color=color, alpha=0.2)
+    for b in budgets:
+        ax.axvline(b, color="0.7", ls=":", lw=1)
+    ax.set_xlabel("number of simulations [-]")
+    ax.set_ylabel("best feasible speed so far [m/s]")
+    ax.set_title("report procedure vs samplers (band: min-max over seeds)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small", loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def _ints(task: Mapping[str, Any], key: str, default: Sequence[int], low: int) -> list[int]:
+    v = task.get(key, list(default))
+    if not isinstance(v, (list, tuple)) or not v or not all(
+            isinstance(x, int) and not isinstance(x, bool) and x >= low for x in v):
+        raise StudyConfigError(f"task.{key} must be a non-empty list of integers >= {low}"
+                               f" (got {v!r})")
+    return list(v)
+
+
+def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
+    """``task.kind == compare_methods``: the comparison of ``cfg.task`` from ``params``."""
+    refuse_sweep_keys(cfg, "compare_methods")
+    task = task_dict(cfg)
+    unknown = sorted(set(task) - set(TASK_KEYS))
+    if unknown:
+        raise StudyConfigError(f"task {task.get('name')!r}: unknown key(s) {', '.join(unknown)}"
+                               f" (allowed: {', '.join(TASK_KEYS)})")
+    samplers = task.get("samplers", ["cmaes", "tpe", "random"])
+    from .study import SAMPLERS
+
+    if not isinstance(samplers, list) or not samplers or any(x not in SAMPLERS
+                                                              for x in samplers):
+        raise StudyConfigError(f"task.samplers must be a list of {', '.join(SAMPLERS)}"
+                               f" (got {samplers!r})")
+    n_points = task.get("n_points")
+    if n_points is not None and (isinstance(n_points, bool) or not isinstance(n_points, int)
+                                 or n_points < 2):
+        raise StudyConfigError(f"task.n_points must be an integer >= 2 or null (got"
+                               f" {n_points!r})")
+    overrides = task.get("search_overrides") or {}
+    if not isinstance(overrides, Mapping):
+        raise StudyConfigError(f"task.search_overrides must be a mapping (got {overrides!r})")
+    search = {**_task_file(str(task.get("search", "search"))), **overrides}
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    text = config_text(cfg)
+    if text:
+        (outdir / "config.yaml").write_text(text)
+    res = run_compare(params, outdir, samplers=samplers, seeds=_ints(task, "seeds", (0, 1, 2), 0),
+                      budgets=_ints(task, "budgets", (45, 100, 200), 1), search=search,
+                      optimize_task=str(task.get("optimize", "optimize")), n_points=n_points,
+                      workers=workers_of(cfg), progress=progress_enabled())
+    print(res["markdown"], end="")
+    print(f"compare_methods: plot and tables in {outdir}")
+    return 0
