@@ -41,6 +41,12 @@ hydra:
         optimize   the report's procedure: sweeps in turn, writes the best design
         fidelity   rigid chain vs. other beam models on the same design
         fmu        build the co-simulation FMU
+        search     all six design parameters at once with Optuna (task.sampler=cmaes|tpe|random,
+                   task.n_trials, task.seed; study.db in the run folder, resumable): trials.csv,
+                   best_design.yaml, plots; limits task.max_stress_ratio, task.min_hop_height
+        compare_methods  the report's procedure vs CMA-ES/TPE/random at equal budgets
+        sensitivity      Sobol indices (SALib) of speed, hop height, CoT (task=gait_map: speed
+                   over omega x stiffness with the structure's eigenfrequencies)
         Available task files: see "task:" below.
 
       Main keys (KEY=VALUE; unit, report symbol, meaning; now = the value of this run):
@@ -53,8 +59,8 @@ hydra:
         design.offset_angle  rad     beam angle at the foot, + = CCW            (now ${design.offset_angle})
         design.material      --      aluminium|steel, or set design.youngs_modulus [Pa]
                                      and design.density [kg/m^3]                (now ${design.material})
-        design.yield_strength Pa     sigma_y, the yield check (null = the material's:
-                                     aluminium 241e6, steel 248e6)  (now ${design.yield_strength})
+        design.yield_strength Pa     sigma_y of the yield check, null = the     (now ${design.yield_strength})
+                                     material's (aluminium 241e6, steel 248e6)
         beam                 --      beam model: rigid_chain|hencky_chain|ancf  (now ${beam.kind})
         beam.n_elements      --      N, beam elements (even for ellipse/circle) (now ${beam.n_elements})
         sim.t_end            s       simulated time                             (now ${sim.t_end})
@@ -81,6 +87,10 @@ hydra:
         python -m cbh_exu task=optimize                            # writes RUN_DIR/conf/design/best.yaml
         python -m cbh_exu task=optimize sim=fast                   # ~1.7x faster, within 1 %
         python -m cbh_exu task=fidelity
+        python -m cbh_exu task=search sim=fast                     # 200 trials of CMA-ES
+        python -m cbh_exu task=search hydra.run.dir=RUN_DIR        # continue that study
+        python -m cbh_exu task=compare_methods sim=fast
+        python -m cbh_exu task=sensitivity sim=fast
         python -m cbh_exu task=fmu
         python -m cbh_exu --config-dir RUN_DIR/conf design=best    # run that saved design
         python -m cbh_exu -m design.omega=18,19,20                 # three runs (multirun)

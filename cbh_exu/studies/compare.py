@@ -53,7 +53,7 @@ TASK_KEYS = ("name", "kind", "samplers", "seeds", "budgets", "search", "search_o
 REPORT = "report procedure"
 
 
-def _task_file(name: str) -> dict[str, Any]:
+def task_file(name: str) -> dict[str, Any]:
     from ..sweep import task_dirs
 
     for d in task_dirs():
@@ -100,7 +100,7 @@ def report_curve(base: HopperParams, outdir: Path, optimize_task: str, n_points:
     """Run (or resume) the report's procedure; best feasible speed after each of its runs."""
     from ..sweep import parse_stages, run_optimize
 
-    stages, rounds, accept = parse_stages(_task_file(optimize_task))
+    stages, rounds, accept = parse_stages(task_file(optimize_task))
     res = run_optimize(base, stages, outdir, rounds=rounds, accept=accept, n=n_points,
                        workers=workers, progress=progress)
     from ..sweep import read_table
@@ -130,7 +130,7 @@ def run_compare(base: HopperParams, outdir: str | Path, *,
     """The comparison of the module docstring; returns its summary (also written)."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    spec = dict(search if search is not None else _task_file("search"))
+    spec = dict(search if search is not None else task_file("search"))
     n_max = int(max(budgets))
     base_settings = replace(settings_from_task(spec, base), n_trials=n_max, plots=False,
                             worker=0, storage=None)
@@ -262,7 +262,7 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
     overrides = task.get("search_overrides") or {}
     if not isinstance(overrides, Mapping):
         raise StudyConfigError(f"task.search_overrides must be a mapping (got {overrides!r})")
-    search = {**_task_file(str(task.get("search", "search"))), **overrides}
+    search = {**task_file(str(task.get("search", "search"))), **overrides}
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     text = config_text(cfg)

@@ -87,8 +87,7 @@ def make_sampler(name: str, seed: int, worker: int = 0, n_existing: int = 0) -> 
         return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=0,
                                             warn_independent_sampling=False)
     if name == "tpe":
-        return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True,
-                                          warn_independent_sampling=False)
+        return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True)
     return optuna.samplers.RandomSampler(seed=seed)
 
 

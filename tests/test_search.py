@@ -1,0 +1,308 @@
+"""task=search, task=sensitivity, task=compare_methods: constraints, resume, sharing, Sobol.
+
+Short hopper runs (sim.t_end 0.3-0.5 s, 8 elements) where the hopper runs at all; cheap analytic
+stand-ins for the simulation where only the study machinery is under test.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("optuna")
+pytest.importorskip("SALib")
+
+from cbh_exu.config import CONF_DIR  # noqa: E402
+from cbh_exu.params import HopperParams  # noqa: E402
+from cbh_exu.studies.constraints import PENALTY, Constraints, feasible, score, violation  # noqa: E402
+from cbh_exu.studies.evaluation import evaluate_design  # noqa: E402
+from cbh_exu.studies.robustness import phase_starts  # noqa: E402
+from cbh_exu.studies.search import run_search, settings_from_task  # noqa: E402
+from cbh_exu.studies.sensitivity import saltelli_samples, sobol_indices  # noqa: E402
+from cbh_exu.studies.space import Dimension, SpaceError, parse_space  # noqa: E402
+from cbh_exu.studies.trials import read_trials  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+SHORT = HopperParams().replace(sim={"t_end": 0.3}, beam={"n_elements": 8})
+SEARCH_YAML = yaml.safe_load((CONF_DIR / "task" / "search.yaml").read_text())
+
+
+def settings(**kw):
+    s = settings_from_task({**SEARCH_YAML, "plots": False}, SHORT)
+    return replace(s, **kw)
+
+
+def _env() -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR",
+                                                             "CBH_EXU_FULL_ERROR")}
+    env.update(PYTHONPATH=str(REPO), MPLBACKEND="Agg", CBH_PROGRESS="0")
+    return env
+
+
+def run_cli(*args: str, cwd: Path, timeout: float = 400) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cbh_exu", *args], cwd=cwd, env=_env(),
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def start_cli(*args: str, cwd: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "cbh_exu", *args], cwd=cwd, env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def fake_run(p: HopperParams) -> dict:
+    """A cheap stand-in for a simulation: speed peaks at thickness 1.4 mm, omega 22 rad/s."""
+    d = p.design
+    speed = 0.2 - 50 * (math.log(d.thickness / 1.4e-3)) ** 2 - 0.001 * (d.omega - 22) ** 2
+    return {"ok": True, "success": True, "fallen": False, "yielded": False, "speed": speed,
+            "stress_ratio": d.thickness / 2.2e-3, "lift_height_median": 0.02,
+            "slide_share": 0.5, "gait": "hop_1to1", "wall_time": 0.0}
+
+
+# ------------------------------------------------------------------------------------------------
+# constraints
+
+
+def test_constraints_reject_a_yielding_design():
+    c = Constraints()
+    ok = {"ok": True, "success": True, "fallen": False, "yielded": False, "speed": 0.1,
+          "stress_ratio": 0.8, "lift_height_median": 0.004, "slide_share": 0.7}
+    assert feasible(ok, c) and score(ok, c) == 0.1
+    yielded = {**ok, "success": False, "yielded": True, "stress_ratio": 1.2, "speed": 0.3}
+    assert violation(yielded, c) == pytest.approx(0.2)
+    assert not feasible(yielded, c)
+    assert score(yielded, c) == pytest.approx(-PENALTY * 1.2)  # below any feasible speed
+    assert score(yielded, c, "filter") is None
+    # a safety factor and the gait limits, each a relative excess
+    strict = Constraints(max_stress_ratio=0.5, min_hop_height=0.01, max_slide_share=0.5)
+    assert violation(ok, strict) == pytest.approx(0.6 + 0.6 + 0.4)
+    fell = {**ok, "success": False, "fallen": True, "speed": -0.05}
+    assert violation(fell, c) == 1.0 and score(fell, c) == pytest.approx(-0.05 - 2 * PENALTY)
+    with pytest.raises(ValueError, match="max_stress_ratio"):
+        Constraints(max_stress_ratio=1.5)
+
+
+def test_a_search_keeps_yielding_designs_out(tmp_path):
+    """Every design yields (yield strength 1 MPa): no best design, all trials infeasible."""
+    base = SHORT.replace(design={"yield_strength": 1e6})
+    res = run_search(base, settings(n_trials=3, sampler="random"), tmp_path, workers=1,
+                     progress=False)
+    assert len(res.rows) == 3 and res.best is None
+    assert all(r["yielded"] and not r["feasible"] and r["value"] < -PENALTY for r in res.rows)
+    assert not (tmp_path / "best_design.yaml").exists()
+    rows = read_trials(tmp_path / "trials.csv")
+    assert [r["yielded"] for r in rows] == ["1"] * 3 and rows[0]["gait"]
+
+
+def test_space_errors_are_one_line():
+    for spec, msg in [({"design.typo": {"low": 1, "high": 2}}, "not a float parameter"),
+                      ({"design.width": {"low": 2, "high": 1}}, "low must be < high"),
+                      ({"design.offset_angle": {"low": -1, "high": 1, "log": True}}, "log"),
+                      ({"design.width": {"rel": 0.1, "abs": 1}}, "either"),
+                      ({"beam.n_elements": {"low": 4, "high": 8}}, "not a float")]:
+        with pytest.raises(SpaceError, match=msg) as err:
+            parse_space(spec, SHORT)
+        assert "\n" not in str(err.value)
+    box = parse_space({"design.omega": {"rel": 0.1}, "design.offset_angle": {"abs": 0.05}},
+                      SHORT)
+    assert [(d.low, d.high) for d in box.dims] == [pytest.approx((17.505, 21.395)),
+                                                  (-0.05, 0.05)]
+    assert box.at_bounds({"design.omega": 21.39, "design.offset_angle": 0.0}) == {
+        "design.omega": "high"}
+
+
+# ------------------------------------------------------------------------------------------------
+# the study: resume, interruption, stale trials, determinism, sharing
+
+
+def test_resume_continues_the_same_study(tmp_path):
+    s = settings(sampler="cmaes", window=3)
+    first = run_search(SHORT, replace(s, n_trials=4), tmp_path, workers=1, progress=False,
+                       evaluate_fn=fake_run)
+    again = run_search(SHORT, replace(s, n_trials=7), tmp_path, workers=1, progress=False,
+                       evaluate_fn=fake_run)
+    assert first.computed == 4 and again.computed == 3 and len(again.rows) == 7
+    for a, b in zip(first.rows, again.rows[:4], strict=True):
+        assert a["number"] == b["number"] and a["value"] == b["value"]
+        assert all(a[k] == b[k] for k in s.space.names)
+    # trial 0 is the composed design, the report's start
+    assert all(again.rows[0][d.path] == pytest.approx(v) for d, v in
+               zip(s.space.dims, s.space.values_of(SHORT).values(), strict=True))
+    # the same again: nothing to compute
+    assert run_search(SHORT, replace(s, n_trials=7), tmp_path, workers=1, progress=False,
+                      evaluate_fn=fake_run).computed == 0
+    with pytest.raises(ValueError, match="another sampler"):
+        run_search(SHORT, replace(s, sampler="tpe"), tmp_path, workers=1, progress=False)
+
+
+def test_interrupted_and_stale_trials_are_evaluated_again(tmp_path):
+    import optuna
+
+    calls = []
+
+    def interrupting(p):
+        calls.append(p)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return fake_run(p)
+
+    s = settings(sampler="random", window=2, n_trials=5)
+    res = run_search(SHORT, s, tmp_path, workers=1, progress=False, evaluate_fn=interrupting)
+    assert res.interrupted and len(res.rows) == 2
+    lost = calls[2].design
+    # a trial left running by a process that died (a pid that no longer exists)
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    from cbh_exu.studies.study import owner
+
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    study = optuna.load_study(study_name="search", storage=storage)
+    t = study.ask({d.path: optuna.distributions.FloatDistribution(d.low, d.high, log=d.log)
+                   for d in s.space.dims})
+    t.set_user_attr("worker", owner().rsplit(":", 1)[0] + ":" + dead)
+    stale = dict(t.params)
+    res = run_search(SHORT, s, tmp_path, workers=1, progress=False, evaluate_fn=fake_run)
+    assert not res.interrupted and len(res.rows) == 5
+    done = [{k: r[k] for k in s.space.names} for r in res.rows]
+    assert stale in done  # the dead process's trial, evaluated again
+    assert lost.thickness in [r["design.thickness"] for r in res.rows]  # the interrupted one
+
+
+def test_parallel_equals_serial_and_outputs(tmp_path):
+    """Real short hops: 2 worker processes give the trials of 1 (a fixed ask/tell order)."""
+    s = settings(sampler="tpe", n_trials=5, window=3, plots=True)
+    serial = run_search(SHORT, s, tmp_path / "serial", workers=1, progress=False)
+    parallel = run_search(SHORT, replace(s, plots=False), tmp_path / "parallel", workers=2,
+                          progress=False)
+    keys = ["number", "value", "speed", "max_bending_stress", "gait", *s.space.names]
+    assert [[r.get(k) for k in keys] for r in serial.rows] == \
+        [[r.get(k) for k in keys] for r in parallel.rows]
+    out = tmp_path / "serial"
+    for name in ("trials.csv", "search_summary.json", "search_history.png",
+                 "search_parallel.png", "search_importance.png", "search_history.html",
+                 "search_parallel.html", "search_importance.html", "study.db"):
+        assert (out / name).exists(), name
+    header = (out / "trials.csv").read_text().splitlines()[0].split(",")
+    for col in ("gait", "lift_height_median", "flight_share", "slide_share",
+                "max_bending_stress", "stress_ratio", "design.thickness", "value"):
+        assert col in header
+    if serial.best is not None:
+        assert (out / "best_design.yaml").exists() and (out / "conf/design/best.yaml").exists()
+
+
+def test_robust_objective_takes_the_worst_stress_of_all_starts():
+    m = evaluate_design(SHORT, robust=2)
+    singles = [evaluate_design(q) for q in phase_starts(SHORT, 2)]
+    assert m["n_starts"] == 2
+    assert m["speed"] == pytest.approx(float(np.median([r["speed"] for r in singles])))
+    assert m["max_bending_stress"] == max(r["max_bending_stress"] for r in singles)
+
+
+def test_search_cli_shared_storage_and_best_design(tmp_path):
+    """Two processes fill one journal-file study (task.storage); the best design loads."""
+    journal = tmp_path / "shared.journal"
+    common = ["task=search", "task.n_trials=6", "task.window=2", "task.sampler=random",
+              f"task.storage={journal}", "task.plots=false", "sim.t_end=0.3",
+              "beam.n_elements=8", "workers=1"]
+    procs = [start_cli(*common, f"task.worker={k}", f"hydra.run.dir={tmp_path / f'w{k}'}",
+                       cwd=tmp_path) for k in (0, 1)]
+    outs = [p.communicate(timeout=400) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs[0][1][-2000:] + outs[1][1][-2000:]
+    import optuna
+
+    from cbh_exu.studies.study import counted, open_storage
+    from cbh_exu.studies.trials import trial_rows
+
+    study = optuna.load_study(study_name="search", storage=open_storage(str(journal), tmp_path))
+    space = settings().space
+    rows = trial_rows(study, space)
+    assert counted(study) == 6 and [r["number"] for r in rows] == list(range(6))
+    # each process wrote the study as it saw it at its end; the last one saw every trial
+    last = max((tmp_path / f"w{k}" for k in (0, 1)), key=lambda d: len(read_trials(
+        d / "trials.csv")))
+    assert len(read_trials(last / "trials.csv")) == 6
+    ok = [r for r in rows if r["feasible"]]
+    if ok:
+        top = max(ok, key=lambda r: r["value"])
+        out = run_cli("-cd", str(last / "conf"), "design=best", "--cfg", "job", cwd=tmp_path)
+        assert out.returncode == 0, out.stderr
+        job = yaml.safe_load(out.stdout)
+        for path in space.names:
+            assert job["design"][path.split(".")[1]] == pytest.approx(top[path])
+
+
+def test_search_cli_refuses_bad_settings(tmp_path):
+    out = run_cli("task=search", "task.sampler=annealing", cwd=tmp_path)
+    assert out.returncode == 2 and "task.sampler must be one of" in out.stderr
+    out = run_cli("task=search", "+task.typo=1", cwd=tmp_path)
+    assert out.returncode == 2 and "unknown key(s) typo" in out.stderr
+    out = run_cli("task=search", "eps=1.0", cwd=tmp_path)
+    assert out.returncode == 2 and "takes no eps" in out.stderr
+
+
+# ------------------------------------------------------------------------------------------------
+# sensitivity and the comparison
+
+
+def ishigami_indices(a: float = 7.0, b: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """Closed-form first-order and total Sobol indices of f = sin x1 + a sin² x2 + b x3⁴ sin x1
+    on [-π, π]³ (Ishigami & Homma 1990)."""
+    v1 = 0.5 * (1 + b * math.pi**4 / 5) ** 2
+    v2 = a**2 / 8
+    v13 = b**2 * math.pi**8 * 8 / 225
+    v = v1 + v2 + v13
+    return np.array([v1, v2, 0.0]) / v, np.array([v1 + v13, v2, v13]) / v
+
+
+def test_sobol_machinery_recovers_the_ishigami_indices():
+    from SALib.test_functions import Ishigami
+
+    dims = [Dimension(f"x{i}", -math.pi, math.pi) for i in (1, 2, 3)]
+    idx, x, _ = sobol_indices(dims, lambda x: {"f": Ishigami.evaluate(x)}, n_base=1024, seed=3)
+    s1, st = ishigami_indices()
+    assert x.shape == (1024 * 5, 3)
+    np.testing.assert_allclose(idx["f"]["S1"], s1, atol=0.04)
+    np.testing.assert_allclose(idx["f"]["ST"], st, atol=0.04)
+    assert np.all(idx["f"]["ST_conf"] > 0) and np.all(idx["f"]["ST_conf"] < 0.1)
+
+
+def test_sensitivity_gait_map_and_compare_cli(tmp_path):
+    short = ["sim.t_end=0.3", "beam.n_elements=8", "workers=1"]
+    out = run_cli("task=sensitivity", "task.n_base=2", *short,
+                  f"hydra.run.dir={tmp_path / 'sens'}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = (tmp_path / "sens" / "sensitivity.csv").read_text().splitlines()
+    assert len(rows) == 1 + 3 * 6 and (tmp_path / "sens" / "sensitivity.png").exists()
+    assert len(read_trials(tmp_path / "sens" / "sensitivity_samples.csv")) == 2 * 8
+    with pytest.raises(ValueError, match="power of 2"):
+        saltelli_samples([Dimension("x", 0.0, 1.0)], 3, 0)
+
+    out = run_cli("task=gait_map", "task.n_omega=2", "task.n_eps=2", *short,
+                  f"hydra.run.dir={tmp_path / 'map'}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    modes = [line.split(",") for line in
+             (tmp_path / "map" / "gait_map_modes.csv").read_text().splitlines()[1:]]
+    # a stiffer (wider) beam under the same head: every clamped mode goes up
+    assert all(float(b) > float(a) for a, b in zip(modes[0][1:], modes[1][1:], strict=True))
+    assert (tmp_path / "map" / "gait_map.png").exists()
+
+    out = run_cli("task=compare_methods", "task.samplers=[random]", "task.seeds=[0]",
+                  "task.budgets=[3,5]", "task.n_points=2", *short,
+                  f"hydra.run.dir={tmp_path / 'cmp'}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    table = {(r["method"], r["budget"]): r for r in read_trials(tmp_path / "cmp" /
+                                                                 "compare_table.csv")}
+    assert set(table) == {("report procedure", "3"), ("report procedure", "5"),
+                          ("random", "3"), ("random", "5")}
+    for method in ("report procedure", "random"):  # best so far never decreases
+        a, b = float(table[(method, "3")]["median"]), float(table[(method, "5")]["median"])
+        assert b >= a or (math.isnan(a) and math.isnan(b))
+    assert (tmp_path / "cmp" / "compare.png").exists()
+    assert "| report procedure |" in (tmp_path / "cmp" / "compare_table.md").read_text()
