@@ -116,6 +116,10 @@ def sampler_curve(base: HopperParams, s: SearchSettings, outdir: Path, workers: 
                   progress: bool) -> np.ndarray:
     """Run (or resume) one study; best feasible speed after each trial (by trial number)."""
     res = run_search(base, s, outdir, workers=workers, progress=progress, write_outputs=False)
+    if res.interrupted:  # end the comparison as the study ended (the CLI reports it)
+        from .pool import Terminated
+
+        raise Terminated() if res.interrupted == Terminated.signum else KeyboardInterrupt()
     rows = sorted(res.rows, key=lambda r: r["number"])
     return best_so_far([float(r.get("speed", math.nan)) for r in rows],
                        [bool(r.get("feasible")) for r in rows])

@@ -7,25 +7,25 @@ the median speed); the stress metrics are then the largest over all K starts, so
 as yielding if any start bends it past the yield strength. The result is a flat dict of plain
 values (JSON-safe: no numpy scalars), ready for a results table or an Optuna trial's attributes.
 
-:func:`executor` is the worker pool: processes started with the ``spawn`` method (nothing is
-inherited: each worker imports the package anew), Ctrl-C ignored in the workers (the parent
-decides), Exudyn imported once per worker. :func:`map_ordered` evaluates many designs on it and
-returns the results in input order (parallel == serial).
+:func:`executor` is the worker pool of :mod:`cbh_exu.studies.pool` (spawned processes that
+ignore Ctrl-C and end with their parent; Exudyn imported once per worker; kept for the next study
+of the process). :func:`map_ordered` evaluates many designs on it and returns the results in
+input order (parallel == serial); Ctrl-C or SIGTERM ends its workers.
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
-import signal
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future
 from typing import Any
 
 import numpy as np
 
 from ..analysis.stress import STRESS_KEYS
 from ..params import HopperParams, ParameterError, validate
+from . import pool as pools
+from .pool import WorkerPool
 
 __all__ = ["evaluate_design", "executor", "map_ordered", "plain"]
 
@@ -71,24 +71,26 @@ def evaluate_design(p: HopperParams, robust: int | None = None) -> dict[str, Any
     return {k: plain(v) for k, v in m.items()}
 
 
-def _init_worker() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import exudyn  # noqa: F401 -- pay the import (~1 s) once per worker
+def _import_exudyn() -> None:
+    import exudyn  # noqa: F401 -- pay the import (~1 s) once per worker, not per design
 
 
-def executor(n_workers: int) -> ProcessPoolExecutor:
-    """A pool of ``n_workers`` spawned worker processes (module docstring); shut it down (or use
-    it in a ``with`` block) so that no worker outlives the study."""
-    return ProcessPoolExecutor(max_workers=n_workers, mp_context=mp.get_context("spawn"),
-                               initializer=_init_worker)
+def executor(n_workers: int) -> WorkerPool:
+    """The kept pool of ``n_workers`` (:func:`cbh_exu.studies.pool.get_pool`: spawned workers
+    that end with their parent, Exudyn imported once each); :func:`release` it after a study,
+    :func:`terminate` it after an interruption."""
+    return pools.get_pool(n_workers, _import_exudyn)
 
 
-def terminate(ex: ProcessPoolExecutor) -> None:
-    """End the pool's workers now (after a second Ctrl-C or an error): cancel what has not
-    started, terminate the running processes."""
-    for proc in list(getattr(ex, "_processes", {}).values()):
-        proc.terminate()
-    ex.shutdown(wait=False, cancel_futures=True)
+def release(pool: WorkerPool) -> None:
+    """A study is done with the pool: keep it for the next study of this process."""
+    pools.release(pool)
+
+
+def terminate(pool: WorkerPool) -> None:
+    """End the pool's workers now (after Ctrl-C/SIGTERM or an error) and forget the pool."""
+    pool.terminate()
+    pools.drop(pool)
 
 
 class _Done(Future):
@@ -109,7 +111,7 @@ class _Done(Future):
         return super().result(timeout)
 
 
-def submit(ex: ProcessPoolExecutor | None, fn: Callable[..., Any], *args: Any) -> Future:
+def submit(ex: WorkerPool | None, fn: Callable[..., Any], *args: Any) -> Future:
     """``ex.submit(fn, *args)``, or a lazily evaluated future in this process when ``ex`` is
     None (serial: same order of work as the pool)."""
     return ex.submit(fn, *args) if ex is not None else _Done(fn, *args)
@@ -130,14 +132,15 @@ def map_ordered(fn: Callable[..., dict[str, Any]], args: Sequence[tuple[Any, ...
         return out
     ex = executor(n)
     try:
-        futures = [ex.submit(fn, *a) for a in args]
-        out = []
-        for f in futures:
-            out.append(f.result())
-            if progress:
-                progress(len(out))
+        with pools.sigterm_as_interrupt():
+            futures = [ex.submit(fn, *a) for a in args]
+            out = []
+            for f in futures:
+                out.append(f.result())
+                if progress:
+                    progress(len(out))
     except BaseException:
         terminate(ex)
         raise
-    ex.shutdown(wait=True)
+    release(ex)
     return out

@@ -49,6 +49,7 @@ from pathlib import Path
 from typing import Any
 
 from ..params import HopperParams
+from . import pool as pools
 from .common import (
     config_text,
     n_workers,
@@ -58,7 +59,7 @@ from .common import (
     workers_of,
 )
 from .constraints import MODES, Constraints, score, violation
-from .evaluation import evaluate_design, executor, plain, submit, terminate
+from .evaluation import evaluate_design, executor, plain, release, submit, terminate
 from .space import SearchSpace, parse_space
 from .study import SAMPLERS, counted, open_study, owner, recover_stale
 from .trials import BUDGET_VOID, OWNER, trial_rows, write_trials
@@ -158,7 +159,7 @@ class SearchResult:
     best_params: HopperParams | None
     at_bounds: dict[str, str]
     computed: int = 0  # trials evaluated by this call
-    interrupted: bool = False
+    interrupted: int = 0  # the signal that interrupted it (SIGINT 2, SIGTERM 15), 0 = none
     wall_time: float = 0.0
     files: dict[str, Path] = field(default_factory=dict)
 
@@ -209,38 +210,12 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
     bar = _progress(s.n_trials, min(done0, s.n_trials), progress, f"search {s.sampler}")
     ex = executor(n_proc) if n_proc > 1 and done0 < s.n_trials else None
     inflight: deque[tuple[Any, Any]] = deque()
-    computed, interrupted, asking = 0, False, True
+    interrupted, count = 0, [0]
     try:
-        while True:
-            while asking and len(inflight) < s.window and counted(study) < s.n_trials:
-                trial = study.ask(dists)
-                if counted(study, below=trial.number) >= s.n_trials:  # another process won
-                    trial.set_user_attr(BUDGET_VOID, "over budget")
-                    study.tell(trial, state=TrialState.FAIL)
-                    asking = False
-                    break
-                trial.set_user_attr(OWNER, who)
-                inflight.append((trial, submit(ex, fn, s.space.apply(base, trial.params))))
-            if not inflight:
-                break
-            trial, fut = inflight[0]  # told in ask order; popped once told
-            try:
-                m = fut.result()
-            except Exception as exc:  # noqa: BLE001 -- e.g. a worker that died
-                m = {"ok": False, "success": False, "speed": math.nan,
-                     "reason": f"worker error {type(exc).__name__}: {exc}"}
-            attr = _metrics_attr(m, s)
-            trial.set_user_attr("metrics", attr)
-            value = score(m, s.constraints, s.constraint_mode)
-            if value is None or not math.isfinite(value):
-                study.tell(trial, state=TrialState.FAIL)
-            else:
-                study.tell(trial, value)
-            inflight.popleft()
-            computed += 1
-            bar.update(1)
-    except KeyboardInterrupt:
-        interrupted = True
+        with pools.sigterm_as_interrupt():
+            _loop(study, s, base, fn, ex, dists, inflight, who, bar, count)
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (pool.Terminated)
+        interrupted = pools.interrupt_signal(exc)
         print(f"\ninterrupted: {len(inflight)} trial(s) in flight are dropped and queued again;"
               " finished trials are kept in the study", file=sys.stderr)
         for trial, fut in inflight:
@@ -254,13 +229,51 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
     finally:
         bar.close()
         if ex is not None:
-            ex.shutdown(wait=True, cancel_futures=True)
+            release(ex)
     res = collect(study, s, base, outdir)
-    res.computed, res.interrupted = computed, interrupted
+    res.computed, res.interrupted = count[0], interrupted
     res.wall_time = time.perf_counter() - t_start
     if write_outputs:
         write_search_outputs(res, study)
     return res
+
+
+def _loop(study: Any, s: SearchSettings, base: HopperParams, fn: Callable[..., dict[str, Any]],
+          ex: Any, dists: dict[str, Any], inflight: deque, who: str, bar: Any,
+          count: list[int]) -> None:
+    """Ask (up to ``task.window`` in flight), evaluate, tell in ask order, until the budget;
+    ``count[0]`` counts the trials told."""
+    from optuna.trial import TrialState
+
+    asking = True
+    while True:
+        while asking and len(inflight) < s.window and counted(study) < s.n_trials:
+            trial = study.ask(dists)
+            if counted(study, below=trial.number) >= s.n_trials:  # another process won
+                trial.set_user_attr(BUDGET_VOID, "over budget")
+                study.tell(trial, state=TrialState.FAIL)
+                asking = False
+                break
+            trial.set_user_attr(OWNER, who)
+            inflight.append((trial, submit(ex, fn, s.space.apply(base, trial.params))))
+        if not inflight:
+            break
+        trial, fut = inflight[0]  # told in ask order; popped once told
+        try:
+            m = fut.result()
+        except Exception as exc:  # noqa: BLE001 -- e.g. a worker that died
+            m = {"ok": False, "success": False, "speed": math.nan,
+                 "reason": f"worker error {type(exc).__name__}: {exc}"}
+        attr = _metrics_attr(m, s)
+        trial.set_user_attr("metrics", attr)
+        value = score(m, s.constraints, s.constraint_mode)
+        if value is None or not math.isfinite(value):
+            study.tell(trial, state=TrialState.FAIL)
+        else:
+            study.tell(trial, value)
+        inflight.popleft()
+        count[0] += 1
+        bar.update(1)
 
 
 def collect(study: Any, s: SearchSettings, base: HopperParams, outdir: Path) -> SearchResult:
@@ -337,8 +350,4 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
     res = run_search(params, s, outdir, workers=workers_of(cfg), progress=progress_enabled(),
                      config_text=config_text(cfg))
     print(summary_line(res))
-    if res.interrupted:
-        print(f"search interrupted; run the same command with hydra.run.dir={res.outdir} to"
-              " continue the study", file=sys.stderr)
-        return 130
-    return 0
+    return 128 + res.interrupted if res.interrupted else 0  # the CLI prints how to resume
