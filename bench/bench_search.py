@@ -24,6 +24,7 @@ from pathlib import Path
 import yaml
 
 from cbh_exu.params import HopperParams
+from cbh_exu.studies.pool import shutdown_pools
 from cbh_exu.studies.search import run_search, settings_from_task
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -59,13 +60,15 @@ def main() -> None:
             res = run_search(base, s, tmp, workers=w, progress=False)
             wall = time.perf_counter() - t0
             cpu_self = time.process_time() - c_self
+            shutdown_pools()  # reap the workers: their CPU time is counted once they end
             cpu_kids = _children_cpu() - c_kids
         sims = sum(float(r.get("sim_wall_time") or 0.0) for r in res.rows)
         best = res.best["speed"] if res.best else float("nan")
-        print(f"  workers {w}: wall {wall:6.1f} s ({len(res.rows) / wall:.1f} trials/s);"
+        print(f"  workers {w}: wall {wall:6.1f} s ({len(res.rows) / wall:.2f} trials/s);"
               f" CPU: this process {cpu_self:5.1f} s (Optuna, storage, sampler"
-              f"{'' if w > 1 else ', simulations'}), workers {cpu_kids:5.1f} s; the trials'"
-              f" solver wall times sum to {sims:5.1f} s; best feasible speed {best:.4g} m/s,"
+              f"{'' if w > 1 else ', simulations'}), workers {cpu_kids:5.1f} s (incl. start-up);"
+              f" ideal wall on {w} idle core(s) {(cpu_self + cpu_kids) / w:5.1f} s; solver wall"
+              f" times sum to {sims:5.1f} s; best feasible speed {best:.4g} m/s,"
               f" {sum(1 for r in res.rows if not r['feasible'])} infeasible")
 
 

@@ -306,3 +306,52 @@ def test_sensitivity_gait_map_and_compare_cli(tmp_path):
         assert b >= a or (math.isnan(a) and math.isnan(b))
     assert (tmp_path / "cmp" / "compare.png").exists()
     assert "| report procedure |" in (tmp_path / "cmp" / "compare_table.md").read_text()
+
+
+def test_ctrl_c_on_a_search_keeps_the_study_and_the_resume_command_finishes_it(tmp_path):
+    """Ctrl-C (SIGINT to the process group): exit 130, no worker left, the printed command
+    continues the same study to its budget."""
+    import shlex
+    import signal
+    import sqlite3
+    import time
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from processes import HAVE_PROC, kill_session, reap, session_members, start, wait_for
+
+    if not HAVE_PROC:
+        pytest.skip("reads the process table in /proc (Linux)")
+    run = tmp_path / "run"
+    args = ["task=search", "task.n_trials=24", "task.sampler=random", "task.plots=false",
+            "sim=fast", "sim.t_end=1", "workers=2", f"hydra.run.dir={run}"]
+
+    def complete() -> int:
+        try:
+            with sqlite3.connect(run / "study.db") as con:
+                return con.execute("select count(*) from trials where state='COMPLETE'"
+                                   ).fetchone()[0]
+        except sqlite3.Error:
+            return 0
+
+    proc = start([sys.executable, "-m", "cbh_exu", *args], cwd=tmp_path, env=_env())
+    try:
+        assert wait_for(lambda: complete() >= 2 or proc.poll() is not None, 180)
+        assert proc.poll() is None, "the search ended before Ctrl-C"
+        os.killpg(proc.pid, signal.SIGINT)
+        code, out, err = reap(proc, 120)
+        assert wait_for(lambda: not session_members(proc.pid), 30), session_members(proc.pid)
+    finally:
+        kill_session(proc.pid)
+    assert code == 130, err[-2000:]
+    assert "Traceback" not in err
+    resume = next(ln for ln in err.splitlines() if ln.startswith("resume with: "))
+    done = complete()
+    assert 2 <= done < 24
+    cmd = shlex.split(resume[len("resume with: "):])
+    assert cmd[:3] == ["python", "-m", "cbh_exu"]
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, *cmd[1:]], cwd=tmp_path, env=_env(),
+                         capture_output=True, text=True, timeout=400)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert f"({24 - done} computed" in out.stdout, (out.stdout, time.perf_counter() - t0)
+    assert len(read_trials(run / "trials.csv")) == 24

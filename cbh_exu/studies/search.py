@@ -245,11 +245,14 @@ def _loop(study: Any, s: SearchSettings, base: HopperParams, fn: Callable[..., d
     ``count[0]`` counts the trials told."""
     from optuna.trial import TrialState
 
-    asking = True
+    asking, used = True, counted(study)  # used: the budget as this process knows it
     while True:
-        while asking and len(inflight) < s.window and counted(study) < s.n_trials:
+        while asking and len(inflight) < s.window and used < s.n_trials:
             trial = study.ask(dists)
-            if counted(study, below=trial.number) >= s.n_trials:  # another process won
+            used += 1
+            # numbers are dense and shared by every process: a number below the budget is in
+            # it; above, count (voided trials do not count), another process may have filled it
+            if trial.number >= s.n_trials and counted(study, below=trial.number) >= s.n_trials:
                 trial.set_user_attr(BUDGET_VOID, "over budget")
                 study.tell(trial, state=TrialState.FAIL)
                 asking = False
