@@ -224,6 +224,8 @@ def test_search_cli_shared_storage_and_best_design(tmp_path):
     space = settings().space
     rows = trial_rows(study, space)
     assert counted(study) == 6 and [r["number"] for r in rows] == list(range(6))
+    # the processes' samplers are seeded apart: no design is evaluated twice
+    assert len({r["design.thickness"] for r in rows}) == 6
     # each process wrote the study as it saw it at its end; the last one saw every trial
     last = max((tmp_path / f"w{k}" for k in (0, 1)), key=lambda d: len(read_trials(
         d / "trials.csv")))
@@ -355,3 +357,34 @@ def test_ctrl_c_on_a_search_keeps_the_study_and_the_resume_command_finishes_it(t
     assert out.returncode == 0, out.stderr[-2000:]
     assert f"({24 - done} computed" in out.stdout, (out.stdout, time.perf_counter() - t0)
     assert len(read_trials(run / "trials.csv")) == 24
+
+
+def test_ray_jobs_share_one_study(tmp_path):
+    """Two Hydra jobs on a local Ray instance (hydra/launcher=ray_local), one journal study."""
+    pytest.importorskip("ray")
+    pytest.importorskip("hydra_plugins.hydra_ray_launcher")
+    import tempfile
+
+    import optuna
+
+    from cbh_exu.studies.study import counted, open_storage
+
+    # Ray's socket paths must stay below ~107 characters
+    ray_tmp = Path(tempfile.mkdtemp(prefix="ray", dir=tmp_path.parent if len(str(tmp_path)) > 40
+                                    else tmp_path))
+    journal = tmp_path / "study.journal"
+    env = {**_env(), "RAY_USAGE_STATS_ENABLED": "0", "RAY_TMPDIR": str(ray_tmp),
+           "RAY_ENABLE_UV_RUN_RUNTIME_ENV": "0"}
+    args = [sys.executable, "-m", "cbh_exu", "-m", "hydra/launcher=ray_local", "task=search",
+            f"task.storage={journal}", "task.worker=0,1", "task.n_trials=5", "task.window=2",
+            "task.plots=false", "workers=1", "sim.t_end=0.3", "beam.n_elements=8",
+            f"hydra.sweep.dir={tmp_path / 'sweep'}",
+            f"+hydra.launcher.ray.init._temp_dir={ray_tmp}",
+            "+hydra.launcher.ray.init._node_ip_address=127.0.0.1",
+            "+hydra.launcher.ray.init.num_cpus=2"]
+    out = subprocess.run(args, capture_output=True, text=True, env=env, cwd=tmp_path,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    study = optuna.load_study(study_name="search", storage=open_storage(str(journal), tmp_path))
+    assert counted(study) == 5
+    assert {p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir()} >= {"0", "1"}

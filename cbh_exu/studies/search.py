@@ -328,7 +328,8 @@ def summary_line(res: SearchResult) -> str:
     """One line for the terminal: best speed, its gait and stress, bound flags."""
     s, b = res.settings, res.best
     n_feas = sum(1 for r in res.rows if r.get("feasible"))
-    head = (f"search ({s.sampler}, seed {s.seed}): {len(res.rows)} trials ({res.computed}"
+    who = f", worker {s.worker}" if s.worker else ""
+    head = (f"search ({s.sampler}, seed {s.seed}{who}): {len(res.rows)} trials ({res.computed}"
             f" computed, {len(res.rows) - n_feas} infeasible) in {res.wall_time:.1f} s")
     if b is None:
         return f"{head}; no feasible design; trials in {res.outdir / 'trials.csv'}"
