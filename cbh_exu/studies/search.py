@@ -220,7 +220,10 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
               " finished trials are kept in the study", file=sys.stderr)
         for trial, fut in inflight:
             fut.cancel()
-            trial.set_user_attr(BUDGET_VOID, "interrupted")
+            try:
+                trial.set_user_attr(BUDGET_VOID, "interrupted")
+            except optuna.exceptions.UpdateFinishedTrialError:
+                continue  # told just before the interruption: a finished trial
             study.tell(trial, state=TrialState.FAIL)
             study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
         if ex is not None:
