@@ -186,7 +186,6 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
     """Run (or continue) the study of ``s`` from the design ``base`` into ``outdir``."""
     import optuna
     from optuna.distributions import FloatDistribution
-    from optuna.trial import TrialState
 
     t_start = time.perf_counter()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -216,19 +215,7 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
             _loop(study, s, base, fn, ex, dists, inflight, who, bar, count)
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (pool.Terminated)
         interrupted = pools.interrupt_signal(exc)
-        print(f"\ninterrupted: {len(inflight)} trial(s) in flight are dropped and queued again;"
-              " finished trials are kept in the study", file=sys.stderr)
-        for trial, fut in inflight:
-            fut.cancel()
-            try:
-                trial.set_user_attr(BUDGET_VOID, "interrupted")
-            except optuna.exceptions.UpdateFinishedTrialError:
-                continue  # told just before the interruption: a finished trial
-            study.tell(trial, state=TrialState.FAIL)
-            study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
-        if ex is not None:
-            terminate(ex)
-            ex = None
+        ex = _finish_interrupted(study, s, ex, inflight, count)
     finally:
         bar.close()
         if ex is not None:
@@ -265,21 +252,70 @@ def _loop(study: Any, s: SearchSettings, base: HopperParams, fn: Callable[..., d
         if not inflight:
             break
         trial, fut = inflight[0]  # told in ask order; popped once told
-        try:
-            m = fut.result()
-        except Exception as exc:  # noqa: BLE001 -- e.g. a worker that died
-            m = {"ok": False, "success": False, "speed": math.nan,
-                 "reason": f"worker error {type(exc).__name__}: {exc}"}
-        attr = _metrics_attr(m, s)
-        trial.set_user_attr("metrics", attr)
-        value = score(m, s.constraints, s.constraint_mode)
-        if value is None or not math.isfinite(value):
-            study.tell(trial, state=TrialState.FAIL)
-        else:
-            study.tell(trial, value)
+        _tell(study, s, trial, _result(fut))
         inflight.popleft()
         count[0] += 1
         bar.update(1)
+
+
+def _result(fut: Any) -> dict[str, Any]:
+    """A trial's metrics; a worker's exception (e.g. it died) becomes a failed run."""
+    try:
+        return fut.result()
+    except Exception as exc:  # noqa: BLE001
+        return {"ok": False, "success": False, "speed": math.nan,
+                "reason": f"worker error {type(exc).__name__}: {exc}"}
+
+
+def _tell(study: Any, s: SearchSettings, trial: Any, m: Mapping[str, Any]) -> None:
+    """Store the metrics on the trial and tell its score (FAIL when filtered or not finite)."""
+    from optuna.trial import TrialState
+
+    trial.set_user_attr("metrics", _metrics_attr(m, s))
+    value = score(m, s.constraints, s.constraint_mode)
+    if value is None or not math.isfinite(value):
+        study.tell(trial, state=TrialState.FAIL)
+    else:
+        study.tell(trial, value)
+
+
+def _finish_interrupted(study: Any, s: SearchSettings, ex: Any, inflight: deque,
+                        count: list[int]) -> Any:
+    """After Ctrl-C/SIGTERM: trials not started are dropped, the running ones finish and are
+    told (as a sweep's points; a second Ctrl-C ends them at once); every trial not told is
+    voided and queued again for the next run. Returns the pool (None once terminated)."""
+    import optuna
+    from optuna.trial import TrialState
+
+    for _, fut in inflight:
+        fut.cancel()
+    running = [(t, f) for t, f in inflight if not f.cancelled()]
+    print(f"\ninterrupted: finishing {len(running)} running trial(s), Ctrl-C again to abort"
+          " them; finished trials are kept in the study", file=sys.stderr)
+    told = set()
+    try:
+        with pools.sigterm_as_interrupt():
+            for trial, fut in running:
+                try:
+                    _tell(study, s, trial, _result(fut))
+                    count[0] += 1
+                except optuna.exceptions.UpdateFinishedTrialError:
+                    pass  # told just before the interruption
+                told.add(trial.number)
+    except KeyboardInterrupt:
+        if ex is not None:
+            terminate(ex)
+            ex = None
+    for trial, _ in inflight:
+        if trial.number in told:
+            continue
+        try:
+            trial.set_user_attr(BUDGET_VOID, "interrupted")
+        except optuna.exceptions.UpdateFinishedTrialError:
+            continue  # told just before the interruption: a finished trial
+        study.tell(trial, state=TrialState.FAIL)
+        study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
+    return ex
 
 
 def collect(study: Any, s: SearchSettings, base: HopperParams, outdir: Path) -> SearchResult:
