@@ -41,6 +41,9 @@ TASKS: dict[str, str] = {
     "fidelity": "cbh_exu.fidelity:run_from_config",
     "fmu": "cbh_exu.fmu_build:run_from_config",
     "robustness": "cbh_exu.studies.robustness:run_from_config",
+    "search": "cbh_exu.studies.search:run_from_config",
+    "compare_methods": "cbh_exu.studies.compare:run_from_config",
+    "sensitivity": "cbh_exu.studies.sensitivity:run_from_config",
 }
 
 #: keys whose bare comma lists become lists without -m (besides every ``task.*`` key)
@@ -54,7 +57,7 @@ _ARGV: list[str] = []  # the command line as the user gave it (for the resume co
 _MAIN_PID: list[int] = []  # the process that runs main() (basic launcher: jobs run in it)
 _INTERRUPTED: list[str] = []  # resume command of an interrupted multirun (basic launcher)
 #: task kinds that resume from their run folder
-RESUMABLE = ("sweep", "optimize")
+RESUMABLE = ("sweep", "optimize", "search", "compare_methods")
 _FULL_ERROR_ENV = "CBH_EXU_FULL_ERROR"  # HYDRA_FULL_ERROR as the user set it (main() sets it to 1)
 
 

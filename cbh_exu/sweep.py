@@ -10,9 +10,10 @@ writes, into the output folder:
 - ``results.csv`` -- its export, rewritten atomically after points (at most once a second,
   :data:`EXPORT_EVERY_S`) and at the end, sorted by ε. Columns:
   ``task, index, eps``, ``xi`` (tasks with ξ couplings), every coupled parameter's value,
-  ``success`` (1 ran to the end without falling, 0 fell, -1 failed: solver failure, non-finite
-  state or an exception -- the report's -1), ``speed`` [m/s] and the other metrics, ``reason``,
-  ``wall_time`` [s] and ``key``;
+  ``success`` (1 ran to the end without falling and the beam did not yield, 0 fell or yielded,
+  -1 failed: solver failure, non-finite state or an exception -- the report's -1), ``speed``
+  [m/s] and the other metrics (gait and bending stress among them), ``reason``, ``wall_time``
+  [s] and ``key``;
 - ``speed_vs_eps.png`` -- speed versus ε, fallen and failed points marked (report Fig. 4.1-4.4);
 - ``best_design.yaml`` -- the fastest successful point's ``design`` group, and the same file as
   ``conf/design/best.yaml`` so that a later run takes it with
@@ -111,7 +112,8 @@ METRIC_COLUMNS = ["ok", "fallen", "t_fall", "distance", "hop_height_mean", "hop_
                   "hop_frequency", "duty_factor", "omega_error_rms", "omega_error_max",
                   "motor_power_mean", "cost_of_transport", "total_mass", "steps",
                   "newton_iterations", "sim_wall_time", "gait", "hop_1to1", "lifts_per_turn",
-                  "lift_height_median"]
+                  "lift_height_median", "slide_share", "flight_share", "max_bending_stress",
+                  "stress_ratio", "yielded"]
 #: columns of a robust=K sweep (cbh_exu.studies.robustness.SUMMARY_KEYS)
 ROBUST_COLUMNS = ("speed_median", "speed_min", "speed_max", "hop_fraction", "success_fraction",
                   "n_starts")

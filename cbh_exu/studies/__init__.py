@@ -11,7 +11,15 @@ parameters and plain values).
   and the parent's signals (SIGTERM ends a study like Ctrl-C);
 - :mod:`cbh_exu.studies.plots` -- speed versus ε, the best point and the edge of the range;
 - :mod:`cbh_exu.studies.robustness`, :mod:`cbh_exu.studies.continuation` -- K rotor phases of
-  one design; a frequency sweep carried in one run.
+  one design; a frequency sweep carried in one run;
+- ``task=search`` (Optuna): :mod:`~cbh_exu.studies.search` (the study loop, outputs),
+  :mod:`~cbh_exu.studies.study` (storage, sampler, budget, stale trials),
+  :mod:`~cbh_exu.studies.space` (the box of parameters), :mod:`~cbh_exu.studies.constraints`
+  (feasibility: stress, gait; the score), :mod:`~cbh_exu.studies.evaluation` (one design, plain
+  or robust over K phases), :mod:`~cbh_exu.studies.trials` (``trials.csv``),
+  :mod:`~cbh_exu.studies.search_plots`;
+- ``task=compare_methods``: :mod:`~cbh_exu.studies.compare`; ``task=sensitivity`` and
+  ``task=gait_map`` (SALib): :mod:`~cbh_exu.studies.sensitivity`.
 
 The sweep and the optimize procedure are still in :mod:`cbh_exu.sweep`.
 """
