@@ -39,10 +39,13 @@ from __future__ import annotations
 import json
 import logging
 import math
+import signal
 import sys
+import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -238,24 +241,51 @@ def _loop(study: Any, s: SearchSettings, base: HopperParams, fn: Callable[..., d
     asking, used = True, counted(study)  # used: the budget as this process knows it
     while True:
         while asking and len(inflight) < s.window and used < s.n_trials:
-            trial = study.ask(dists)
-            used += 1
-            # numbers are dense and shared by every process: a number below the budget is in
-            # it; above, count (voided trials do not count), another process may have filled it
-            if trial.number >= s.n_trials and counted(study, below=trial.number) >= s.n_trials:
-                trial.set_user_attr(BUDGET_VOID, "over budget")
-                study.tell(trial, state=TrialState.FAIL)
-                asking = False
-                break
-            trial.set_user_attr(OWNER, who)
-            inflight.append((trial, submit(ex, fn, s.space.apply(base, trial.params))))
+            with _deferred_interrupts():  # a trial is asked and in the window, or neither
+                trial = study.ask(dists)
+                used += 1
+                # numbers are dense and shared by every process: a number below the budget is
+                # in it; above, count (voided trials do not count), another process may have
+                # filled it
+                if trial.number >= s.n_trials and counted(study, below=trial.number) \
+                        >= s.n_trials:
+                    trial.set_user_attr(BUDGET_VOID, "over budget")
+                    study.tell(trial, state=TrialState.FAIL)
+                    asking = False
+                    break
+                trial.set_user_attr(OWNER, who)
+                inflight.append((trial, submit(ex, fn, s.space.apply(base, trial.params))))
         if not inflight:
             break
         trial, fut = inflight[0]  # told in ask order; popped once told
-        _tell(study, s, trial, _result(fut))
-        inflight.popleft()
-        count[0] += 1
+        m = _result(fut)
+        with _deferred_interrupts():  # told and out of the window, or neither
+            _tell(study, s, trial, m)
+            inflight.popleft()
+            count[0] += 1
         bar.update(1)
+
+
+@contextmanager
+def _deferred_interrupts() -> Iterator[None]:
+    """Ctrl-C and SIGTERM wait until the block is done (main thread), then raise as usual: the
+    study's bookkeeping (ask + window, tell + window) is never cut in half."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+
+    def note(signum: int, _frame: Any) -> None:
+        got.append(signum)
+
+    old = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+        if got:
+            raise pools.Terminated() if got[0] == signal.SIGTERM else KeyboardInterrupt()
 
 
 def _result(fut: Any) -> dict[str, Any]:

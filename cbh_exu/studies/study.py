@@ -14,6 +14,7 @@ process had already filled the budget.
 
 from __future__ import annotations
 
+import datetime
 import json
 import os
 import socket
@@ -23,6 +24,8 @@ from typing import Any
 from .trials import BUDGET_VOID, OWNER
 
 SAMPLERS = ("cmaes", "tpe", "random")
+#: [s] a running trial without an owner this long after its start was left by a dead process
+ORPHAN_AFTER_S = 60.0
 
 
 class StudyError(ValueError):
@@ -135,15 +138,21 @@ def _alive(who: str) -> bool:
 
 
 def recover_stale(study: Any) -> int:
-    """Trials left running by a dead process of this machine: failed (voided, not counted) and
-    their parameters queued again. Returns how many."""
+    """Trials left running by a dead process of this machine (or by any process that died
+    between asking a trial and naming itself its owner): failed (voided, not counted) and their
+    parameters queued again. Returns how many."""
     import optuna
     from optuna.trial import TrialState
 
     n = 0
+    now = datetime.datetime.now()
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
         who = t.user_attrs.get(OWNER)
-        if who and not _alive(who):
+        # a trial gets its owner right after it is asked: none for a minute means its process
+        # died in between
+        orphan = who is None and t.datetime_start is not None and (
+            now - t.datetime_start).total_seconds() > ORPHAN_AFTER_S
+        if orphan or (who and not _alive(who)):
             # Trial(study, id) reopens a running trial of the storage to set its attribute
             optuna.trial.Trial(study, t._trial_id).set_user_attr(BUDGET_VOID, "stale")
             study.tell(t.number, state=TrialState.FAIL)
