@@ -15,7 +15,8 @@ Integration settings that matter (measured, see ``bench/``):
   - ``"step"`` (the chains' default): in the post-step function, ``s_{n+1} = update_state(end of
     step n+1, s_n)``. The step that crosses a switching condition (touchdown, lift-off, stick/slide,
     slide direction) is solved with the old state; the new one acts from the next step on (a lag of
-    one step: -0.8 % forward speed at dt = 1e-3, -4 % at 3e-3, bench/contact_update_study.py).
+    one step: on the report's robot -2.2 % forward speed at dt = 1e-3, -6.4 % at 2.5e-3,
+    bench/RESULTS.md).
   - ``"event"``: event-consistent steps (every beam kind: the foot is ``q[0:3]`` in each robot). A
     pre-step function restores the step's start state ``s_n`` on every attempt of a step. After each
     converged Newton solve a PostNewton function evaluates ``s' = update_state(end, s_n)``; if
