@@ -1,7 +1,7 @@
-"""(Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
-geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
+"""Converged forward speed of the ANCF hopper (Table 4.1 design, ω = 20 rad/s, 10 s, N = 8, 16).
 
-Converged forward speed of the ANCF hopper (Table 4.1 design, ω = 20 rad/s, 10 s, N = 8, 16).
+(Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
+geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
 
 The reference of each model is the Richardson extrapolation ``2·v(dt/2) − v(dt)`` of the default
 ``sim.contact_update = "step"`` at the two smallest steps of :data:`STEP_DTS` (the speed error of

@@ -1,7 +1,7 @@
-"""(Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
-geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
+"""Wall time and accuracy of a 10 s hop: ANCF 8 / 16 elements and the rigid chain, step vs event.
 
-Wall time and accuracy of a 10 s hop: ANCF 8 / 16 elements and the rigid chain, step vs event.
+(Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
+geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
 
 Prints ONE table (Table 4.1 design, ω = 20 rad/s, 10 s, default Newton tolerances and contact
 backend): per model (ANCF 8 and 16 elements, rigid chain 16 in the default formulation as the

@@ -1,7 +1,7 @@
-"""(Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
-geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
+"""Wall time of a 10 s hop (Table 4.1 design, 16 elements) for every solver/contact/beam variant.
 
-Wall time of a 10 s hop (Table 4.1 design, 16 elements) for every solver/contact/beam variant.
+(Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
+geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
 
 Prints ONE table (issue 6's evidence): per variant the median wall and CPU time over
 ``--repeats`` runs of :func:`cbh_exu.simulation.simulate` (one process, build + solve + metrics,

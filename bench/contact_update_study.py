@@ -1,7 +1,7 @@
-"""(Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
-geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
+"""Where the contact state machine advances: once per step after it (now) vs event-consistent steps.
 
-Where the contact state machine advances: once per step after it (now) vs event-consistent steps.
+(Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
+geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
 
 The event variant is now the product's ``sim.contact_update=event`` (cbh_exu/simulation.py,
 tests/test_contact_update.py); this script keeps the three variants side by side as the record of
