@@ -200,7 +200,9 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
                        s.worker, {"base_design": base.to_dict()["design"]})
     if recover_stale(study):
         log.info("re-queued the trials of a process that died")
-    if s.start and not study.get_trials(deepcopy=False):
+    # only worker 0 queues the start design: processes that open a new shared study at the same
+    # moment would otherwise both see no trial and queue it twice
+    if s.start and s.worker == 0 and not study.get_trials(deepcopy=False):
         start = {d.path: d.clip(v) for d, v in zip(s.space.dims, s.space.values_of(base).values(),
                                                    strict=True)}
         study.enqueue_trial(start, user_attrs={"start": True})

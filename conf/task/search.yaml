@@ -22,7 +22,7 @@ constraint_mode: penalty  # penalty: infeasible trials score below every feasibl
 max_stress_ratio: 1.0   # [-] peak bending stress / design.yield_strength allowed (1 = yield)
 min_hop_height: null    # [m] least median apex of the lifting foot edge (null = no limit)
 max_slide_share: null   # [-] largest share of stance time sliding (null = no limit)
-start: true             # trial 0 is the composed design (Table 4.1 by default)
+start: true             # trial 0 is the composed design (Table 4.1 by default); queued by worker 0 only
 plots: true
 # The box (SI units): a factor 2 either way around Table 4.1, log-uniform (Table 4.1 is its
 # centre, where CMA-ES starts); the offset angle +-0.2 rad.
