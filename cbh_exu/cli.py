@@ -1,8 +1,9 @@
 """Command line: ``python -m cbh_exu [task=NAME] [KEY=VALUE ...]`` (Hydra; ``--help`` for more).
 
 - The config lives in the repository's ``conf/`` (``conf/config.yaml``; see :mod:`cbh_exu.config`).
-- ``cfg.task.kind`` picks the runner from :data:`TASKS`; runners are imported lazily and have the
-  signature ``f(cfg: DictConfig, params: HopperParams, outdir: pathlib.Path) -> int`` (exit code),
+- ``cfg.task.kind`` picks the runner (:mod:`cbh_exu.task_registry`: :data:`TASKS`, else
+  ``cbh_exu.studies.<kind>``); runners are imported lazily and have the signature
+  ``f(cfg: DictConfig, params: HopperParams, outdir: pathlib.Path) -> int`` (exit code),
   ``outdir`` being Hydra's run directory.
 - User errors (bad overrides, unknown keys or options, invalid parameters, a runner's
   ``ValueError``) end as one line ``error: ...`` on stderr and exit status 2, without a traceback.
@@ -18,12 +19,11 @@
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 import shlex
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -32,19 +32,13 @@ from omegaconf import DictConfig
 from .config import CONF_DIR, GROUPS, SCHEMAS, register_configs, to_params
 from .exit_status import EXIT_CODES as _EXIT_CODES
 from .exit_status import record_exit_codes  # noqa: F401 -- public name, kept here
-
-#: task kind → "module:function" of its runner
-TASKS: dict[str, str] = {
-    "simulate": "cbh_exu.cli:run_simulate",
-    "sweep": "cbh_exu.sweep:run_from_config",
-    "optimize": "cbh_exu.sweep:run_optimize_from_config",
-    "fidelity": "cbh_exu.fidelity:run_from_config",
-    "fmu": "cbh_exu.fmu_build:run_from_config",
-    "robustness": "cbh_exu.studies.robustness:run_from_config",
-    "search": "cbh_exu.studies.search:run_from_config",
-    "compare_methods": "cbh_exu.studies.compare:run_from_config",
-    "sensitivity": "cbh_exu.studies.sensitivity:run_from_config",
-}
+from .task_registry import (  # noqa: F401 -- TASKS, TaskUnavailableError: public names, kept here
+    RECORDING_KINDS,
+    RESUMABLE,
+    TASKS,
+    TaskUnavailableError,
+    resolve_task,
+)
 
 #: keys whose bare comma lists become lists without -m (besides every ``task.*`` key)
 LIST_KEYS = ("eps",)
@@ -56,34 +50,11 @@ _VALUE_FLAGS = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", 
 _ARGV: list[str] = []  # the command line as the user gave it (for the resume command)
 _MAIN_PID: list[int] = []  # the process that runs main() (basic launcher: jobs run in it)
 _INTERRUPTED: list[str] = []  # resume command of an interrupted multirun (basic launcher)
-#: task kinds that resume from their run folder
-RESUMABLE = ("sweep", "optimize", "search", "compare_methods")
 _FULL_ERROR_ENV = "CBH_EXU_FULL_ERROR"  # HYDRA_FULL_ERROR as the user set it (main() sets it to 1)
-
-
-class TaskUnavailableError(ValueError):
-    """The task's runner module is not installed (or lacks the runner)."""
 
 
 # ------------------------------------------------------------------------------------------------
 # tasks
-
-
-def resolve_task(kind: Any) -> Callable[..., int]:
-    """The runner of a task kind; ValueError for an unknown or unavailable kind."""
-    if kind not in TASKS:
-        raise ValueError(f"task.kind '{kind}' is unknown (allowed: {', '.join(TASKS)})")
-    module_name, func_name = TASKS[kind].split(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        raise TaskUnavailableError(f"task kind '{kind}' is not available in this installation"
-                              f" (missing module {exc.name})") from exc
-    func = getattr(module, func_name, None)
-    if func is None:
-        raise TaskUnavailableError(f"task kind '{kind}' is not available in this installation"
-                              f" ({module_name} has no {func_name})")
-    return func
 
 
 def run_simulate(cfg: DictConfig, params: Any, outdir: Path) -> int:
@@ -107,10 +78,6 @@ def run_simulate(cfg: DictConfig, params: Any, outdir: Path) -> int:
 def _progress_enabled() -> bool:
     """Progress bars on stderr unless ``CBH_PROGRESS=0`` (the sweeps' switch too)."""
     return os.environ.get("CBH_PROGRESS", "1") != "0"
-
-
-#: task kinds whose runs record a trajectory with the config's sim settings (size refused early)
-RECORDING_KINDS = ("simulate", "sweep", "optimize", "robustness")
 
 
 def resume_command(run_dir: Path, *, multirun: bool = False) -> str:

@@ -12,6 +12,7 @@ import pytest
 import yaml
 from omegaconf import OmegaConf
 
+import cbh_exu.studies.sweep as sweep_impl  # where the sweep looks up simulate
 import cbh_exu.sweep as sweep
 from cbh_exu.params import HopperParams
 from cbh_exu.sweep import (
@@ -73,8 +74,8 @@ def test_resume_skips_finished_points(tmp_path, monkeypatch):
     first = run_sweep(task, BASE, [0.9, 1.0], tmp_path, workers=1, progress=False, plot=False)
     assert first.computed == 2
     calls = []
-    real = sweep.simulate
-    monkeypatch.setattr(sweep, "simulate", lambda p: calls.append(p) or real(p))
+    real = sweep_impl.simulate
+    monkeypatch.setattr(sweep_impl, "simulate", lambda p: calls.append(p) or real(p))
     again = run_sweep(task, BASE, [0.9, 1.0, 1.1], tmp_path, workers=1, progress=False,
                       plot=False)
     assert again.computed == 1 and len(calls) == 1
@@ -83,14 +84,14 @@ def test_resume_skips_finished_points(tmp_path, monkeypatch):
 
 
 def test_a_point_that_raises_is_recorded_as_failed_and_the_sweep_goes_on(tmp_path, monkeypatch):
-    real = sweep.simulate
+    real = sweep_impl.simulate
 
     def flaky(p):
         if p.design.omega == 19.0:
             raise RuntimeError("Newton exploded\nin the solver")
         return real(p)
 
-    monkeypatch.setattr(sweep, "simulate", flaky)
+    monkeypatch.setattr(sweep_impl, "simulate", flaky)
     rc = run_from_config(make_cfg("frequency", eps=[18.5, 19.0, 19.5]), BASE, tmp_path)
     assert rc == 0
     rows = {float(r["eps"]): r for r in read_table(tmp_path / "results.csv")}
@@ -100,18 +101,18 @@ def test_a_point_that_raises_is_recorded_as_failed_and_the_sweep_goes_on(tmp_pat
 
 
 def test_ctrl_c_keeps_finished_points_and_resumes(tmp_path, monkeypatch):
-    real = sweep.simulate
+    real = sweep_impl.simulate
 
     def interrupt(p):
         if p.design.omega > 19.2:
             raise KeyboardInterrupt
         return real(p)
 
-    monkeypatch.setattr(sweep, "simulate", interrupt)
+    monkeypatch.setattr(sweep_impl, "simulate", interrupt)
     cfg = make_cfg("frequency", eps=[18.5, 19.0, 19.5])
     assert run_from_config(cfg, BASE, tmp_path) == 130
     assert [float(r["eps"]) for r in read_table(tmp_path / "results.csv")] == [18.5, 19.0]
-    monkeypatch.setattr(sweep, "simulate", real)
+    monkeypatch.setattr(sweep_impl, "simulate", real)
     assert run_from_config(cfg, BASE, tmp_path) == 0
     assert len(read_table(tmp_path / "results.csv")) == 3
 
@@ -266,9 +267,9 @@ def test_optimize_logs_a_line_per_stage_and_labels_its_panels(tmp_path, caplog):
     from cbh_exu.studies.plots import optimize_figure
 
     stages, _, _ = parse_stages({"stages": ["frequency", "size"]})
-    with caplog.at_level("INFO", logger="cbh_exu.sweep"):
+    with caplog.at_level("INFO", logger="cbh_exu.studies.optimize"):
         res = run_optimize(BASE, stages, tmp_path, n=3, workers=1, progress=False)
-    lines = [r.getMessage() for r in caplog.records if r.name == "cbh_exu.sweep"]
+    lines = [r.getMessage() for r in caplog.records if r.name == "cbh_exu.studies.optimize"]
     stage_lines = [ln for ln in lines if ln.startswith("optimize stage ")]
     assert [ln.split(":")[0] for ln in stage_lines] == ["optimize stage 1/2 frequency",
                                                          "optimize stage 2/2 size"]

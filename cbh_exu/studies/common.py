@@ -1,8 +1,4 @@
-"""What the study tasks' CLI adapters share: the task mapping, top-level keys, workers, progress.
-
-(The sweep runner has its own copies in :mod:`cbh_exu.sweep`; these keep the studies independent
-of its private helpers.)
-"""
+"""What the study tasks' CLI adapters share: the task mapping, top-level keys, workers, progress."""
 
 from __future__ import annotations
 
@@ -18,16 +14,26 @@ class StudyConfigError(ValueError):
     """A study task's config is invalid (one line)."""
 
 
-def _plain(value: Any) -> Any:
+def to_plain(value: Any) -> Any:
+    """``value`` with OmegaConf nodes as plain dicts and lists (interpolations resolved)."""
     from omegaconf import OmegaConf
 
     return OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
 
 
+def cfg_value(cfg: Any, key: str, default: Any = None) -> Any:
+    """``cfg[key]`` as a plain value (DictConfig nodes → dicts/lists); ``default`` when absent or
+    ``cfg`` is not a mapping."""
+    try:
+        return to_plain(cfg.get(key, default))
+    except AttributeError:
+        return default
+
+
 def task_dict(cfg: Any) -> dict[str, Any]:
     """``cfg.task`` as a plain dict (``cfg`` a DictConfig or a mapping)."""
     task = cfg.get("task") if hasattr(cfg, "get") else None
-    return dict(_plain(task) or {})
+    return dict(to_plain(task) or {})
 
 
 def refuse_sweep_keys(cfg: Any, kind: str) -> None:
@@ -40,7 +46,7 @@ def refuse_sweep_keys(cfg: Any, kind: str) -> None:
 
 def workers_of(cfg: Any) -> int | None:
     """The top-level ``workers`` (None = all cores); one-line error for a bad value."""
-    w = _plain(cfg.get("workers")) if hasattr(cfg, "get") else None
+    w = to_plain(cfg.get("workers")) if hasattr(cfg, "get") else None
     if w is None:
         return None
     if isinstance(w, bool) or not isinstance(w, int) or w < 1:
@@ -61,7 +67,7 @@ def config_text(cfg: Any) -> str | None:
 
         return OmegaConf.to_yaml(cfg, resolve=True)
     except Exception:  # noqa: BLE001 -- a plain dict
-        return yaml.safe_dump(_plain(cfg), sort_keys=False) if cfg is not None else None
+        return yaml.safe_dump(to_plain(cfg), sort_keys=False) if cfg is not None else None
 
 
 def progress_enabled() -> bool:

@@ -5,7 +5,8 @@ procedure (``task=optimize``: the initial design, then frequency â†’ stiffness â
 points each: 45 runs) against a sampler that moves all six parameters at once? Every method
 starts from the composed design (Table 4.1): the procedure's first run, the samplers' trial 0.
 
-- the procedure runs once (:func:`cbh_exu.sweep.run_optimize`; deterministic) into ``report/``;
+- the procedure runs once (:func:`cbh_exu.studies.optimize.run_optimize`; deterministic) into
+  ``report/``;
 - each sampler of ``task.samplers`` runs one study of max(``task.budgets``) trials per seed of
   ``task.seeds`` (:func:`cbh_exu.studies.search.run_search` with the box and constraints of the
   search task ``task.search``, plus ``task.search_overrides``) into ``studies/<sampler>_seed<s>/``;
@@ -31,7 +32,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ..params import HopperParams
 from .common import (
@@ -54,13 +54,14 @@ REPORT = "report procedure"
 
 
 def task_file(name: str) -> dict[str, Any]:
-    from ..sweep import task_dirs
+    """The task file ``name`` as Hydra composes it (:func:`cbh_exu.studies.task_files.compose_task`:
+    the running app's search path, ``--config-dir`` among it)."""
+    from .task_files import compose_task
 
-    for d in task_dirs():
-        path = d / f"{name}.yaml"
-        if path.exists():
-            return yaml.safe_load(path.read_text()) or {}
-    raise StudyConfigError(f"no task file conf/task/{name}.yaml")
+    try:
+        return compose_task(name)
+    except ValueError as exc:
+        raise StudyConfigError(f"no task file task/{name}.yaml: {exc}") from None
 
 
 def best_so_far(speeds: Sequence[float], feasible: Sequence[bool]) -> np.ndarray:
@@ -98,13 +99,12 @@ def _row_metrics(row: Mapping[str, str]) -> dict[str, Any]:
 def report_curve(base: HopperParams, outdir: Path, optimize_task: str, n_points: int | None,
                  constraints: Constraints, workers: int | None, progress: bool) -> np.ndarray:
     """Run (or resume) the report's procedure; best feasible speed after each of its runs."""
-    from ..sweep import parse_stages, run_optimize
+    from .optimize import parse_stages, run_optimize
+    from .sweep import read_table
 
     stages, rounds, accept = parse_stages(task_file(optimize_task))
     res = run_optimize(base, stages, outdir, rounds=rounds, accept=accept, n=n_points,
                        workers=workers, progress=progress)
-    from ..sweep import read_table
-
     rows = read_table(outdir / "00_initial" / "results.csv")
     for sw in res.sweeps:
         rows += sw.rows

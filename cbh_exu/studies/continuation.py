@@ -118,9 +118,10 @@ def plot_branches(rows: Sequence[Mapping[str, Any]], title: str, path: Path) -> 
 
 def run_from_config(cfg: Any, params: HopperParams, outdir: Any) -> int:
     """``task=frequency continuation=up|down|both``: ``continuation.csv``, ``continuation.png``."""
-    from ..sweep import load_task
-    from ..tasks import TaskError, eps_values
     from .robustness import design_title
+    from .task_files import load_task
+    from .task_points import eps_values
+    from .task_spec import TaskError
 
     task = load_task(cfg.get("task"))
     if task.kind != "sweep" or task.coupled != ["design.omega"] or task.mode != "value":

@@ -1,11 +1,12 @@
 """One design's evaluation for the studies (search, sensitivity, comparison) and their workers.
 
-:func:`evaluate_design` simulates a design once (:func:`cbh_exu.sweep.evaluate`: never raises,
-a failure is a failed result with its reason) or, with ``robust`` = K > 1, from K initial rotor
-phases (:func:`cbh_exu.studies.robustness.evaluate_robust`: the median start's metrics, speed =
-the median speed); the stress metrics are then the largest over all K starts, so a design counts
-as yielding if any start bends it past the yield strength. The result is a flat dict of plain
-values (JSON-safe: no numpy scalars), ready for a results table or an Optuna trial's attributes.
+:func:`evaluate_design` simulates a design once (:func:`cbh_exu.studies.evaluate.evaluate`:
+never raises, a failure is a failed result with its reason) or, with ``robust`` = K > 1, from K
+initial rotor phases (:func:`cbh_exu.studies.robustness.evaluate_robust`: the median start's
+metrics, speed = the median speed); the stress metrics are then the largest over all K starts,
+so a design counts as yielding if any start bends it past the yield strength. The result is a
+flat dict of plain values (JSON-safe: no numpy scalars), ready for a results table or an Optuna
+trial's attributes.
 
 :func:`executor` is the worker pool of :mod:`cbh_exu.studies.pool` (spawned processes that
 ignore Ctrl-C and end with their parent; Exudyn imported once per worker; kept for the next study
@@ -41,7 +42,7 @@ def plain(value: Any) -> Any:
 
 def evaluate_design(p: HopperParams, robust: int | None = None) -> dict[str, Any]:
     """The metrics of design ``p`` (module docstring); never raises."""
-    from ..sweep import evaluate
+    from .evaluate import evaluate
 
     try:
         validate(p)

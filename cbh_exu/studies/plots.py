@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..tasks import TaskSpec
+from .task_spec import TaskSpec
 
 __all__ = ["best_row", "edge_of_range", "eps_axis_label", "eps_text", "optimize_figure",
            "param_unit", "plot_on", "plot_optimize", "plot_sweep"]

@@ -366,7 +366,7 @@ def collect(study: Any, s: SearchSettings, base: HopperParams, outdir: Path) -> 
 
 def write_search_outputs(res: SearchResult, study: Any) -> None:
     """trials.csv, best_design.yaml (+ conf/design/best.yaml), search_summary.json, plots."""
-    from ..sweep import write_best
+    from .sweep import write_best
 
     s, out = res.settings, res.outdir
     res.files["trials"] = write_trials(res.rows, s.space, out / "trials.csv")

@@ -208,8 +208,8 @@ def run_gait_map(base: HopperParams, outdir: Path, *, omega_range: Sequence[floa
                  workers: int | None = None) -> dict[str, Any]:
     """Speed over ω × stiffness ε and the clamped structure's eigenfrequencies (module doc)."""
     from ..structure import modes
-    from ..sweep import load_task
-    from ..tasks import coupled_point, element_length
+    from .task_files import load_task
+    from .task_points import coupled_point, element_length
 
     task = load_task(stiffness_task)
     if task.kind != "sweep" or task.mode != "scale":

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..params import HopperParams
-from ..tasks import get_value
+from .task_points import get_value
 
 #: parameters that only the ellipse shape uses
 _ELLIPSE_ONLY = ("design.depth", "design.height")
