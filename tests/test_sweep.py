@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from omegaconf import OmegaConf
@@ -261,6 +262,37 @@ def test_plot_labels_name_the_swept_value_with_its_unit_and_what_eps_1_is():
                   base_label=sweep.OPTIMIZE_BASE_LABEL)
     assert ax.get_xlabel() == "ε (scale factor, 1 = previous stage's best)"
     assert "best: eps=1" in legend_texts(ax)
+
+
+def test_failed_points_are_gaps_marked_at_the_axis_not_drawn_at_zero():
+    """A failed point (speed NaN) breaks the success line and is marked at the axis bottom."""
+    from cbh_exu.outputs import figure
+
+    rows = [{"task": "size", "eps": e, "speed": s, "success": c, "key": str(e)}
+            for e, s, c in [(0.8, "0.5", "1"), (0.9, "nan", "-1"), (1.0, "0.6", "1"),
+                            (1.1, "0.55", "1"), (1.2, "nan", "0")]]
+    ax = figure().subplots()
+    sweep.plot_on(ax, load_task("size"), rows)
+    labels = legend_texts(ax)
+    assert "failed (-1), no speed (a gap)" in labels, labels
+    assert "fell, no speed (marked at the axis)" in labels, labels
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    # no point is drawn at a speed of 0 in data coordinates (the old plot put NaN speeds there)
+    for ln in ax.get_lines():
+        if ln.get_transform() == ax.transData and len(ln.get_xdata()) > 0:
+            ys = np.asarray(ln.get_ydata(), float)
+            assert not np.any(ys[np.isfinite(ys)] == 0.0), ln.get_label()
+    # the line of the successes breaks between 0.8 and 1.0 (the failed 0.9), not 1.0 to 1.1
+    succ = np.asarray(lines["success"].get_ydata(), float)
+    assert np.isnan(succ).tolist() == [False, True, False, False]
+    # the failed mark sits on the bottom spine (x in data, y in axes fraction)
+    failed = lines["failed (-1), no speed (a gap)"]
+    assert list(failed.get_xdata()) == [0.9]
+    assert failed.get_transform() == ax.get_xaxis_transform()
+    assert float(failed.get_ydata()[0]) == 0.0 and not failed.get_clip_on()
+    # the speed axis is not stretched to a made-up 0 by the marks: only the 0 reference line
+    lo, hi = ax.get_ylim()
+    assert lo < 0.5 and hi > 0.6
 
 
 def test_optimize_logs_a_line_per_stage_and_labels_its_panels(tmp_path, caplog):

@@ -1,12 +1,14 @@
 """Plots and the rows' summary of a sweep: speed versus ε, the best point, the edge of the range.
 
 :func:`plot_on` draws one sweep on a matplotlib axis (successful points joined, fallen ones open,
-failed ones x, the best one a star); :func:`plot_sweep` writes ``speed_vs_eps.png``;
-:func:`plot_optimize` draws every stage of task=optimize into ``optimize.png``. The x axis is the
-swept value with its SI unit (value tasks, e.g. ``design.omega [rad/s]``) or ε with what ε = 1 is
-(the base design of a sweep, the previous stage's best in task=optimize). A best point at the
-first or last of three or more ε (:func:`edge_of_range`) is labelled so: the optimum may lie
-beyond the range. Rows are dicts of strings, as ``results.csv`` holds them.
+failed ones x, the best one a star; a failed point breaks the line, and a point without a speed
+is marked at the bottom of the axis, not drawn at 0); :func:`plot_sweep` writes
+``speed_vs_eps.png``; :func:`plot_optimize` draws every stage of task=optimize into
+``optimize.png``. The x axis is the swept value with its SI unit (value tasks, e.g.
+``design.omega [rad/s]``) or ε with what ε = 1 is (the base design of a sweep, the previous
+stage's best in task=optimize). A best point at the first or last of three or more ε
+(:func:`edge_of_range`) is labelled so: the optimum may lie beyond the range. Rows are dicts of
+strings, as ``results.csv`` holds them.
 """
 
 from __future__ import annotations
@@ -88,34 +90,73 @@ def _rows_xy(rows: Sequence[Mapping[str, Any]]) -> tuple[np.ndarray, np.ndarray,
     return eps, speed, succ
 
 
+#: [axes fraction] height of the marks of points without a speed: on the bottom spine
+NO_SPEED_Y = 0.0
+
+
+def _with_gaps(x: np.ndarray, y: np.ndarray, gaps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``x, y`` (sorted by x) with a NaN between two points that a ``gaps`` value lies between,
+    so that a joined line breaks there instead of bridging a failed point."""
+    if len(x) < 2 or len(gaps) == 0:
+        return x, y
+    xs, ys = [x[0]], [y[0]]
+    for i in range(1, len(x)):
+        if np.any((gaps > x[i - 1]) & (gaps < x[i])):
+            xs.append(0.5 * (x[i - 1] + x[i]))
+            ys.append(np.nan)
+        xs.append(x[i])
+        ys.append(y[i])
+    return np.array(xs), np.array(ys)
+
+
+def _no_speed(ax: Any, x: np.ndarray, marker: str, color: str, label: str, **kw: Any) -> None:
+    """Points without a speed: marks on the bottom spine (x in data, y in axes fraction: they do
+    not stretch the speed axis to a made-up 0) and a dotted line through the plot at each."""
+    ax.plot(x, np.full(len(x), NO_SPEED_Y), marker, color=color, label=label,
+            transform=ax.get_xaxis_transform(), clip_on=False, **kw)
+    for xi in x:
+        ax.axvline(xi, color=color, ls=":", lw=1.0, alpha=0.7)
+
+
 def plot_on(ax: Any, task: TaskSpec, rows: Sequence[Mapping[str, Any]], title: str = "", *,
             base_label: str = "base design", series: Sequence[str] = ()) -> None:
     """Speed versus eps on ``ax``: successful points joined, fallen ones open, failed ones x.
 
     ``base_label`` names what ε = 1 is (scale tasks); ``series`` are columns whose values split
-    the rows into separately joined lines (rows of jobs with different configs). A best point
+    the rows into separately joined lines (rows of jobs with different configs). The line of
+    successful points breaks at a failed point; a point without a speed (NaN: most failed ones)
+    is marked at the bottom of the axis with a dotted line, not drawn at speed 0. A best point
     at the edge of the range is labelled so (the optimum may lie beyond it).
     """
     eps, speed, succ = _rows_xy(rows)
     ok = succ == 1
+    has_speed = np.isfinite(speed)
     groups: dict[tuple, list[int]] = {}
     for i, r in enumerate(rows):
         groups.setdefault(tuple(str(r.get(c, "")) for c in series), []).append(i)
     for g, (values, idx) in enumerate(sorted(groups.items())):
-        sel = np.zeros(len(rows), bool)
-        sel[idx] = True
-        sel &= ok
+        member = np.zeros(len(rows), bool)
+        member[idx] = True
+        sel = member & ok
         label = ("success" if not series else
                  "success, " + ", ".join(f"{c}={v}" for c, v in zip(series, values, strict=True)))
         order = np.argsort(eps[sel], kind="stable")
-        ax.plot(eps[sel][order], speed[sel][order], "o-", color=f"C{[0, 2, 4, 5, 6, 7][g % 6]}",
-                label=label)
-    if np.any(succ == 0):
-        ax.plot(eps[succ == 0], np.nan_to_num(speed[succ == 0]), "o", mfc="none", color="C1",
+        x, y = _with_gaps(eps[sel][order], speed[sel][order], eps[member & (succ == -1)])
+        ax.plot(x, y, "o-", color=f"C{[0, 2, 4, 5, 6, 7][g % 6]}", label=label)
+    fell = succ == 0
+    if np.any(fell & has_speed):
+        ax.plot(eps[fell & has_speed], speed[fell & has_speed], "o", mfc="none", color="C1",
                 label="fell (speed up to the fall)")
-    if np.any(succ == -1):
-        y = np.where(np.isfinite(speed[succ == -1]), speed[succ == -1], 0.0)
-        ax.plot(eps[succ == -1], y, "x", color="C3", ms=9, mew=2, label="failed (-1)")
+    if np.any(fell & ~has_speed):
+        _no_speed(ax, eps[fell & ~has_speed], "o", "C1", "fell, no speed (marked at the axis)",
+                  mfc="none")
+    failed = succ == -1
+    if np.any(failed & has_speed):
+        ax.plot(eps[failed & has_speed], speed[failed & has_speed], "x", color="C3", ms=9, mew=2,
+                label="failed (-1)")
+    if np.any(failed & ~has_speed):
+        _no_speed(ax, eps[failed & ~has_speed], "x", "C3", "failed (-1), no speed (a gap)",
+                  ms=9, mew=2)
     best = best_row(rows)
     edge = edge_of_range(rows, best)
     if best:
@@ -148,7 +189,7 @@ def plot_sweep(task: TaskSpec, rows: Sequence[Mapping[str, Any]], path: str | Pa
 
 
 def plot_optimize(res: Any, path: Path) -> Path:
-    """``optimize.png``: one panel per stage of a :class:`cbh_exu.sweep.OptimizeResult`."""
+    """``optimize.png``: a panel per stage (``res``: :class:`.optimize.OptimizeResult`)."""
     optimize_figure(res).savefig(path, dpi=110)
     return path
 
