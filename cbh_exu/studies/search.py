@@ -322,8 +322,8 @@ def _finish_interrupted(study: Any, s: SearchSettings, ex: Any, inflight: deque,
     for _, fut in inflight:
         fut.cancel()
     running = [(t, f) for t, f in inflight if not f.cancelled()]
-    print(f"\ninterrupted: finishing {len(running)} running trial(s), Ctrl-C again to abort"
-          " them; finished trials are kept in the study", file=sys.stderr)
+    log.warning("interrupted: finishing %d running trial(s), Ctrl-C again to abort them;"
+                " finished trials are kept in the study", len(running))
     told = set()
     try:
         with pools.sigterm_as_interrupt():
