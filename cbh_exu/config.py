@@ -43,8 +43,9 @@ from .params import (
 GROUPS: dict[str, type] = {"design": Design, "beam": BeamModel, "contact": Contact, "sim": Sim,
                            "foot": Foot, "head": Head}
 
-#: the repository's config directory (the project is installed editable)
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+#: the config directory: package data (``cbh_exu/conf``; the repository's ``conf/`` links there),
+#: so that an installed wheel finds it as an editable checkout does
+CONF_DIR = Path(__file__).resolve().parent / "conf"
 
 #: units of the design keys (the comments of a written design file)
 DESIGN_UNITS: dict[str, str] = {

@@ -3,14 +3,14 @@
 ``python -m cbh_exu task=fmu`` runs :func:`run_from_config`: it writes the FMU into the run's output
 directory (``task.dest`` overrides it). :func:`build_fmu` is the Python API:
 
-- the slave ``fmu/CurvedBeamHopper.py``, the ``cbh_exu`` package, ``fmu/requirements.txt`` (for
+- the slave ``cbh_exu/fmu/CurvedBeamHopper.py``, the ``cbh_exu`` package, ``requirements.txt`` (for
   ``pythonfmu deploy -f CurvedBeamHopper.fmu``) and ``defaults.json`` (the parameters the FMU was
   built from: the parameters' start values) go into the FMU's resources;
 - pythonfmu writes no units and no bounds: the ``modelDescription.xml`` inside the zip is
   post-processed to add ``UnitDefinitions``, each Real variable's ``unit`` (:data:`PARAMETER_INFO`,
   :data:`OUTPUT_UNITS`) and ``min``/``max`` (:data:`PARAMETER_BOUNDS`: the bounds that
   :func:`cbh_exu.params.problems` enforces; tests/test_fmu_hosts.py checks them against it);
-- on Linux the status shim ``fmu/shim/fmi2_status_shim.c`` is compiled (``cc``) and becomes
+- on Linux the status shim ``cbh_exu/fmu/shim/fmi2_status_shim.c`` is compiled (``cc``) and becomes
   ``binaries/linux64/CurvedBeamHopper.so`` in front of pythonfmu's wrapper, which moves to
   ``binaries/linux64/libpythonfmu-export.so``: it turns the slave's logged errors into fmi2Error
   (pythonfmu alone can only return fmi2Discard or fmi2Fatal; see :mod:`cbh_exu.fmu_slave`).
@@ -153,11 +153,11 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
     "kg/m3": {"kg": 1, "m": -3},
 }
 
-REPO = Path(__file__).resolve().parent.parent
-SLAVE = REPO / "fmu" / "CurvedBeamHopper.py"
-REQUIREMENTS = REPO / "fmu" / "requirements.txt"
-SHIM_SOURCE = REPO / "fmu" / "shim" / "fmi2_status_shim.c"
 PACKAGE = Path(__file__).resolve().parent
+#: the FMU's sources are package data (cbh_exu/fmu/; the repository's fmu/ links there)
+SLAVE = PACKAGE / "fmu" / "CurvedBeamHopper.py"
+REQUIREMENTS = PACKAGE / "fmu" / "requirements.txt"
+SHIM_SOURCE = PACKAGE / "fmu" / "shim" / "fmi2_status_shim.c"
 FMU_NAME = "CurvedBeamHopper.fmu"
 #: the FMU's linux64 binary (the shim when there is one) and pythonfmu's wrapper behind it
 LINUX_BINARY = "binaries/linux64/CurvedBeamHopper.so"

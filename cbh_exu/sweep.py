@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .config import CONF_DIR
 from .params import HopperParams
 from .simulation import simulate
 from .studies import pool as pools
@@ -123,7 +124,6 @@ ROBUST_COLUMNS = ("speed_median", "speed_min", "speed_max", "hop_fraction", "suc
 EXPORT_EVERY_S = 1.0
 #: columns that differ between two runs of the same point (left out of determinism checks)
 TIMING_COLUMNS = ("wall_time", "sim_wall_time")
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 _KEY = re.compile(r"[0-9a-f]{20}")
 
 
@@ -514,7 +514,7 @@ def write_best(p: HopperParams, outdir: Path, header: str) -> dict[str, Path]:
 
 
 def task_dirs() -> list[Path]:
-    return [CONF_DIR / "task", Path(__file__).resolve().parent / "conf" / "task"]
+    return [CONF_DIR / "task"]
 
 
 def load_task(spec: Any) -> TaskSpec:

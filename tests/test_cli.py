@@ -237,8 +237,7 @@ def test_malformed_yaml_in_conf_is_one_line_even_for_help(tmp_path):
     copy = tmp_path / "repo"
     shutil.copytree(REPO / "cbh_exu", copy / "cbh_exu",
                     ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(REPO / "conf", copy / "conf")
-    broken = copy / "conf" / "sim" / "default.yaml"
+    broken = copy / "cbh_exu" / "conf" / "sim" / "default.yaml"  # conf/ is package data
     broken.write_text(broken.read_text() + "oops: [1, 2\n")
     env = {k: v for k, v in os.environ.items()
            if k not in ("HYDRA_FULL_ERROR", "CBH_EXU_FULL_ERROR")}
