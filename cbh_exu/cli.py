@@ -19,6 +19,7 @@
 from __future__ import annotations
 
 import importlib
+import logging
 import os
 import re
 import shlex
@@ -30,8 +31,11 @@ from typing import Any
 from omegaconf import DictConfig
 
 from .config import CONF_DIR, GROUPS, SCHEMAS, register_configs, to_params
+from .console import say
 from .exit_status import EXIT_CODES as _EXIT_CODES
 from .exit_status import record_exit_codes  # noqa: F401 -- public name, kept here
+
+log = logging.getLogger(__name__)
 
 #: task kind → "module:function" of its runner
 TASKS: dict[str, str] = {
@@ -93,13 +97,15 @@ def run_simulate(cfg: DictConfig, params: Any, outdir: Path) -> int:
 
     for key in ("eps", "n"):
         if cfg.get(key) is not None:
-            print(f"note: {key} is used by sweep tasks; task=simulate ignores it", file=sys.stderr)
+            log.warning("%s is used by sweep tasks; task=simulate ignores it", key)
+    log.info("simulating %.3g s of %s (%s, %d elements), dt = %g s", params.sim.t_end,
+             params.design.shape, params.beam.kind, params.beam.n_elements, params.sim.dt)
     res = simulate(params, progress=_progress_enabled())
     outputs.write_run(res, cfg, outdir, progress=_progress_enabled())
-    print(outputs.format_metrics(res.metrics))
-    print(f"outputs: {outdir}")
+    say(outputs.format_metrics(res.metrics))
+    say(f"outputs: {outdir}")
     if not res.ok:
-        print(f"error: simulation failed: {res.reason}", file=sys.stderr)
+        say(f"error: simulation failed: {res.reason}", error=True)
         return 1
     return 0
 
@@ -146,13 +152,13 @@ def _job(cfg: DictConfig) -> int:
             check_run_size(params)  # an absurd trajectory is refused before the run
         code = int(runner(cfg, params, outdir) or 0)
     except KeyboardInterrupt as exc:
-        print("interrupted", file=sys.stderr)
+        say("interrupted", error=True)
         code = _interrupt_code(exc)
     except Exception as exc:
         # a user error of this job: one line, status 2 (a multirun goes on with its other jobs)
         if _full_error() or not _is_user_error(exc):
             raise
-        print(f"error: {one_line(exc)}", file=sys.stderr)
+        say(f"error: {one_line(exc)}", error=True)
         code = 2
     _EXIT_CODES.append(code)
     interrupted = code in (130, 143)
@@ -165,7 +171,7 @@ def _job(cfg: DictConfig) -> int:
             _INTERRUPTED.append(resume_command(Path(hc.sweep.dir), multirun=True))
             raise KeyboardInterrupt
     elif interrupted and kind in RESUMABLE:
-        print(f"resume with: {resume_command(outdir)}", file=sys.stderr)
+        say(f"resume with: {resume_command(outdir)}", error=True)
     return code
 
 

@@ -14,13 +14,17 @@ keys in ``conf/task/fidelity.yaml``) and writes ``fidelity.csv`` and ``fidelity_
 from __future__ import annotations
 
 import csv
+import logging
 import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .console import say
 from .params import HopperParams
+
+log = logging.getLogger(__name__)
 
 MODELS = ("rigid_chain", "hencky_chain", "ancf")
 FIELDS = ("model", "n_elements", "k_xx", "k_zz", "k_xz", "f1_hz", "f2_hz", "f3_hz",
@@ -79,8 +83,8 @@ def compare(params: HopperParams, rigid_n: Sequence[int] = (8, 16, 32),
         p = _model_params(params, kind, n, t_end)
         row = evaluate(p, simulate_run=simulate_runs)
         if progress:
-            print(f"{kind:13s} N={n:3d}  f1={row['f1_hz']:.3f} Hz  k_zz={row['k_zz']:.2f} N/m"
-                  f"  speed={row['speed']:.4f} m/s  wall={row['wall_time']:.2f} s", flush=True)
+            log.info("%-13s N=%3d  f1=%.3f Hz  k_zz=%.2f N/m  speed=%.4f m/s  wall=%.2f s",
+                     kind, n, row["f1_hz"], row["k_zz"], row["speed"], row["wall_time"])
         rows.append(row)
     return rows
 
@@ -306,7 +310,7 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: Path) -> int:
                    simulate_runs=simulate_runs, progress=True)
     write_csv(rows, outdir / "fidelity.csv")
     plot(rows, outdir, params, t_end)
-    print(f"fidelity: {len(rows)} models -> {outdir / 'fidelity.csv'}")
+    say(f"fidelity: {len(rows)} models -> {outdir / 'fidelity.csv'}")
     return 0
 
 

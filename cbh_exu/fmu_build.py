@@ -33,6 +33,8 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+from .console import say
+
 GROUPS = ("design", "foot", "head", "contact", "beam", "sim")
 
 #: ``group.field`` → (unit, description); "" for dimensionless/strings. Every scalar field.
@@ -342,14 +344,14 @@ def run_from_config(cfg: Any, params: Any, outdir: Path) -> int:
     dest = task.get("dest") or outdir
     state = bool(task.get("can_get_and_set_state", True))
     path = build_fmu(params, dest, can_get_and_set_state=state)
-    print(f"FMU: {path}")
+    say(f"FMU: {path}")
     if task.get("validate", True):
         from fmpy.validation import validate_fmu
 
         found = validate_fmu(str(path))
         for msg in found:
-            print(f"fmpy validate: {msg}")
+            say(f"fmpy validate: {msg}")
         if found:
             return 1
-        print("fmpy validate: no problems")
+        say("fmpy validate: no problems")
     return 0

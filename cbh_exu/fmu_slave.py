@@ -22,9 +22,9 @@ step, fmi2Fatal (an exception) for invalid parameters or input, with the message
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
-import sys
 from collections.abc import Callable
 from dataclasses import fields
 from pathlib import Path
@@ -45,6 +45,8 @@ from .fmu_build import (
 )
 from .params import HopperParams, problems
 from .stepper import OUTPUT_NAMES, Stepper, contact_output_names
+
+log = logging.getLogger(__name__)
 
 _INITIAL_CACHE: dict[str, dict[str, float]] = {}
 
@@ -191,7 +193,7 @@ class SlaveModel:
         """Report a failed call: an fmi2Error log message (the shim makes it the call's status)."""
         self._queue.append(LogMsg(Fmi2Status.error, "logStatusError", msg))
         if not self.shim:  # pythonfmu shows messages only with debug logging on
-            print(f"[{self._name}] {msg}", file=sys.stderr)
+            log.error("[%s] %s", self._name, msg)
 
     def _refuse(self) -> None:
         """End a failed call: behind the shim the logged error is the status; without it, only

@@ -25,7 +25,7 @@ collect.yaml``). They do nothing for single runs; :func:`collect` ignores jobs t
 from __future__ import annotations
 
 import json
-import sys
+import logging
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +33,7 @@ from typing import Any
 
 import yaml
 
+from .console import say
 from .exit_status import record_exit_codes
 from .studies.store import default_sort_key, format_value, read_csv, read_store, write_csv
 from .sweep import (
@@ -45,6 +46,8 @@ from .sweep import (
     write_best,
 )
 from .tasks import task_from_dict
+
+log = logging.getLogger(__name__)
 
 try:  # hydra is a dependency of the CLI; the module still imports without it (for collect())
     from hydra.experimental.callback import Callback
@@ -159,10 +162,10 @@ def collect(sweep_dir: str | Path, *, plot: bool = True) -> dict[str, Path]:
         for i, r in enumerate(rows):
             r["index"] = i
         if keys:
-            print(f"cbh_exu: the jobs of task {name} differ in {', '.join(keys)} besides eps:"
-                  f" every row of {sweep_dir / 'results.csv'} carries its job's value (column"
-                  f"{'s' if len(keys) > 1 else ''} {', '.join(series)}) and the plot draws one"
-                  " line per config", file=sys.stderr)
+            log.warning("the jobs of task %s differ in %s besides eps: every row of %s carries"
+                        " its job's value (column%s %s) and the plot draws one line per config",
+                        name, ", ".join(keys), sweep_dir / "results.csv",
+                        "s" if len(keys) > 1 else "", ", ".join(series))
         all_rows += rows
         columns += [c for c in task_cols + ["job"] + series if c not in columns]
         if plot:
@@ -196,11 +199,11 @@ class CollectSweep(Callback):
         try:
             files = collect(sweep_dir, plot=self.plot)
         except Exception as exc:  # noqa: BLE001 -- never turn a finished multirun into an error
-            print(f"cbh_exu: could not collect the sweep in {sweep_dir}: {exc}", file=sys.stderr)
+            log.error("could not collect the sweep in %s: %s", sweep_dir, exc)
             return
         if files:
             n = len(read_csv(files["results"]))
-            print(f"cbh_exu: collected {n} points into {files['results']}")
+            say(f"cbh_exu: collected {n} points into {files['results']}")
 
 
 # ------------------------------------------------------------------------------------------------

@@ -346,3 +346,22 @@ def test_eps_comma_list_sweeps_with_multirun(tmp_path):
     eps = sorted(yaml.safe_load((d / "config.yaml").read_text())["eps"]
                  for d in sweep.iterdir() if d.is_dir())
     assert eps == [0.8, 1.2]
+
+
+# ------------------------------------------------------------------------------------------------
+# logging: Hydra's job log tells the story of a run
+
+
+def test_job_log_has_the_progress_and_the_result_which_the_console_shows_once(tmp_path):
+    run = tmp_path / "run"
+    res = run_cli("sim.t_end=0.1", "n=3", f"hydra.run.dir={run}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    log = (run / "cbh_exu.log").read_text()
+    # progress and diagnostics: the package's loggers, with their names and levels
+    assert "[cbh_exu.cli][INFO] - simulating 0.1 s of ellipse (rigid_chain, 16 elements)" in log
+    assert "[cbh_exu.cli][WARNING] - n is used by sweep tasks" in log
+    # the final result: in the log file, and on the console exactly once
+    assert f"[cbh_exu.result][INFO] - outputs: {run}" in log
+    assert "speed" in log and "metrics:" in log
+    assert res.stdout.count(f"outputs: {run}") == 1
+    assert res.stdout.count("metrics:") == 1

@@ -238,7 +238,7 @@ def test_a_file_that_is_not_a_database_is_named(tmp_path):
 # multirun collection
 
 
-def test_collect_keeps_jobs_of_different_configs_apart(tmp_path, capsys):
+def test_collect_keeps_jobs_of_different_configs_apart(tmp_path, capsys, caplog):
     for job, t_end in enumerate([0.3, 0.4]):
         p = BASE.replace(sim={"t_end": t_end})
         cfg = make_cfg(eps=0.9, sim={"t_end": t_end})
@@ -248,8 +248,7 @@ def test_collect_keeps_jobs_of_different_configs_apart(tmp_path, capsys):
     rows = read_table(files["results"])
     assert sorted((r["eps"], r["sim.t_end"], r["job"]) for r in rows) == [
         ("0.9", "0.3", "0"), ("0.9", "0.4", "1")]
-    err = capsys.readouterr().err
-    assert "differ in sim.t_end" in err
+    assert "differ in sim.t_end" in caplog.text  # a warning of cbh_exu.hydra_collect
     assert (tmp_path / "speed_vs_eps.png").exists()
 
 

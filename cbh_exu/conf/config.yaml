@@ -11,6 +11,7 @@ defaults:
   - head: report        # Table 2.4
   - task: simulate      # what to do: simulate | frequency | stiffness | ... (conf/task/)
   - override hydra/callbacks: collect  # a multirun's jobs → one results table (hydra_collect.py)
+  - override hydra/job_logging: cbh_exu  # RUN_DIR/cbh_exu.log: progress, diagnostics, the result
   - _self_
 
 eps: null        # [-] coupling factor(s) epsilon of sweep tasks: a float or a list of floats
