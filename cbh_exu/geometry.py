@@ -28,6 +28,10 @@ Conventions
   ``turning_angles[0]`` is the angle of element 0 w.r.t. the foot's +x axis including the
   offset angle, the others are relative angles wrapped to (-pi, pi] (negative = clockwise).
   The offset angle rotates the whole discretized beam rigidly about the foot (positive = CCW).
+
+Why one module of ~450 lines: the five shapes and the equal-chord march share one contract (a
+curve parametrized by ``s in [0, 1]``, the first distance crossing along it) and one set of
+conventions (above); about a fifth of the file is this docstring and the shapes' closed forms.
 """
 
 from __future__ import annotations
