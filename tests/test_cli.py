@@ -237,8 +237,7 @@ def test_malformed_yaml_in_conf_is_one_line_even_for_help(tmp_path):
     copy = tmp_path / "repo"
     shutil.copytree(REPO / "cbh_exu", copy / "cbh_exu",
                     ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(REPO / "conf", copy / "conf")
-    broken = copy / "conf" / "sim" / "default.yaml"
+    broken = copy / "cbh_exu" / "conf" / "sim" / "default.yaml"  # conf/ is package data
     broken.write_text(broken.read_text() + "oops: [1, 2\n")
     env = {k: v for k, v in os.environ.items()
            if k not in ("HYDRA_FULL_ERROR", "CBH_EXU_FULL_ERROR")}
@@ -347,3 +346,22 @@ def test_eps_comma_list_sweeps_with_multirun(tmp_path):
     eps = sorted(yaml.safe_load((d / "config.yaml").read_text())["eps"]
                  for d in sweep.iterdir() if d.is_dir())
     assert eps == [0.8, 1.2]
+
+
+# ------------------------------------------------------------------------------------------------
+# logging: Hydra's job log tells the story of a run
+
+
+def test_job_log_has_the_progress_and_the_result_which_the_console_shows_once(tmp_path):
+    run = tmp_path / "run"
+    res = run_cli("sim.t_end=0.1", "n=3", f"hydra.run.dir={run}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    log = (run / "cbh_exu.log").read_text()
+    # progress and diagnostics: the package's loggers, with their names and levels
+    assert "[cbh_exu.cli][INFO] - simulating 0.1 s of ellipse (rigid_chain, 16 elements)" in log
+    assert "[cbh_exu.cli][WARNING] - n is used by sweep tasks" in log
+    # the final result: in the log file, and on the console exactly once
+    assert f"[cbh_exu.result][INFO] - outputs: {run}" in log
+    assert "speed" in log and "metrics:" in log
+    assert res.stdout.count(f"outputs: {run}") == 1
+    assert res.stdout.count("metrics:") == 1

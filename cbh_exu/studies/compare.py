@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from ..console import say
 from ..params import HopperParams
 from .common import (
     StudyConfigError,
@@ -276,6 +277,6 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
                       budgets=_ints(task, "budgets", (45, 100, 200), 1), search=search,
                       optimize_task=str(task.get("optimize", "optimize")), n_points=n_points,
                       workers=workers_of(cfg), progress=progress_enabled())
-    print(res["markdown"], end="")
-    print(f"compare_methods: plot and tables in {outdir}")
+    say(str(res["markdown"]).rstrip("\n"))
+    say(f"compare_methods: plot and tables in {outdir}")
     return 0

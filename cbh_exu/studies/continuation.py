@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ..console import say
 from ..params import HopperParams
 
 log = logging.getLogger(__name__)
@@ -142,5 +143,5 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: Any) -> int:
     span = "; ".join(f"{b}: 1:1 hop at {len(v)} of the points"
                      + (f" ({min(v):.4g}-{max(v):.4g} rad/s)" if v else "")
                      for b, v in hops.items() if any(r["branch"] == b for r in rows))
-    print(f"continuation: {span}; {outdir / 'continuation.csv'}")
+    say(f"continuation: {span}; {outdir / 'continuation.csv'}")
     return 0

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import logging
 import math
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from ..console import say
 from ..params import HopperParams
 from .common import cfg_value, config_text, progress_enabled, to_plain, workers_of
 from .plots import OPTIMIZE_BASE_LABEL, eps_text, plot_optimize
@@ -268,8 +268,8 @@ def run_optimize_from_config(cfg: Any, params: HopperParams, outdir: str | Path)
                            workers=workers_of(cfg), progress=progress_enabled(),
                            config_text=config_text(cfg), robust=cfg_value(cfg, "robust"))
     except SweepInterrupted as exc:
-        print(f"optimize interrupted; finished points are kept under {outdir}", file=sys.stderr)
+        say(f"optimize interrupted; finished points are kept under {outdir}", error=True)
         return exc.exit_code
-    print(f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
-          f" summary in {Path(outdir) / 'optimize_summary.csv'}")
+    say(f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
+        f" summary in {Path(outdir) / 'optimize_summary.csv'}")
     return 0

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..console import say
 from ..params import HopperParams
 from .evaluate import evaluate as evaluate_one
 
@@ -184,7 +185,7 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: Any) -> int:
     write_metrics({**summary, "n_phases": n_phases, "omega_deltas": deltas},
                   outdir / "metrics.json")
     plot_starts(rows, summary, design_title(params), outdir / "robustness.png")
-    print(f"robustness: speed median {summary['speed_median']:.4g} m/s (min"
-          f" {summary['speed_min']:.4g}, max {summary['speed_max']:.4g}), 1:1 hop from"
-          f" {summary['hop_fraction']:.0%} of {summary['n_starts']} starts; {outdir}")
+    say(f"robustness: speed median {summary['speed_median']:.4g} m/s (min"
+        f" {summary['speed_min']:.4g}, max {summary['speed_max']:.4g}), 1:1 hop from"
+        f" {summary['hop_fraction']:.0%} of {summary['n_starts']} starts; {outdir}")
     return 0

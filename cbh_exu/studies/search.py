@@ -51,6 +51,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from ..console import say
 from ..params import HopperParams
 from . import pool as pools
 from .common import (
@@ -424,5 +425,5 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
     s = settings_from_task(task_dict(cfg), params)
     res = run_search(params, s, outdir, workers=workers_of(cfg), progress=progress_enabled(),
                      config_text=config_text(cfg))
-    print(summary_line(res))
+    say(summary_line(res))
     return 128 + res.interrupted if res.interrupted else 0  # the CLI prints how to resume

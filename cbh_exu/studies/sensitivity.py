@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from ..console import say
 from ..params import HopperParams
 from .common import (
     StudyConfigError,
@@ -330,9 +331,9 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
                         num_resamples=_int(task, "num_resamples", 200, 10), robust=robust,
                         workers=workers_of(cfg))
         top = max((r for r in res["indices"] if r["output"] == "speed"), key=lambda r: r["ST"])
-        print(f"sensitivity: {res['runs']} runs ({res['failed_runs']} failed); speed depends"
-              f" most on {top['parameter']} (ST = {top['ST']:.2f}); indices in"
-              f" {outdir / 'sensitivity.csv'}")
+        say(f"sensitivity: {res['runs']} runs ({res['failed_runs']} failed); speed depends"
+            f" most on {top['parameter']} (ST = {top['ST']:.2f}); indices in"
+            f" {outdir / 'sensitivity.csv'}")
         return 0
     if method == "gait_map":
         _check_keys(task, MAP_KEYS)
@@ -343,6 +344,6 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
                            stiffness_task=str(task.get("stiffness_task", "stiffness")),
                            n_modes=_int(task, "n_modes", 3, 1), robust=robust,
                            workers=workers_of(cfg))
-        print(f"gait map: {res['points']} runs; map in {outdir / 'gait_map.png'}")
+        say(f"gait map: {res['points']} runs; map in {outdir / 'gait_map.png'}")
         return 0
     raise StudyConfigError(f"task.method must be sobol or gait_map (got {method!r})")

@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..console import say
 from ..params import HopperParams
 from ..simulation import simulate
 from . import pool as pools
@@ -252,7 +253,7 @@ def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: 
     if plot:
         res.files["plot"] = plot_sweep(task, rows, outdir / "speed_vs_eps.png",
                                        base_label=base_label)
-    log.info("%s", summary_line(res))
+    log.debug("%s", summary_line(res))  # the CLI says it; task=optimize logs its stage_line
     return res
 
 
@@ -347,16 +348,16 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
     eps = eps_values(task, cfg_value(cfg, "eps"), cfg_value(cfg, "n"))
     note = range_warning(task, eps)
     if note:
-        print(f"warning: {note}", file=sys.stderr)
+        say(f"warning: {note}", error=True)
     try:
         res = run_sweep(task, params, eps, outdir, workers=workers_of(cfg),
                         progress=progress_enabled(), config_text=config_text(cfg),
                         robust=cfg_value(cfg, "robust"))
     except SweepInterrupted as exc:
-        print(f"sweep interrupted; finished points are kept in {Path(outdir) / 'results.csv'}",
-              file=sys.stderr)
+        say(f"sweep interrupted; finished points are kept in {Path(outdir) / 'results.csv'}",
+            error=True)
         return exc.exit_code
-    print(summary_line(res))
+    say(summary_line(res))
     return 0
 
 
