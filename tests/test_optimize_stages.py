@@ -60,6 +60,13 @@ def test_a_stage_file_in_a_config_dir_is_found_and_the_run_overrides_reach_it(tm
     assert stage_eps(run) == [19.5, 21.0]
     stages = read_table(run / "optimize_stages.csv")
     assert [r["task"] for r in stages] == ["initial", "my_omega"]
+    # the job log has the progress (the stage sweep, the stage line) and the result, which the
+    # console shows once
+    log = (run / "cbh_exu.log").read_text()
+    assert "[cbh_exu.studies.sweep][INFO] - sweep my_omega: 2 point(s) into" in log
+    assert "[cbh_exu.studies.optimize][INFO] - optimize stage 1/1 my_omega: " in log
+    assert "[cbh_exu.result][INFO] - optimize: speed " in log
+    assert res.stdout.count("optimize: speed ") == 1, res.stdout
 
 
 def test_a_stage_override_reaches_the_stage(tmp_path, extra_conf):

@@ -18,7 +18,8 @@ A stage in ``task.stages`` is a task name or a mapping::
     - task: stiffness                    # the same with another range / number of points
       eps_range: [0.8, 1.8]
       n_points: 9
-      overrides: [task.follow=none]      # Hydra overrides composed with task=stiffness
+    - task: frequency                    # Hydra overrides composed with task=frequency (here:
+      overrides: [task.follow=none]      #   its range does not follow the current design)
     - task: size
       eps: [0.9, 1.0, 1.1]               # exactly these points
 """

@@ -32,6 +32,10 @@ feasibility, speed and the gait and stress metrics), ``best_design.yaml`` and
 ``conf/design/best.yaml`` (the best feasible trial; ``python -m cbh_exu -cd <run>/conf
 design=best``), ``search_summary.json`` (best trial, parameters at a bound of the box, settings)
 and the plots of :mod:`cbh_exu.studies.search_plots`.
+
+Why one module of ~430 lines: the ask/tell loop, its Ctrl-C and SIGTERM handling (trials in
+flight are finished or voided) and the outputs read the same study and settings; the storage,
+sampler, box, constraints and plots are already their own modules (see above).
 """
 
 from __future__ import annotations

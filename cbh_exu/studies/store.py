@@ -28,6 +28,10 @@ checked each one; damaged lines (cut inside a field, invalid UTF-8, a wrong numb
 left out with a warning naming the file and line -- their points are computed again -- and the
 original file is kept as ``results.csv.damaged``; a lost header is restored from the known
 columns; a row made by another config is refused.
+
+Why one module of ~480 lines: the database, its CSV export and the migration of a legacy CSV
+share one row format and one set of checks (a row is stored, exported and re-imported by the same
+rules); about a fifth of the file is this docstring.
 """
 
 from __future__ import annotations
