@@ -16,7 +16,8 @@ fallen                 bool    the head touched the ground: either end of the to
 t_fall                 s       first time the head touched the ground (NaN if never)
 ok / reason            --      solver status (False + reason when the run failed)
 hop_height_mean/max    m       mean / max apex height of a contact point (foot edge) over
-                               its airborne phases (the CBH often rocks: one edge lifts)
+                               its airborne phases that lift off in the window (the CBH
+                               often rocks: one edge lifts)
 hop_frequency          Hz      lift-offs per second of the edge that lifts most often
 duty_factor            --      stance fraction, averaged over the contact points
 omega_error_rms        rad/s   RMS of rotor speed minus command, in the window
@@ -153,7 +154,8 @@ def compute_metrics(res: Result) -> dict[str, Any]:
     dur = t[i1] - t[i0]
     stance = tr.contact_state[sl] > 0  # (T, points)
     out["duty_factor"] = float(np.mean(stance)) if stance.size else math.nan
-    # lift-offs and apexes per contact point: height of the point over its airborne phases
+    # lift-offs and apexes per contact point: height of the point over its airborne phases that
+    # lift off in the window (a flight under way at the window start may be past its apex)
     foot = kin["foot"][sl]
     apexes: list[float] = []
     lift_counts = []
@@ -163,8 +165,6 @@ def compute_metrics(res: Result) -> dict[str, Any]:
         edges = np.diff(air.astype(np.int8))
         starts = list(np.flatnonzero(edges == 1) + 1)
         ends = list(np.flatnonzero(edges == -1) + 1)
-        if air.size and air[0]:
-            starts.insert(0, 0)
         lift_counts.append(int(np.sum(edges == 1)))
         for k0 in starts:
             k1 = next((e for e in ends if e > k0), len(air))
