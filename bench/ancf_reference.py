@@ -30,7 +30,7 @@ v(5e-5) − v(1e-4) = +3.1e-5 (ANCF 8) / +7.8e-5 m/s (ANCF 16), half (ratio 1.9-
 difference before it; the event update at 5e-5 is within +0.001 % / −0.027 % of v_ref, so both
 updates tend to the same limit (to ~0.03 %, far below the 1 % rule). 10-30 s per run.
 
-Results are cached in ``bench/ancf_reference.json`` (``runs``: one entry per setting, keyed by
+Results are cached in ``tests/data/ancf_reference.json`` (``runs``: one entry per setting, keyed by
 every setting; ``references``: derived per model, what the tests and bench_ancf.py read), so a
 re-run only computes missing points (runs in sequence, one process):
 
@@ -56,7 +56,7 @@ from cbh_exu.params import HopperParams
 from cbh_exu.simulation import Simulation
 
 HERE = Path(__file__).resolve().parent
-CACHE = HERE / "ancf_reference.json"
+CACHE = HERE.parent / "tests" / "data" / "ancf_reference.json"
 OMEGA = 21.0  # [rad/s] design.omega of the study: the flexible robot's 1:1 hop (~0.1 m/s; at 20 it
 #               sits at the onset of hopping, bench/RESULTS.md)
 T_END = 10.0  # [s]

@@ -71,7 +71,7 @@ from timing import measure  # noqa: E402
 
 from cbh_exu.params import HopperParams  # noqa: E402
 
-ANCF_REFERENCE = Path(__file__).resolve().parent / "ancf_reference.json"
+ANCF_REFERENCE = Path(__file__).resolve().parents[1] / "tests" / "data" / "ancf_reference.json"
 OMEGA = 20.0  # [rad/s]
 T_END = 10.0  # [s]
 RULE = 0.01  # issue 6: |v − v_ref| ≤ 1 % of v_ref

@@ -35,7 +35,7 @@ the state is constant during every Newton solve):
     PYTHONPATH=. python bench/contact_update_study.py [--dts 1e-3 2e-3 3e-3 5e-3] [--repeats 3]
         [--variants lag event refine event+refine]
 
-Speed error against the Richardson reference of ``bench/convergence_results.json`` (dt 1e-4 and
+Speed error against the Richardson reference of ``tests/data/convergence_results.json`` (dt 1e-4 and
 5e-5, tight Newton): 0.102456 m/s.
 
 Measured (2-core shared machine, omega = 20, default tolerances, median of 3 CPU s incl. build):
@@ -85,7 +85,7 @@ FORCE_TOL = 1e-6  # [N] force jump at the step end that counts as a switch (disc
 
 def reference_speed(omega: float = 20.0) -> float:
     """2·v(5e-5) − v(1e-4) of the reference runs at ``omega`` in convergence_results.json."""
-    cache = json.loads((HERE / "convergence_results.json").read_text())
+    cache = json.loads((HERE.parent / "tests" / "data" / "convergence_results.json").read_text())
     v = {}
     for k, r in cache.items():
         f = dict(item.split("=", 1) for item in k.split("|"))

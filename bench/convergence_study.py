@@ -12,8 +12,9 @@ forward speed of the ω = 20 case; ω = 19.45 hops at ~1 mm/s, where 1 % of its 
 is far below what any practical step resolves (the speed over 8 s moves by more than that when
 only the Newton tolerance changes), so the rule there is 1 mm/s absolute.
 
-Results are cached in ``bench/convergence_results.json`` (keyed by every setting), so re-running
-only computes missing points; ``bench_speed.py`` reads the references from it.
+Results are cached in ``tests/data/convergence_results.json`` (keyed by every setting; the tests
+read their reference speeds there), so re-running only computes missing points;
+``bench_speed.py`` reads the references from it.
 
     PYTHONPATH=. python bench/convergence_study.py                 # default study
     PYTHONPATH=. python bench/convergence_study.py --dts 1e-3 2e-3 --rho 1.0
@@ -33,7 +34,7 @@ from cbh_exu.params import HopperParams
 from cbh_exu.simulation import simulate
 
 HERE = Path(__file__).resolve().parent
-CACHE = HERE / "convergence_results.json"
+CACHE = HERE.parent / "tests" / "data" / "convergence_results.json"
 OMEGAS = (20.0, 19.45)
 REF_DTS = (1e-4, 5e-5)
 REF_TOL = {"newton_rel_tol": 1e-10, "newton_abs_tol": 1e-10}

@@ -1,6 +1,6 @@
 """sim.contact_update = "event" with the ANCF beam (beam.kind = ancf).
 
-The converged speeds are read from ``bench/ancf_reference.json`` (``bench/ancf_reference.py``:
+The converged speeds are read from ``tests/data/ancf_reference.json`` (``bench/ancf_reference.py``:
 Richardson extrapolation of the *step* update at dt = 1e-4 / 5e-5 with tight Newton tolerances,
 cross-checked by the event update at 5e-5), not recomputed here and not derived from the mode
 under test. Runs use ANCF 8 (0.7 s per 10 s hop at 2.5 ms) except the ANCF 16 rule check.
@@ -25,8 +25,8 @@ from cbh_exu.metrics import compute_metrics
 from cbh_exu.params import HopperParams, validate
 from cbh_exu.simulation import Result, Simulation, simulate
 
-ROOT = Path(__file__).resolve().parent.parent
-REFS = json.loads((ROOT / "bench" / "ancf_reference.json").read_text())["references"]
+DATA = Path(__file__).resolve().parent / "data"
+REFS = json.loads((DATA / "ancf_reference.json").read_text())["references"]
 V_REF8 = REFS["ancf:8"]["v_ref"]  # [m/s]
 V_REF16 = REFS["ancf:16"]["v_ref"]  # [m/s]
 DT = 2.5e-3  # [s] the step of sim=fast

@@ -1,8 +1,9 @@
 """sim.contact_update = "event" (event-consistent contact steps) against "step" and the reference.
 
 The reference speed is the Richardson extrapolation 2·v(5e-5) − v(1e-4) of the tight-Newton runs
-stored in bench/convergence_results.json (computed with the default "step" update, which has the
-same limit as dt → 0): an independent number, not re-derived from the mode under test.
+stored in tests/data/convergence_results.json (written by bench/convergence_study.py with the
+default "step" update, which has the same limit as dt → 0): an independent number, not
+re-derived from the mode under test.
 """
 
 from __future__ import annotations
@@ -18,12 +19,12 @@ from cbh_exu.metrics import compute_metrics
 from cbh_exu.params import HopperParams, ParameterError, validate
 from cbh_exu.simulation import Simulation, simulate
 
-ROOT = Path(__file__).resolve().parent.parent
+DATA = Path(__file__).resolve().parent / "data"
 DT = 2.5e-3
 
 
 def reference_speed(omega: float = 20.0) -> float:
-    cache = json.loads((ROOT / "bench" / "convergence_results.json").read_text())
+    cache = json.loads((DATA / "convergence_results.json").read_text())
     v = {}
     for key, r in cache.items():
         f = dict(item.split("=", 1) for item in key.split("|"))
@@ -52,7 +53,7 @@ def event_run():
 
 def test_event_mode_is_within_one_percent_at_dt_2_5e_3(event_run):
     _, res = event_run
-    assert V_REF == pytest.approx(0.101673, abs=5e-6)  # bench/convergence_results.json
+    assert V_REF == pytest.approx(0.101673, abs=5e-6)  # tests/data/convergence_results.json
     err = (res.metrics["speed"] - V_REF) / V_REF
     assert abs(err) < 0.01, f"event: {100 * err:+.2f} %"  # measured -0.45 %
 
