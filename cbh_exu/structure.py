@@ -20,17 +20,19 @@ Relate the rotor speed to the modes: ``modes(p).frequencies_hz * 2π`` vs ``desi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 from scipy.linalg import eigh, null_space
 
-from .beams.registry import chain_beam
 from .params import HopperParams
-from .robots.ancf import AncfRobot
-from .robots.chain_tree import Robot
+from .robots.registry import structure_class
+
+if TYPE_CHECKING:
+    from .robots.protocol import ClampedModel
 
 HEAD_FREE_MASS = 1e-12  # [kg] stand-in for "no head" in the chain models (M_top must be > 0)
 ROTOR_FREE_MASS = 1e-12  # [kg] (a massless tree link gives NaN in Exudyn's tree mass matrix)
@@ -44,11 +46,12 @@ def without_head(p: HopperParams) -> HopperParams:
 
 @dataclass
 class Structure:
-    """A robot clamped at the foot (gravity off, rotor locked)."""
+    """A robot clamped at the foot (gravity off, rotor locked); the beam-specific answers (where
+    the beam ends, where a load goes, how to clamp) come from the robot
+    (:class:`~cbh_exu.robots.protocol.ClampedModel`)."""
 
     p: HopperParams
-    robot: object
-    is_chain: bool
+    robot: ClampedModel
 
     @property
     def mbs(self):
@@ -63,9 +66,8 @@ class Structure:
 
     @property
     def end_node(self) -> int:
-        if self.is_chain:
-            return self.robot.beam.beam_end_segment + 1
-        return self.robot.n_elements
+        """Index of the beam's end in the robot's kinematics ``nodes``."""
+        return self.robot.beam_end_node
 
 
 def clamped(p: HopperParams, *, head: bool = True) -> Structure:
@@ -76,46 +78,11 @@ def clamped(p: HopperParams, *, head: bool = True) -> Structure:
                            "mu_stick": 0.0})
     if not head:
         q = without_head(q)
-    if p.beam.kind == "ancf":
-        robot = AncfRobot(q, with_head=head)
-    else:  # static analyses of the chains use the kinematic tree (same physics as "bodies")
-        q = q.replace(beam={"formulation": "tree"})
-        beam = chain_beam(q)
-        if not head:  # the bare beam: the head segment's own chord mass off as well
-            masses, inertias = beam.masses.copy(), beam.inertias.copy()
-            masses[-1], inertias[-1] = 0.0, 0.0
-            beam = replace(beam, masses=masses, inertias=inertias)
-        robot = Robot(q, beam)
+    robot = structure_class(q.beam.kind).clamped_model(q, head=head)
     mbs = robot.mbs
     ng = mbs.AddNode(eii.NodePointGround(visualization=eii.VNodePointGround(show=False)))
-    mg = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=ng, coordinate=0))
-    is_chain = isinstance(robot, Robot)
-    node = robot.node if is_chain else robot.foot_node
-    for c in range(3):
-        m = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=c))
-        mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[mg, m]))
-    if is_chain:
-        m = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=robot.node, coordinate=robot.i_rotor))
-        mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[mg, m]))
-    elif head:
-        m0 = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=robot.head_node, coordinate=2))
-        m1 = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=robot.rotor_node, coordinate=2))
-        mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[m0, m1]))
-    return Structure(q, robot, is_chain)
-
-
-def _load_marker(st: Structure, at: str) -> int:
-    r, mbs = st.robot, st.mbs
-    if st.is_chain:
-        b = r.beam
-        seg = st.end_node - 1 if at == "beam_end" else b.n_segments - 1
-        local = b.lengths[seg] if at == "beam_end" else 0.5 * b.lengths[seg]
-        return mbs.AddMarker(eii.MarkerKinematicTreeRigid(objectNumber=r.tree,
-                                                          linkNumber=r.i_beam + seg,
-                                                          localPosition=[local, 0.0, 0.0]))
-    if at == "beam_end":
-        return mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=r.beam.nodes[-1]))
-    return mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=r.head, localPosition=[0.0, 0.0, 0.0]))
+    robot.clamp(mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=ng, coordinate=0)))
+    return Structure(robot.p, robot)
 
 
 def _static_settings(load_steps: int, force_scale: float) -> exu.SimulationSettings:
@@ -147,7 +114,7 @@ def static_response(p: HopperParams, force: tuple[float, float], *, at: str = "b
                     head: bool = False, load_steps: int = 1) -> StaticResult:
     """Static deflection of the beam end or head centre under ``force`` (Fx, Fz) [N] there."""
     st = clamped(p, head=head or at == "head")
-    m = _load_marker(st, at)
+    m = st.robot.load_marker(at)
     st.mbs.AddLoad(eii.LoadForceVector(markerNumber=m, loadVector=[force[0], force[1], 0.0]))
     st.mbs.Assemble()
     q0 = np.array(st.mbs.systemData.GetODE2Coordinates())
@@ -165,7 +132,7 @@ def linear_response(p: HopperParams, force: tuple[float, float], *, at: str = "b
     """Small-deflection (linearized at the stress-free shape) displacement (dx, dz) [m] of the
     load point under ``force``: K·u = f on the constraint null space, no load-size effects."""
     st = clamped(p, head=head or at == "head")
-    m = _load_marker(st, at)
+    m = st.robot.load_marker(at)
     st.mbs.AddLoad(eii.LoadForceVector(markerNumber=m, loadVector=[force[0], force[1], 0.0]))
     st.mbs.Assemble()
     _, stiff, cq, rhs = system_matrices(st.mbs, with_rhs=True)

@@ -165,6 +165,36 @@ class AncfRobot(FootContact):
         assert len(self.q_ref) == self.n
         self._init_contact(3)
 
+    # -- the clamped structure (:func:`cbh_exu.structure.clamped`) ----------------------------
+    @classmethod
+    def clamped_model(cls, p: HopperParams, *, head: bool = True) -> AncfRobot:
+        """The robot of ``p`` for the structure analyses, with or without head and rotor."""
+        return cls(p, with_head=head)
+
+    def clamp(self, ground: int) -> None:
+        """Fix the foot's x, z, pitch to the ground coordinate marker ``ground`` and (with the
+        head) lock the rotor's angle to the head's."""
+        mbs = self.mbs
+        for c in range(3):
+            m = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.foot_node, coordinate=c))
+            mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[ground, m]))
+        if self.with_head:
+            m0 = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.head_node, coordinate=2))
+            m1 = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.rotor_node, coordinate=2))
+            mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[m0, m1]))
+
+    @property
+    def beam_end_node(self) -> int:
+        """Index in :meth:`kinematics`' ``nodes`` of the beam's end (its last node)."""
+        return self.n_elements
+
+    def load_marker(self, at: str) -> int:
+        """A position marker at the beam's last node (``at="beam_end"``) or the head centre."""
+        if at == "beam_end":
+            return self.mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=self.beam.nodes[-1]))
+        return self.mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=self.head,
+                                                         localPosition=[0.0, 0.0, 0.0]))
+
     def set_omega_command(self, omega: float) -> None:
         """Commanded rotor speed ω_des [rad/s] (magnitude; ``head.direction`` gives the sense)."""
         if not self.with_head:

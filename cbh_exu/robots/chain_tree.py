@@ -25,12 +25,14 @@ Frames and coordinates (decided here, used everywhere):
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
+from ..beams.registry import chain_beam
 from .chain_base import FootContactRobot
 from .parts import rotor_outputs, rotor_properties
 
@@ -106,6 +108,41 @@ class Robot(FootContactRobot):
             jointPositionOffsetVector=[0.0] * self.n, jointVelocityOffsetVector=list(v_off),
             visualization=eii.VObjectKinematicTree(show=False)))
         self._init_contact(self.n)
+
+    # -- the clamped structure (:func:`cbh_exu.structure.clamped`) ----------------------------
+    @classmethod
+    def clamped_model(cls, p: HopperParams, *, head: bool = True) -> Robot:
+        """The robot of ``p`` for the structure analyses: always the kinematic tree (the same
+        physics as ``bodies``, and minimal coordinates); without ``head`` the head segment's own
+        chord mass is off as well (the bare beam)."""
+        q = p.replace(beam={"formulation": "tree"})
+        beam = chain_beam(q)
+        if not head:
+            masses, inertias = beam.masses.copy(), beam.inertias.copy()
+            masses[-1], inertias[-1] = 0.0, 0.0
+            beam = replace(beam, masses=masses, inertias=inertias)
+        return cls(q, beam)
+
+    def clamp(self, ground: int) -> None:
+        """Fix the foot's x, z, pitch and the rotor angle relative to the head to the ground
+        coordinate marker ``ground`` (coordinate constraints on the tree's node)."""
+        for c in (0, 1, 2, self.i_rotor):
+            m = self.mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.node, coordinate=c))
+            self.mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[ground, m]))
+
+    @property
+    def beam_end_node(self) -> int:
+        """Index in :meth:`kinematics`' ``nodes`` of the elastic beam's end (the head base)."""
+        return self.beam.beam_end_segment + 1
+
+    def load_marker(self, at: str) -> int:
+        """A position marker at the beam's end (``at="beam_end"``) or the head centre (else):
+        the far end of the last elastic segment, or the middle of the head segment."""
+        b = self.beam
+        seg = b.beam_end_segment if at == "beam_end" else b.n_segments - 1
+        local = b.lengths[seg] if at == "beam_end" else 0.5 * b.lengths[seg]
+        return self.mbs.AddMarker(eii.MarkerKinematicTreeRigid(
+            objectNumber=self.tree, linkNumber=self.i_beam + seg, localPosition=[local, 0.0, 0.0]))
 
     def _add_contact_load(self) -> None:
         self.mbs.SetObjectParameter(self.tree, "forceUserFunction", self._contact_user_function)

@@ -68,3 +68,30 @@ class HopperModel(Protocol):
     def adjust_settings(self, ss: exu.SimulationSettings) -> None:
         """Solver settings this formulation needs on top of the common ones (may do nothing)."""
         ...
+
+
+@runtime_checkable
+class ClampedModel(HopperModel, Protocol):
+    """What :mod:`cbh_exu.structure` asks of the robot class of a beam kind
+    (:func:`cbh_exu.robots.registry.structure_class`): its statics and modes with the foot
+    clamped, whatever the beam model."""
+
+    @classmethod
+    def clamped_model(cls, p: HopperParams, *, head: bool = True) -> ClampedModel:
+        """The robot of ``p`` for the structure analyses (``head`` false: the bare beam)."""
+        ...
+
+    def clamp(self, ground: int) -> None:
+        """Fix the foot (x, z, pitch) to the ground coordinate marker ``ground`` and lock the
+        rotor to the head."""
+        ...
+
+    @property
+    def beam_end_node(self) -> int:
+        """Index in ``kinematics(...)["nodes"]`` of the elastic beam's end (the head base)."""
+        ...
+
+    def load_marker(self, at: str) -> int:
+        """A position marker at the beam's end (``at="beam_end"``) or the head centre
+        (``"head"``), where :func:`cbh_exu.structure.static_response` applies its force."""
+        ...

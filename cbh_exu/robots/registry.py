@@ -21,7 +21,7 @@ from .chain_tree import Robot
 
 if TYPE_CHECKING:
     from ..params import HopperParams
-    from .protocol import HopperModel
+    from .protocol import ClampedModel, HopperModel
 
 CHAIN_FORMULATIONS: dict[str, type] = {"tree": Robot, "bodies": BodyChainRobot}
 FORMULATIONS = tuple(CHAIN_FORMULATIONS)
@@ -38,6 +38,18 @@ def robot_classes() -> dict[tuple[str, str], type]:
 
 ROBOTS = robot_classes()  # as registered at import
 assert {kind for kind, _ in ROBOTS} == set(beam_kinds()), "a beam.kind without a robot"
+
+
+#: the chains' formulation the structure analyses use (minimal coordinates, same physics)
+STRUCTURE_FORMULATION = "tree"
+
+
+def structure_class(kind: str) -> type[ClampedModel]:
+    """The robot class :mod:`cbh_exu.structure` clamps for ``beam.kind`` (the chains: the
+    kinematic tree; every class offers :class:`~cbh_exu.robots.protocol.ClampedModel`)."""
+    if kind not in beam_kinds():
+        raise ValueError(f"beam.kind '{kind}' is unknown (allowed: {', '.join(beam_kinds())})")
+    return robot_classes()[(kind, STRUCTURE_FORMULATION)]
 
 
 def build_robot(p: HopperParams) -> HopperModel:
