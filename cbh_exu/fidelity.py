@@ -1,7 +1,8 @@
 """Rigid chain versus flexible beam: one design with every beam model (``task=fidelity``).
 
-For the design of the run's parameters, every model of the list — the report's rigid chain at
-several N, the Hencky chain at several N, ANCF at several N — is analysed as a structure
+For the design of the run's parameters, every model of the list — each registered beam kind
+(:func:`cbh_exu.beams.registry.beam_kinds`: the report's rigid chain, the Hencky chain, ANCF, and
+any chain registered there) at several N — is analysed as a structure
 (:mod:`cbh_exu.structure`: linear stiffness of the head centre with the foot clamped, the first
 eigenfrequencies of the clamped robot with head and locked rotor) and simulated
 (:func:`cbh_exu.simulation.simulate`: forward speed, hop height, success, wall time).
@@ -9,6 +10,10 @@ eigenfrequencies of the clamped robot with head and locked rotor) and simulated
 ``compare(params, ...)`` returns one dict per model (the rows of ``fidelity.csv``);
 ``run_from_config(cfg, params, outdir)`` is the CLI entry (``python -m cbh_exu task=fidelity``,
 keys in ``conf/task/fidelity.yaml``) and writes ``fidelity.csv`` and ``fidelity_*.png``.
+
+The element counts of a kind are the task key :func:`count_key` (``rigid_chain`` → ``rigid_n``,
+``hencky_chain`` → ``hencky_n``, ``ancf`` → ``ancf_n``; a new kind ``foo_chain`` → ``foo_n``,
+e.g. ``+task.foo_n=[8,16]``); without it a chain runs at :data:`CHAIN_COUNTS`.
 """
 
 from __future__ import annotations
@@ -20,9 +25,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .beams.registry import CHAIN_BEAMS, beam_kinds, beam_label
 from .params import HopperParams
 
-MODELS = ("rigid_chain", "hencky_chain", "ancf")
+MODELS = beam_kinds()  # as registered at import (the rows' order: chains first)
+#: element counts of a chain kind whose task key is not given
+CHAIN_COUNTS = (8, 16, 32)
+#: element counts of the kinds that are not chains (ANCF elements are dearer), when not given
+DEFAULT_COUNTS: dict[str, tuple[int, ...]] = {"ancf": (4, 8, 16)}
 FIELDS = ("model", "n_elements", "k_xx", "k_zz", "k_xz", "f1_hz", "f2_hz", "f3_hz",
           "omega_over_f1", "speed", "hop_height_mean", "hop_frequency", "success", "ok", "reason",
           "wall_time", "structure_time")
@@ -62,20 +72,51 @@ def evaluate(p: HopperParams, *, simulate_run: bool = True, n_modes: int = 3) ->
     return row
 
 
-def model_list(rigid_n: Sequence[int] = (8, 16, 32), hencky_n: Sequence[int] = (8, 16, 32),
-               ancf_n: Sequence[int] = (4, 8, 16)) -> list[tuple[str, int]]:
-    return ([("rigid_chain", int(n)) for n in rigid_n]
-            + [("hencky_chain", int(n)) for n in hencky_n]
-            + [("ancf", int(n)) for n in ancf_n])
+def count_key(kind: str) -> str:
+    """The task key of ``kind``'s element counts: its first word + ``_n`` (``rigid_n``)."""
+    return f"{kind.split('_')[0]}_n"
 
 
-def compare(params: HopperParams, rigid_n: Sequence[int] = (8, 16, 32),
-            hencky_n: Sequence[int] = (8, 16, 32), ancf_n: Sequence[int] = (4, 8, 16), *,
-            t_end: float | None = None, simulate_runs: bool = True,
-            progress: bool = False) -> list[dict[str, Any]]:
-    """One row per (model, N) for the design of ``params`` (see :data:`FIELDS`)."""
+def default_counts(kind: str) -> tuple[int, ...]:
+    """Element counts of ``kind`` when the task does not give them."""
+    return DEFAULT_COUNTS.get(kind, CHAIN_COUNTS if kind in CHAIN_BEAMS else ())
+
+
+def count_keys() -> dict[str, str]:
+    """``{task key: beam.kind}`` of every registered kind (``{"rigid_n": "rigid_chain", ...}``)."""
+    keys = {count_key(kind): kind for kind in beam_kinds()}
+    assert len(keys) == len(beam_kinds()), f"two beam kinds share a task key: {keys}"
+    return keys
+
+
+def _counts(rigid_n: Any, hencky_n: Any, ancf_n: Any, more: dict[str, Any]) -> dict[str, Any]:
+    """{task key: counts} of the three named keys and ``more`` (further registered kinds)."""
+    counts = {"rigid_n": rigid_n, "hencky_n": hencky_n, "ancf_n": ancf_n, **more}
+    unknown = [k for k in counts if k not in count_keys()]
+    if unknown:
+        raise ValueError(f"task.{unknown[0]} names no beam model (keys: "
+                         f"{', '.join('task.' + k for k in count_keys())})")
+    return counts
+
+
+def model_list(rigid_n: Sequence[int] = CHAIN_COUNTS, hencky_n: Sequence[int] = CHAIN_COUNTS,
+               ancf_n: Sequence[int] = DEFAULT_COUNTS["ancf"],
+               **more: Sequence[int]) -> list[tuple[str, int]]:
+    """(beam.kind, N) of every model, in the registry's order of the kinds; ``more``: the
+    counts of further registered kinds by their task key (:func:`count_key`)."""
+    counts = _counts(rigid_n, hencky_n, ancf_n, more)
+    return [(kind, int(n)) for key, kind in count_keys().items() for n in counts.get(key, ())]
+
+
+def compare(params: HopperParams, rigid_n: Sequence[int] = CHAIN_COUNTS,
+            hencky_n: Sequence[int] = CHAIN_COUNTS,
+            ancf_n: Sequence[int] = DEFAULT_COUNTS["ancf"], *, t_end: float | None = None,
+            simulate_runs: bool = True, progress: bool = False,
+            **more: Sequence[int]) -> list[dict[str, Any]]:
+    """One row per (model, N) for the design of ``params`` (see :data:`FIELDS`); ``more``: the
+    element counts of further registered beam kinds by task key (:func:`count_key`)."""
     rows = []
-    for kind, n in model_list(rigid_n, hencky_n, ancf_n):
+    for kind, n in model_list(rigid_n, hencky_n, ancf_n, **more):
         p = _model_params(params, kind, n, t_end)
         row = evaluate(p, simulate_run=simulate_runs)
         if progress:
@@ -86,7 +127,8 @@ def compare(params: HopperParams, rigid_n: Sequence[int] = (8, 16, 32),
 
 
 def check_settings(params: HopperParams, rigid_n: Any, hencky_n: Any, ancf_n: Any,
-                   t_end: Any = None, simulate_runs: Any = True) -> list[tuple[str, int]]:
+                   t_end: Any = None, simulate_runs: Any = True,
+                   **more: Any) -> list[tuple[str, int]]:
     """The models of a fidelity study, or ValueError (one line naming the ``task.`` key).
 
     Every N must be an integer >= 1 that the model accepts for this design (the chains need an
@@ -96,7 +138,7 @@ def check_settings(params: HopperParams, rigid_n: Any, hencky_n: Any, ancf_n: An
     """
     from .params import ParameterError, problems
 
-    lists = {"rigid_n": rigid_n, "hencky_n": hencky_n, "ancf_n": ancf_n}
+    lists = _counts(rigid_n, hencky_n, ancf_n, more)
     for key, ns in lists.items():
         if isinstance(ns, (str, bytes)) or not isinstance(ns, Sequence):
             raise ValueError(f"task.{key} must be a list of element counts, e.g. [8, 16]"
@@ -105,7 +147,8 @@ def check_settings(params: HopperParams, rigid_n: Any, hencky_n: Any, ancf_n: An
         if bad:
             raise ValueError(f"task.{key} must hold integers >= 1 (got {list(ns)!r})")
     if not any(lists.values()):
-        raise ValueError("task.rigid_n, task.hencky_n and task.ancf_n are all empty: no model"
+        keys = [f"task.{k}" for k in lists]
+        raise ValueError(f"{', '.join(keys[:-1])} and {keys[-1]} are all empty: no model"
                          " to compare")
     if t_end is not None and (isinstance(t_end, bool) or not isinstance(t_end, (int, float))
                               or not math.isfinite(t_end) or t_end <= 0):
@@ -113,8 +156,7 @@ def check_settings(params: HopperParams, rigid_n: Any, hencky_n: Any, ancf_n: An
                          f" (got {t_end!r})")
     if not isinstance(simulate_runs, bool):
         raise ValueError(f"task.simulate must be true or false (got {simulate_runs!r})")
-    models = model_list(rigid_n, hencky_n, ancf_n)
-    key_of = {"rigid_chain": "rigid_n", "hencky_chain": "hencky_n", "ancf": "ancf_n"}
+    models = model_list(**lists)
     for kind, n in models:
         p = _model_params(params, kind, n, t_end)
         found = problems(p)
@@ -126,7 +168,7 @@ def check_settings(params: HopperParams, rigid_n: Any, hencky_n: Any, ancf_n: An
             except ParameterError as exc:
                 found = [str(exc)]
         if found:
-            where = f"task.{key_of[kind]}: {kind} with N = {n}" + (
+            where = f"task.{count_key(kind)}: {kind} with N = {n}" + (
                 f", task.t_end = {t_end:g} s" if t_end is not None else "")
             raise ValueError(f"{where}: {'; '.join(found)}")
     return models
@@ -158,9 +200,16 @@ PLOTS = (("k_zz", "static stiffness k_zz of the head [N/m]", "stiffness",
           "mean hop height"),
          ("success", "", "success", "outcome of each run"),
          ("wall_time", "wall time of the run [s]", "wall_time", "wall time of each simulation"))
-MODEL_NAMES = {"rigid_chain": "rigid chain (the report's)", "hencky_chain": "Hencky chain",
-               "ancf": "ANCF cable"}
-MODEL_STYLE = {"rigid_chain": ("C0", "o"), "hencky_chain": ("C1", "s"), "ancf": ("C2", "^")}
+#: line colours and markers of the models, in the registry's order (C3, red, marks failures)
+COLOURS = ("C0", "C1", "C2", "C4", "C5", "C6", "C7", "C8", "C9")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*", "h")
+
+
+def model_style(kind: str) -> tuple[str, str]:
+    """(colour, marker) of ``kind`` in the plots, by its place in the registry."""
+    kinds = beam_kinds()
+    i = kinds.index(kind) if kind in kinds else len(kinds)
+    return COLOURS[i % len(COLOURS)], MARKERS[i % len(MARKERS)]
 
 
 def _subtitle(params: HopperParams | None, t_end: float | None) -> str:
@@ -210,7 +259,7 @@ def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
 
     sub = _subtitle(params, t_end)
     out: dict[str, Any] = {}
-    models = [m for m in MODELS if any(r["model"] == m for r in rows)]
+    models = [m for m in beam_kinds() if any(r["model"] == m for r in rows)]
     for key, label, name, title in PLOTS:
         if name == "frequencies":
             fig = figure(figsize=(6.4, 7.0))
@@ -221,7 +270,7 @@ def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
         for model in models:
             sel = [r for r in rows if r["model"] == model]
             n = [r["n_elements"] for r in sel]
-            color, mk = MODEL_STYLE[model]
+            color, mk = model_style(model)
             if name == "success":
                 y = models.index(model)
                 for r in sel:
@@ -233,7 +282,7 @@ def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
             cols = ("f1_hz", "f2_hz", "f3_hz") if name == "frequencies" else (key,)
             for ax, col in zip(axes, cols, strict=True):
                 y = [float(r[col]) for r in sel]
-                ax.plot(n, y, "-" + mk, color=color, label=MODEL_NAMES[model])
+                ax.plot(n, y, "-" + mk, color=color, label=beam_label(model))
                 bad = [(ni, yi) for ni, yi, r in zip(n, y, sel, strict=True)
                        if name in ("speed", "hop_height") and _outcome(r) != "success"
                        and math.isfinite(yi)]
@@ -241,7 +290,7 @@ def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
                     ax.plot(*zip(*bad, strict=True), "x", color="C3", ms=10, mew=2)
         if name == "success":
             ax = axes[0]
-            ax.set_yticks(range(len(models)), [MODEL_NAMES[m] for m in models])
+            ax.set_yticks(range(len(models)), [beam_label(m) for m in models])
             ax.set_ylim(-0.6, len(models) - 0.4)
             from matplotlib.lines import Line2D
 
@@ -279,8 +328,10 @@ def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
 
 
 def run_from_config(cfg: Any, params: HopperParams, outdir: Path) -> int:
-    """CLI entry: ``cfg.task`` has ``rigid_n``, ``hencky_n``, ``ancf_n``, optional ``t_end``
-    (null = ``sim.t_end``) and ``simulate`` (false: structure figures only). Returns 0."""
+    """CLI entry: ``cfg.task`` has the element counts of every beam kind (``rigid_n``,
+    ``hencky_n``, ``ancf_n``, ...: :func:`count_keys`; missing: :func:`default_counts`), optional
+    ``t_end`` (null = ``sim.t_end``) and ``simulate`` (false: structure figures only).
+    Returns 0."""
     task = cfg.task if hasattr(cfg, "task") else cfg["task"]
 
     def get(key: str, default: Any) -> Any:
@@ -298,12 +349,11 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: Path) -> int:
 
     outdir = Path(outdir)
     t_end = get("t_end", None)
-    rigid_n, hencky_n = plain("rigid_n", [8, 16, 32]), plain("hencky_n", [8, 16, 32])
-    ancf_n, simulate_runs = plain("ancf_n", [4, 8, 16]), get("simulate", True)
-    check_settings(params, rigid_n, hencky_n, ancf_n, t_end, simulate_runs)
+    counts = {key: plain(key, list(default_counts(kind))) for key, kind in count_keys().items()}
+    simulate_runs = get("simulate", True)
+    check_settings(params, t_end=t_end, simulate_runs=simulate_runs, **counts)
     outdir.mkdir(parents=True, exist_ok=True)
-    rows = compare(params, rigid_n, hencky_n, ancf_n, t_end=t_end,
-                   simulate_runs=simulate_runs, progress=True)
+    rows = compare(params, t_end=t_end, simulate_runs=simulate_runs, progress=True, **counts)
     write_csv(rows, outdir / "fidelity.csv")
     plot(rows, outdir, params, t_end)
     print(f"fidelity: {len(rows)} models -> {outdir / 'fidelity.csv'}")

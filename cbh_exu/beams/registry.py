@@ -25,6 +25,14 @@ CHAIN_BEAMS: dict[str, Callable[[HopperParams], ChainBeam]] = {
 OTHER_BEAMS: tuple[str, ...] = ("ancf",)
 
 
+#: what plots and tables call a beam kind (a kind not listed is called by its name)
+BEAM_LABELS: dict[str, str] = {
+    "rigid_chain": "rigid chain (the report's)",
+    "hencky_chain": "Hencky chain",
+    "ancf": "ANCF cable",
+}
+
+
 def beam_kinds() -> tuple[str, ...]:
     """Every ``beam.kind`` the package accepts (the chains first), read when asked, so that a
     chain registered in :data:`CHAIN_BEAMS` at run time is accepted too."""
@@ -41,3 +49,14 @@ def chain_beam(p: HopperParams) -> ChainBeam:
         raise ValueError(f"beam.kind '{p.beam.kind}' is not a chain (allowed:"
                          f" {', '.join(CHAIN_BEAMS)})")
     return builder(p)
+
+
+def beam_label(kind: str) -> str:
+    """The name plots and tables give ``kind`` (:data:`BEAM_LABELS`, else the kind itself)."""
+    return BEAM_LABELS.get(kind, kind)
+
+
+def beam_kinds_text(sep: str = ", ", last: str = " or ") -> str:
+    """The beam kinds as a phrase for help and descriptions: "rigid_chain, hencky_chain or ancf"."""
+    kinds = beam_kinds()
+    return kinds[0] if len(kinds) == 1 else sep.join(kinds[:-1]) + last + kinds[-1]
