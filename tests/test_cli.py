@@ -200,6 +200,7 @@ def error_runs(tmp_path_factory):
         return {name: f.result() for name, f in futures.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(ERRORS))
 def test_user_error_is_one_line(error_runs, name):
     res = error_runs[name]
@@ -339,6 +340,7 @@ def test_eps_comma_list_is_a_list_without_multirun(tmp_path):
     assert yaml.safe_load(res.stdout)["eps"] == [0.8, 1.2]
 
 
+@pytest.mark.slow
 def test_eps_comma_list_sweeps_with_multirun(tmp_path):
     sweep = tmp_path / "multi"
     res = run_cli("-m", "eps=0.8,1.2", "sim.t_end=0.05", f"hydra.sweep.dir={sweep}",

@@ -215,6 +215,7 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+@pytest.mark.slow
 def test_reset_and_reinstantiate_many_times(tiny_fmu):
     s = _instance(tiny_fmu, "reset")
     _init(s)

@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # builds a fresh venv and installs into it
+
 pytest.importorskip("pythonfmu")
 
 from cbh_exu.fmu_build import build_fmu  # noqa: E402

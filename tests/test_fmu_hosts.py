@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # builds FMUs and runs them in host processes
+
 fmpy = pytest.importorskip("fmpy")
 pytest.importorskip("pythonfmu")
 

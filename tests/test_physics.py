@@ -205,6 +205,7 @@ def res_omega(p: HopperParams) -> float:
 
 
 # ================================================================== convergence
+@pytest.mark.slow
 def test_forward_speed_converges_in_dt() -> None:
     """Table 4.1 at ω = 20 rad/s for the full 10 s: speed at dt and dt/2 within 2 %.
 

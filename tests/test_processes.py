@@ -54,6 +54,7 @@ def left_over(sid: int) -> list[str]:
 # Ctrl-C
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_a_single_run_says_interrupted_and_writes_no_partial_output(tmp_path):
     run = tmp_path / "run"
     proc = start(cli("sim.t_end=30", f"hydra.run.dir={run}"), cwd=tmp_path, env=ENV)
@@ -73,6 +74,7 @@ def test_ctrl_c_on_a_single_run_says_interrupted_and_writes_no_partial_output(tm
         assert not (run / name).exists(), name
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_a_serial_sweep_does_not_store_the_running_point_as_failed(tmp_path):
     run = tmp_path / "run"
     proc = start(cli("task=size", "n=3", "sim.t_end=30", "workers=1", f"hydra.run.dir={run}"),
@@ -89,6 +91,7 @@ def test_ctrl_c_in_a_serial_sweep_does_not_store_the_running_point_as_failed(tmp
     assert len(rows(run / "results.csv")) < 3
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_a_sweep_prints_the_command_that_resumes_it(tmp_path):
     # no hydra.run.dir: Hydra picks outputs/DATE/TIME, which "the same command" would not reuse
     proc = start(cli("task=size", "n=10", "sim.t_end=3", "workers=2"), cwd=tmp_path, env=ENV)
@@ -134,6 +137,7 @@ def _sweep_with_workers(tmp_path: Path) -> tuple[subprocess.Popen, Path, list[in
     return proc, run, children(proc.pid)
 
 
+@pytest.mark.slow
 def test_sigterm_ends_a_sweep_like_ctrl_c_and_leaves_no_process(tmp_path):
     proc, run, workers = _sweep_with_workers(tmp_path)
     try:
@@ -150,6 +154,7 @@ def test_sigterm_ends_a_sweep_like_ctrl_c_and_leaves_no_process(tmp_path):
     assert 1 <= len(kept) < 8 and len({r["key"] for r in kept}) == len(kept)
 
 
+@pytest.mark.slow
 def test_workers_end_when_the_sweep_parent_is_killed(tmp_path):
     proc, _, workers = _sweep_with_workers(tmp_path)
     try:
@@ -163,6 +168,7 @@ def test_workers_end_when_the_sweep_parent_is_killed(tmp_path):
     assert gone, left
 
 
+@pytest.mark.slow
 def test_a_pytest_run_leaves_no_process_behind(tmp_path):
     test = "tests/test_sweep.py::test_parallel_gives_the_same_table_as_serial"
     proc = start([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
@@ -182,6 +188,7 @@ def test_a_pytest_run_leaves_no_process_behind(tmp_path):
 # exit status of a multirun
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("launcher", "eps", "status"), [
     ([], "-1,0.9", 2),
     (["hydra/launcher=local", "hydra.launcher.n_jobs=2"], "-1,0.9", 2),

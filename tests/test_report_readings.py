@@ -115,6 +115,7 @@ def _x_at_end(kind: str, n: int, omega: float = 21.0, t_end: float = 3.0) -> flo
     return float(res.metrics["distance"])
 
 
+@pytest.mark.slow
 def test_flexible_models_converge_to_one_robot() -> None:
     """With the head fixed by the design the refined beams are one robot: forward distance in the
     window of a 3 s hop at ω = 21 rad/s (the continuum robot's 1:1 hop; at 20 rad/s it sits at the

@@ -79,6 +79,7 @@ def test_undamped_generalized_alpha_is_refused_for_constrained_models():
                                     sim={"spectral_radius": 0.99}))
 
 
+@pytest.mark.slow
 def test_fine_step_trajectories_agree(fine_pair):
     a, b = (r.trajectory for r in fine_pair)
     assert np.array_equal(a.t, b.t)
@@ -96,6 +97,7 @@ def test_fine_step_trajectories_agree(fine_pair):
     assert np.abs(kb["nodes"][:, 0] - kb["foot"][:, :2]).max() < 1e-9  # joint 0 is the clamp
 
 
+@pytest.mark.slow
 def test_fine_step_energies_agree(fine_pair):
     (ra, rb) = fine_pair
     a, b = ra.trajectory, rb.trajectory
@@ -106,6 +108,7 @@ def test_fine_step_energies_agree(fine_pair):
     assert ea["elastic"].max() > 0.05
 
 
+@pytest.mark.slow
 def test_ten_second_speed_agrees():
     sa = simulate(tree(DESIGN)).metrics["speed"]
     sb = simulate(bodies(DESIGN)).metrics["speed"]
@@ -113,6 +116,7 @@ def test_ten_second_speed_agrees():
     assert abs(sb - sa) < 5e-3 * abs(sa), (sa, sb)  # measured 0.10 %
 
 
+@pytest.mark.slow
 def test_hencky_chain_with_bodies():
     # at the hop's onset the formulations' time-discretization errors differ (1.5 % in x after
     # 2 s at dt = 1e-3): compare at dt = 2.5e-4 (measured 4e-5 with the step update, 3.6e-3 event)

@@ -92,6 +92,7 @@ def run_cli(tmp: Path, *args: str) -> subprocess.CompletedProcess:
                           cwd=ROOT, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_task_robustness_writes_one_row_per_start(tmp_path: Path) -> None:
     r = run_cli(tmp_path, "task=robustness", "task.n_phases=2", "sim.t_end=1", "workers=2")
     assert r.returncode == 0, r.stderr
@@ -108,6 +109,7 @@ def test_task_robustness_writes_one_row_per_start(tmp_path: Path) -> None:
     assert (tmp_path / "robustness.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_continuation_both_branches(tmp_path: Path) -> None:
     r = run_cli(tmp_path, "task=frequency", "continuation=both", "n=2", "sim.t_end=1",
                 "sim.speed_window=0.5")
@@ -128,6 +130,7 @@ def test_continuation_refuses_a_structural_task(tmp_path: Path) -> None:
     assert r.returncode == 2 and "design.omega alone" in r.stderr
 
 
+@pytest.mark.slow
 def test_sweep_robust_scores_by_the_median_over_phases(tmp_path: Path) -> None:
     r = run_cli(tmp_path, "task=frequency", "eps=[19.45]", "robust=3", "sim.t_end=1",
                 "workers=1")
@@ -141,6 +144,7 @@ def test_sweep_robust_scores_by_the_median_over_phases(tmp_path: Path) -> None:
     assert row["n_starts"] == "3"
 
 
+@pytest.mark.slow
 def test_continuation_reaches_every_point_after_halved_steps() -> None:
     """The downward branch through 21 … 19.5 rad/s halves steps at contact kinks; every segment
     must still end on its communication point (before the Stepper's fix the last one ended with

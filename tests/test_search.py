@@ -175,6 +175,7 @@ def test_interrupted_and_stale_trials_are_evaluated_again(tmp_path):
     assert lost.thickness in [r["design.thickness"] for r in res.rows]  # the interrupted one
 
 
+@pytest.mark.slow
 def test_parallel_equals_serial_and_outputs(tmp_path):
     """Real short hops: 2 worker processes give the trials of 1 (a fixed ask/tell order)."""
     s = settings(sampler="tpe", n_trials=5, window=3, plots=True)
@@ -205,6 +206,7 @@ def test_robust_objective_takes_the_worst_stress_of_all_starts():
     assert m["max_bending_stress"] == max(r["max_bending_stress"] for r in singles)
 
 
+@pytest.mark.slow
 def test_search_cli_shared_storage_and_best_design(tmp_path):
     """Two processes fill one journal-file study (task.storage); the best design loads."""
     journal = tmp_path / "shared.journal"
@@ -240,6 +242,7 @@ def test_search_cli_shared_storage_and_best_design(tmp_path):
             assert job["design"][path.split(".")[1]] == pytest.approx(top[path])
 
 
+@pytest.mark.slow
 def test_search_cli_refuses_bad_settings(tmp_path):
     out = run_cli("task=search", "task.sampler=annealing", cwd=tmp_path)
     assert out.returncode == 2 and "task.sampler must be one of" in out.stderr
@@ -275,6 +278,7 @@ def test_sobol_machinery_recovers_the_ishigami_indices():
     assert np.all(idx["f"]["ST_conf"] > 0) and np.all(idx["f"]["ST_conf"] < 0.1)
 
 
+@pytest.mark.slow
 def test_sensitivity_gait_map_and_compare_cli(tmp_path):
     short = ["sim.t_end=0.3", "beam.n_elements=8", "workers=1"]
     out = run_cli("task=sensitivity", "task.n_base=2", *short,
@@ -310,6 +314,7 @@ def test_sensitivity_gait_map_and_compare_cli(tmp_path):
     assert "| report procedure |" in (tmp_path / "cmp" / "compare_table.md").read_text()
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_a_search_keeps_the_study_and_the_resume_command_finishes_it(tmp_path):
     """Ctrl-C (SIGINT to the process group): exit 130, no worker left, the printed command
     continues the same study to its budget."""
@@ -359,6 +364,7 @@ def test_ctrl_c_on_a_search_keeps_the_study_and_the_resume_command_finishes_it(t
     assert len(read_trials(run / "trials.csv")) == 24
 
 
+@pytest.mark.slow
 def test_ray_jobs_share_one_study(tmp_path):
     """Two Hydra jobs on a local Ray instance (hydra/launcher=ray_local), one journal study."""
     pytest.importorskip("ray")

@@ -78,6 +78,7 @@ def test_two_processes_writing_one_store_keep_every_row_exactly_once(tmp_path):
     assert not list(tmp_path.glob(".results.csv.*"))  # no temporary export left
 
 
+@pytest.mark.slow
 def test_two_sweeps_into_one_folder_at_once_store_every_point_once(tmp_path):
     run = tmp_path / "run"
     args = [sys.executable, "-m", "cbh_exu", "task=size", "n=11", "workers=1", "sim.t_end=0.5",
@@ -115,6 +116,7 @@ def test_a_folder_of_another_config_is_refused_before_anything_is_written(tmp_pa
     assert len(read_table(tmp_path / "results.csv")) == 4
 
 
+@pytest.mark.slow
 def test_cli_refuses_to_resume_a_folder_of_another_config(tmp_path):
     run = tmp_path / "run"
     common = [sys.executable, "-m", "cbh_exu", "task=size", "eps=0.9", "beam.n_elements=8",

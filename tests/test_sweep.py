@@ -188,6 +188,7 @@ def test_cli_bad_sweeps_exit_nonzero_without_traceback(tmp_path, args):
     assert "Traceback" not in out.stderr + out.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not _cli_available(), reason="the CLI (cbh_exu/cli.py) has not landed")
 def test_cli_sweep_and_best_design_round_trip(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "CBH_PROGRESS": "0"}
