@@ -19,6 +19,7 @@ e.g. ``+task.foo_n=[8,16]``); without it a chain runs at :data:`CHAIN_COUNTS`.
 from __future__ import annotations
 
 import csv
+import logging
 import math
 import time
 from collections.abc import Sequence
@@ -26,7 +27,10 @@ from pathlib import Path
 from typing import Any
 
 from .beams.registry import CHAIN_BEAMS, beam_kinds, beam_label
+from .console import say
 from .params import HopperParams
+
+log = logging.getLogger(__name__)
 
 MODELS = beam_kinds()  # as registered at import (the rows' order: chains first)
 #: element counts of a chain kind whose task key is not given
@@ -120,8 +124,8 @@ def compare(params: HopperParams, rigid_n: Sequence[int] = CHAIN_COUNTS,
         p = _model_params(params, kind, n, t_end)
         row = evaluate(p, simulate_run=simulate_runs)
         if progress:
-            print(f"{kind:13s} N={n:3d}  f1={row['f1_hz']:.3f} Hz  k_zz={row['k_zz']:.2f} N/m"
-                  f"  speed={row['speed']:.4f} m/s  wall={row['wall_time']:.2f} s", flush=True)
+            log.info("%-13s N=%3d  f1=%.3f Hz  k_zz=%.2f N/m  speed=%.4f m/s  wall=%.2f s",
+                     kind, n, row["f1_hz"], row["k_zz"], row["speed"], row["wall_time"])
         rows.append(row)
     return rows
 
@@ -356,7 +360,7 @@ def run_from_config(cfg: Any, params: HopperParams, outdir: Path) -> int:
     rows = compare(params, t_end=t_end, simulate_runs=simulate_runs, progress=True, **counts)
     write_csv(rows, outdir / "fidelity.csv")
     plot(rows, outdir, params, t_end)
-    print(f"fidelity: {len(rows)} models -> {outdir / 'fidelity.csv'}")
+    say(f"fidelity: {len(rows)} models -> {outdir / 'fidelity.csv'}")
     return 0
 
 
