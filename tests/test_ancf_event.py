@@ -110,6 +110,7 @@ def test_stepper_runs_ancf_event_mode_like_simulate() -> None:
     assert_stepper_matches_run(hop("event", t_end=1.0), 1e-2, 10)  # ~22 re-solves
 
 
+@pytest.mark.slow
 def test_ancf16_sim_fast_ancf_meets_the_one_percent_rule() -> None:
     p = HopperParams().replace(design={"omega": 21.0}, beam={"kind": "ancf", "n_elements": 16},
                                sim={**preset("fast_ancf"), "t_end": 10.0})
@@ -120,6 +121,7 @@ def test_ancf16_sim_fast_ancf_meets_the_one_percent_rule() -> None:
     assert abs(err) < 0.01, f"ANCF 16 sim=fast_ancf: {100 * err:+.2f} %"  # measured -0.54 %
 
 
+@pytest.mark.slow
 def test_ancf_default_is_event_and_meets_the_one_percent_rule() -> None:
     """Default (auto -> event, 1 ms) on ANCF 8; the step update is -1.4 % off there."""
     p = HopperParams().replace(design={"omega": 21.0}, beam={"kind": "ancf", "n_elements": 8},

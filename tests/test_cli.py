@@ -95,6 +95,7 @@ def test_trajectory_files(short_run):
     np.testing.assert_allclose(csv[:, 1], data["foot_x"], rtol=1e-8, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_animate_writes_gif(tmp_path):
     from PIL import Image
 
@@ -107,6 +108,7 @@ def test_animate_writes_gif(tmp_path):
     assert "rendering animation.gif" in res.stderr and "frame" in res.stderr
 
 
+@pytest.mark.slow
 def test_saved_design_runs_with_one_override(tmp_path):
     p = HopperParams().replace(design={"omega": 21.25, "thickness": 1.2e-3})
     write_design(p, tmp_path / "saved", "best")
@@ -138,6 +140,7 @@ def test_write_run_of_a_failed_build(tmp_path):
 # help
 
 
+@pytest.mark.slow
 def test_help_names_tasks_keys_units_and_examples(tmp_path):
     res = run_cli("--help", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
@@ -223,6 +226,7 @@ def one_error_line(res: subprocess.CompletedProcess, *words: str) -> str:
     return lines[0]
 
 
+@pytest.mark.slow
 def test_malformed_design_file_is_one_line_naming_it(tmp_path):
     bad = tmp_path / "bad" / "design"
     bad.mkdir(parents=True)
@@ -248,6 +252,7 @@ def test_malformed_yaml_in_conf_is_one_line_even_for_help(tmp_path):
     one_error_line(res, str(broken), "malformed YAML")
 
 
+@pytest.mark.slow
 def test_unwritable_output_folder_is_one_line(tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
@@ -258,6 +263,7 @@ def test_unwritable_output_folder_is_one_line(tmp_path):
     one_error_line(res, str(blocker))
 
 
+@pytest.mark.slow
 def test_help_examples_do_not_mislead(tmp_path):
     """A value task's eps is the value itself: its example must lie in the task's range."""
     from cbh_exu.sweep import load_task
@@ -277,6 +283,7 @@ def test_help_examples_do_not_mislead(tmp_path):
             assert all(0.2 <= v <= 5 for v in eps), words
 
 
+@pytest.mark.slow
 def test_value_sweep_far_outside_its_range_warns(tmp_path):
     res = run_cli("task=frequency", "eps=0.8,1.2", "n=2", "sim.t_end=0.05", "workers=1",
                   f"hydra.run.dir={tmp_path / 'out'}", cwd=tmp_path)

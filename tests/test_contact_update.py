@@ -114,6 +114,7 @@ def test_stepper_runs_event_mode_like_simulate():
     assert_stepper_matches_run(hop("event", dt=1e-3, t_end=0.5, beam={"n_elements": 4}), 1e-2, 1)
 
 
+@pytest.mark.slow
 def test_default_is_event_and_within_one_percent_where_step_is_not():
     """auto = event for every beam kind: on the report's (hopping) robot the step update misses
     the 1 % rule at the default 1 ms (measured -2.2 %), the event update meets it (-0.08 %)."""

@@ -29,6 +29,7 @@ def test_compare_rows_structure_only() -> None:
     assert abs(f_r / f_a - 1) > abs(f_h / f_a - 1)
 
 
+@pytest.mark.slow
 def test_run_from_config_writes_csv_and_plots(tmp_path: Path) -> None:
     cfg = OmegaConf.create({"task": {"name": "fidelity", "kind": "fidelity", "rigid_n": [4],
                                      "hencky_n": [4], "ancf_n": [4], "t_end": 0.2,

@@ -268,6 +268,7 @@ def test_libcosim_parameter_and_input(fmu):
     assert res["rotor_speed"][-1] > 27.0
 
 
+@pytest.mark.slow
 def test_build_cli(tmp_path):
     """`python -m cbh_exu task=fmu` builds and validates the FMU into task.dest."""
     env = dict(os.environ, PYTHONPATH=str(REPO))

@@ -220,6 +220,7 @@ def test_failed_run_has_nan_speed(monkeypatch) -> None:
     assert res.trajectory.t[-1] > 1.0  # it did move for a while: the speed is not measured
 
 
+@pytest.mark.slow
 def test_fall_before_the_window_has_nan_speed() -> None:
     # a 0.3 mm beam collapses under the head within 0.3 s, before the window opens at 2 s
     res = simulate(BASE.replace(design={"thickness": 3e-4}))

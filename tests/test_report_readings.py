@@ -90,6 +90,7 @@ def test_reading_3_one_head_for_every_beam_model(kind: str, n: int) -> None:
     assert np.linalg.norm(top - base) == pytest.approx(chord, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_table_4_1_hops_at_the_defaults() -> None:
     """`python -m cbh_exu` hops: one lift of the back edge per rotor turn, >= 1 cm, success."""
     m = simulate(HopperParams()).metrics

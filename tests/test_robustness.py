@@ -125,6 +125,7 @@ def test_continuation_both_branches(tmp_path: Path) -> None:
     assert (tmp_path / "continuation.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_continuation_refuses_a_structural_task(tmp_path: Path) -> None:
     r = run_cli(tmp_path, "task=size", "continuation=up", "n=2", "sim.t_end=1")
     assert r.returncode == 2 and "design.omega alone" in r.stderr

@@ -89,6 +89,7 @@ def test_constraints_reject_a_yielding_design():
         Constraints(max_stress_ratio=1.5)
 
 
+@pytest.mark.slow
 def test_a_search_keeps_yielding_designs_out(tmp_path):
     """Every design yields (yield strength 1 MPa): no best design, all trials infeasible."""
     base = SHORT.replace(design={"yield_strength": 1e6})

@@ -63,6 +63,7 @@ with ResultsStore(folder, {"kind": "test"}, ["key", "eps", "writer"]) as st:
 """
 
 
+@pytest.mark.slow
 def test_two_processes_writing_one_store_keep_every_row_exactly_once(tmp_path):
     procs = [subprocess.Popen([sys.executable, "-c", WRITER, str(tmp_path), lo, hi, name],
                               env=ENV, stderr=subprocess.PIPE, text=True)

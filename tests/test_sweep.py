@@ -61,6 +61,7 @@ def test_range_with_n_gives_the_points_and_all_outputs(tmp_path):
     assert yaml.safe_load((tmp_path / "config.yaml").read_text())["eps"] == [0.8, 1.2]
 
 
+@pytest.mark.slow
 def test_parallel_gives_the_same_table_as_serial(tmp_path):
     task = load_task("stiffness")
     run_sweep(task, BASE, [1.1, 1.3, 1.5], tmp_path / "serial", workers=1, progress=False)
@@ -176,6 +177,7 @@ def _cli_available() -> bool:
     return (ROOT / "cbh_exu" / "__main__.py").exists() and (ROOT / "cbh_exu" / "cli.py").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not _cli_available(), reason="the CLI (cbh_exu/cli.py) has not landed")
 @pytest.mark.parametrize("args", [["task=size", "eps=abc"], ["task=size", "eps=1.2,0.8"],
                                   ["task=size", "n=0"], ["task=nope"]])
