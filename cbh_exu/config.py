@@ -17,6 +17,7 @@ A saved design (e.g. the best one of a sweep) is a ``design`` group file; see :f
 from __future__ import annotations
 
 import math
+import textwrap
 import types
 import typing
 from collections.abc import Mapping
@@ -36,6 +37,8 @@ from .params import (
     HopperParams,
     ParameterError,
     Sim,
+    fact_of,
+    parameter_facts,
     validate,
 )
 
@@ -46,25 +49,24 @@ GROUPS: dict[str, type] = {"design": Design, "beam": BeamModel, "contact": Conta
 #: the repository's config directory (the project is installed editable)
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
-#: units of the design keys (the comments of a written design file)
-DESIGN_UNITS: dict[str, str] = {
-    "shape": "ellipse | circle | ellipse_trim | triangle | polyline",
-    "depth": "[m] a/2, horizontal semi-axis of the ellipse",
-    "height": "[m] b, full height of the beam shape",
-    "thickness": "[m] t, beam thickness",
-    "width": "[m] w, beam width (out of plane)",
-    "omega": "[rad/s] omega_rot, commanded rotor speed",
-    "offset_angle": "[rad] Alpha_offs, beam angle at the foot, + = CCW",
-    "material": "aluminium | steel (or set youngs_modulus and density)",
-    "youngs_modulus": "[Pa] E, null = the material's",
-    "density": "[kg/m^3] rho, null = the material's",
-    "yield_strength": "[Pa] sigma_y, null = the material's (stress_ratio, yield check)",
-    "radius": "[m] R, shape circle",
-    "total_length": "[m] N*l_elem, shapes ellipse_trim / triangle",
-    "end_x": "[m] x_trim, shapes ellipse_trim / triangle",
-    "end_z": "[m] y_trim, shapes ellipse_trim / triangle",
-    "points": "[m] [[x, z], ...], shape polyline",
-}
+
+
+def field_comment(f: Any) -> str:
+    """The comment of a parameter field in a group file, from its facts: ``[m] a/2, depth ...``.
+
+    Numbers carry their unit in brackets (``[-]`` when dimensionless), text fields their choices.
+    """
+    fact = fact_of(f)
+    text = isinstance(f.default, str)
+    tag = fact.unit_tag or ("" if text else "[-]")
+    what = f"{fact.symbol}, {fact.doc}" if fact.symbol else fact.doc
+    if text and fact.choices:
+        what = f"{' | '.join(fact.choices)}: {what}"
+    return " ".join(x for x in (tag, what) if x)
+
+
+#: design key → its comment in a written design file (``[unit] symbol, meaning``), from the facts
+DESIGN_UNITS: dict[str, str] = {f.name: field_comment(f) for f in fields(Design)}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -84,20 +86,22 @@ def _schema_type(tp: Any) -> Any:
 
 
 def _schema_default(f: Any) -> Any:
+    meta = f.metadata  # the parameter's facts travel with the schema field
     if f.default is not MISSING:
         value = f.default
     elif f.default_factory is not MISSING:
         value = f.default_factory()
     else:
-        return field(default=MISSING)
+        return field(default=MISSING, metadata=meta)
     if isinstance(value, tuple):
         items = [list(v) if isinstance(v, tuple) else v for v in value]
-        return field(default_factory=lambda items=items: list(items))
-    return field(default=value)
+        return field(default_factory=lambda items=items: list(items), metadata=meta)
+    return field(default=value, metadata=meta)
 
 
 def schema_for(cls: type) -> type:
-    """A mutable structured-config dataclass with the fields and defaults of ``cls``."""
+    """A mutable structured-config dataclass with the fields, defaults and facts of ``cls``
+    (each schema field's ``metadata`` is the parameter's, :func:`cbh_exu.params.fact_of`)."""
     hints = typing.get_type_hints(cls)
     spec = [(f.name, _schema_type(hints[f.name]), _schema_default(f)) for f in fields(cls)]
     return make_dataclass(f"{cls.__name__}Conf", spec)
@@ -132,10 +136,73 @@ ConfigSchema = make_dataclass(
 
 
 def register_configs() -> None:
-    """Register the schema in Hydra's ConfigStore (idempotent; call before composing)."""
+    """Register the schema in Hydra's ConfigStore and the help table's resolver (idempotent;
+    call before composing)."""
     from hydra.core.config_store import ConfigStore
 
     ConfigStore.instance().store(name="base_config", node=ConfigSchema)
+    _register_help_resolver()
+
+
+# ------------------------------------------------------------------------------------------------
+# --help: the parameter table, from the facts
+
+#: the OmegaConf resolver the help template (conf/config.yaml) calls: ``${cbh_exu_parameters:}``
+HELP_RESOLVER = "cbh_exu_parameters"
+#: width of the help text
+HELP_WIDTH = 100
+
+
+def _now_text(value: Any) -> str:
+    """A value as the help shows it: YAML's spelling (``null``, ``true``, ``[[0, 0], ...]``)."""
+    if OmegaConf.is_config(value):
+        value = OmegaConf.to_container(value, resolve=True)
+    if value is None or isinstance(value, (bool, list, tuple)):
+        return yaml.safe_dump(_plain(value), default_flow_style=True, width=1000).strip() \
+            .removesuffix("...").strip()
+    return str(value)
+
+
+def help_table(cfg: Any = None) -> str:
+    """Every parameter ``group.field`` with its unit, report symbol and meaning, one row each;
+    ``(now V)`` is its value in ``cfg`` (a composed config; without one, the default).
+
+    The rows come from the fields' facts (:func:`cbh_exu.params.parameter_facts`); choices of a
+    text field are listed, the beam kinds from the registry.
+    """
+    from .beams.registry import beam_kinds
+
+    rows: list[str] = []
+    indent = 2 + 24 + 1 + 9 + 1
+    for key, (f, fact) in parameter_facts().items():
+        group, name = key.split(".")
+        text = isinstance(f.default, str)
+        unit = fact.unit or ("--" if text else "-")
+        what = f"{fact.symbol}, {fact.doc}" if fact.symbol else fact.doc
+        choices = beam_kinds() if key == "beam.kind" else fact.choices
+        if choices:
+            what = f"{'|'.join(str(c) for c in choices)}: {what}"
+        elif fact.bounds is not None:
+            what = f"{what} ({fact.range_text()})"
+        node = cfg.get(group) if cfg is not None else None
+        value = node.get(name) if node is not None else (
+            f.default if f.default is not MISSING else f.default_factory())
+        body = textwrap.wrap(f"{what} (now {_now_text(value)})", HELP_WIDTH - indent,
+                             break_on_hyphens=False)
+        rows.append(f"  {key:<24} {unit:<9} {body[0]}")
+        rows += [" " * indent + line for line in body[1:]]
+    return "\n".join(rows)
+
+
+def _help_resolver(*, _root_: Any) -> str:
+    return help_table(_root_)
+
+
+def _register_help_resolver() -> None:
+    OmegaConf.register_new_resolver(HELP_RESOLVER, _help_resolver, replace=True)
+
+
+_register_help_resolver()  # a help template resolved anywhere (--cfg all --resolve) finds it
 
 
 # ------------------------------------------------------------------------------------------------
@@ -230,12 +297,11 @@ def group_to_yaml(p: HopperParams | Any, group: str = "design", header: str = ""
     if not isinstance(node, GROUPS[group]):
         raise TypeError(f"expected HopperParams or {GROUPS[group].__name__}, got {type(node)}")
     lines = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
-    units = DESIGN_UNITS if group == "design" else {}
     for f in fields(node):
         value = yaml.safe_dump({f.name: _plain(getattr(node, f.name))},
                                default_flow_style=True, width=1000).strip()[1:-1]
-        comment = f"  # {units[f.name]}" if f.name in units else ""
-        lines.append(f"{value}{comment}")
+        comment = field_comment(f)
+        lines.append(f"{value}  # {comment}" if comment else value)
     return "\n".join(lines) + "\n"
 
 

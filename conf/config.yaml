@@ -51,28 +51,14 @@ hydra:
                    over omega x stiffness with the structure's eigenfrequencies)
         Available task files: see "task:" below.
 
-      Main keys (KEY=VALUE; unit, report symbol, meaning; now = the value of this run):
-        design.shape         --      ellipse|circle|ellipse_trim|triangle|polyline (now ${design.shape})
-        design.depth         m       a/2, horizontal semi-axis of the ellipse   (now ${design.depth})
-        design.height        m       b, full height of the beam shape           (now ${design.height})
-        design.thickness     m       t, beam thickness                          (now ${design.thickness})
-        design.width         m       w, beam width (out of plane)               (now ${design.width})
-        design.omega         rad/s   omega_rot, commanded rotor speed           (now ${design.omega})
-        design.offset_angle  rad     beam angle at the foot, + = CCW            (now ${design.offset_angle})
-        design.material      --      aluminium|steel, or set design.youngs_modulus [Pa]
-                                     and design.density [kg/m^3]                (now ${design.material})
-        design.yield_strength Pa     sigma_y of the yield check, null = the     (now ${design.yield_strength})
-                                     material's (aluminium 241e6, steel 248e6)
-        beam                 --      beam model: rigid_chain|hencky_chain|ancf  (now ${beam.kind})
-        beam.n_elements      --      N, beam elements (even for ellipse/circle) (now ${beam.n_elements})
-        sim.t_end            s       simulated time                             (now ${sim.t_end})
-        sim.dt               s       fixed time step                            (now ${sim.dt})
+      Parameters (KEY=VALUE; unit, report symbol, meaning (bounds); now = the value of this run;
+      from the fields of cbh_exu/params/groups.py):
+      ${cbh_exu_parameters:}
+
+      Presets and other keys:
+        beam                 --      beam model preset, a file of conf/beam/    (now ${beam.kind})
         sim                  --      numerics preset: default|fast (chains, 2.5 ms)|fast_ancf
                                      (beam=ancf, 2 ms): bench/bench_speed.py
-        sim.contact_update   --      auto|step|event (auto: event for ancf)     (now ${sim.contact_update})
-        contact.backend      --      contact law in python|symbolic (C++)       (now ${contact.backend})
-        head.direction       --      rotor sense: -1 clockwise, +1 CCW          (now ${head.direction})
-        contact.points       --      2 (back/front edge) or 4 (every corner)    (now ${contact.points})
         task                 --      what to do, a file of conf/task/           (now ${task.name})
         eps                  --      sweeps: scale factor(s) epsilon (stiffness, size, shape,
                                      leg_weight; 1 = the design) or, for frequency and
