@@ -35,99 +35,63 @@ from typing import Any
 
 GROUPS = ("design", "foot", "head", "contact", "beam", "sim")
 
-#: ``group.field`` → (unit, description); "" for dimensionless/strings. Every scalar field.
-PARAMETER_INFO: dict[str, tuple[str, str]] = {
-    "design.shape": ("", "beam shape: ellipse, circle, ellipse_trim, triangle or polyline"),
-    "design.depth": ("m", "depth a/2 of the beam shape (horizontal semi-axis of the ellipse)"),
-    "design.height": ("m", "height b of the beam shape (full height)"),
-    "design.thickness": ("m", "beam thickness t"),
-    "design.width": ("m", "beam width w (out of plane)"),
-    "design.omega": ("rad/s", "rotor speed omega_rot commanded at t = 0"),
-    "design.offset_angle": ("rad", "beam angle at the foot Alpha_offs, + = counter-clockwise"),
-    "design.material": ("", "beam material: aluminium or steel"),
-    "design.youngs_modulus": ("Pa", "Young's modulus E; 0 = the material's"),
-    "design.density": ("kg/m3", "density rho; 0 = the material's"),
-    "design.yield_strength": ("Pa", "yield strength sigma_y; 0 = the material's (unused by the"
-                                    " FMU)"),
-    "design.radius": ("m", "radius R (shape circle)"),
-    "design.total_length": ("m", "beam length N*l_elem (shapes ellipse_trim, triangle)"),
-    "design.end_x": ("m", "end point x_trim (shapes ellipse_trim, triangle)"),
-    "design.end_z": ("m", "end point y_trim (shapes ellipse_trim, triangle)"),
-    "foot.length_L": ("m", "foot length L_foot (running direction)"),
-    "foot.width_W": ("m", "foot width W_foot (out of plane)"),
-    "foot.mass_M": ("kg", "foot mass M_foot"),
-    "head.mass_top_M": ("kg", "head mass M_top"),
-    "head.rotor_mass_m": ("kg", "rotor point mass M_rot"),
-    "head.link_mass_m": ("kg", "rotor link mass M_link"),
-    "head.rotor_radius_r": ("m", "rotor radius r_rot"),
-    "head.gain_k_ctrl": ("N.m.s/rad", "rotor speed controller gain k_ctrl"),
-    "head.direction": ("", "sense of rotation: +1 counter-clockwise, -1 clockwise"),
-    "head.initial_speed": ("rad/s", "rotor speed at t = 0 relative to the head"),
-    "head.initial_angle": ("rad", "rotor angle at t = 0"),
-    "contact.mu_slide": ("", "sliding friction coefficient mu_slide"),
-    "contact.mu_stick": ("", "sticking friction coefficient mu_stick"),
-    "contact.k_z": ("N/m", "normal contact stiffness k_z per foot corner"),
-    "contact.d_z": ("N.s/m", "normal contact damping d_z per foot corner"),
-    "contact.k_xy": ("N/m", "tangential (stick) stiffness k_xy per foot corner"),
-    "contact.d_xy": ("N.s/m", "tangential (stick) damping d_xy per foot corner"),
-    "contact.stickyness": ("m", "stance hysteresis height stickynessVal"),
-    "contact.points": ("", "number of contact points, 2 or 4"),
-    "contact.backend": ("", "contact force evaluation: python or symbolic"),
-    "beam.kind": ("", "beam model: rigid_chain, hencky_chain or ancf"),
-    "beam.n_elements": ("", "number of beam elements N"),
-    "beam.joint_damping_d": ("N.m.s/rad", "beam joint damping d_elem"),
-    "beam.formulation": ("", "chain assembly: tree (minimal coordinates) or bodies (redundant)"),
-    "sim.t_end": ("s", "nominal end time (sets the solver's step count; the run may go on)"),
-    "sim.dt": ("s", "solver step; a communication step that is not a multiple of it is"
-                    " integrated in equal sub-steps of at most sim.dt"),
-    "sim.spectral_radius": ("", "spectral radius rho_inf of generalized-alpha"),
-    "sim.newton_rel_tol": ("", "relative Newton tolerance"),
-    "sim.newton_abs_tol": ("N", "absolute Newton residual tolerance"),
-    "sim.newton_max_iter": ("", "maximum Newton iterations"),
-    "sim.gravity_g": ("m/s2", "gravity g"),
-    "sim.speed_window": ("s", "speed window of the metrics (unused by the FMU)"),
-    "sim.record_every": ("", "trajectory sample interval in steps (unused by the FMU)"),
-    "sim.contact_update": ("", "contact state update: step (after each step), event (a step"
-                               " that switches the contact is re-solved) or auto (event for"
-                               " ANCF, step for chains)"),
-}
-
 #: parameters that may be None in params.py: 0 in the FMU means None
 OPTIONAL_FLOATS = ("design.youngs_modulus", "design.density", "design.yield_strength")
 #: parameters that fix the FMU's interface (number of outputs)
 STRUCTURAL = ("contact.points",)
 
-#: ``group.field`` → (min, max) for FMI's ``min``/``max`` (None: unbounded): the static bounds of
-#: :func:`cbh_exu.params.problems`. FMI bounds are inclusive; where the validation demands > 0,
-#: min is 0 and 0 itself is refused at initialization (the description says "> 0").
-PARAMETER_BOUNDS: dict[str, tuple[float | None, float | None]] = {
-    **{f"design.{k}": (0.0, None) for k in (
-        "depth", "height", "thickness", "width", "omega", "youngs_modulus", "density", "radius",
-        "total_length")},
-    **{f"foot.{k}": (0.0, None) for k in ("length_L", "width_W", "mass_M")},
-    **{f"head.{k}": (0.0, None) for k in (
-        "mass_top_M", "rotor_mass_m", "link_mass_m", "rotor_radius_r", "gain_k_ctrl")},
-    "head.direction": (-1, 1),
-    **{f"contact.{k}": (0.0, None) for k in (
-        "mu_slide", "mu_stick", "k_z", "d_z", "k_xy", "d_xy", "stickyness")},
-    "contact.points": (2, 4),
-    "beam.n_elements": (2, None),  # N counts the head (issue 10)
-    "beam.joint_damping_d": (0.0, None),
-    **{f"sim.{k}": (0.0, None) for k in (
-        "t_end", "dt", "newton_rel_tol", "newton_abs_tol", "gravity_g", "speed_window")},
-    "sim.spectral_radius": (0.0, 1.0),
-    "sim.newton_max_iter": (1, None),
-    "sim.record_every": (1, None),
+#: what the FMU adds to a parameter's description (its own reading of it)
+FMU_NOTES: dict[str, str] = {
+    "design.yield_strength": "unused by the FMU",
+    "sim.t_end": "nominal end time: sets the solver's step count; the run may go on",
+    "sim.dt": "a communication step that is not a multiple of it is integrated in equal"
+              " sub-steps of at most sim.dt",
+    "sim.speed_window": "unused by the FMU",
+    "sim.record_every": "unused by the FMU",
 }
-#: parameters whose validation excludes the bound itself (``> 0``)
-STRICT_MIN = frozenset({
-    *(f"design.{k}" for k in ("depth", "height", "thickness", "width", "omega", "youngs_modulus",
-                              "density", "radius", "total_length")),
-    "foot.length_L", "foot.width_W", "foot.mass_M", "head.mass_top_M", "head.rotor_radius_r",
-    "sim.t_end", "sim.dt", "sim.newton_rel_tol", "sim.newton_abs_tol", "sim.speed_window",
-    # issue 12 has these refused at 0 (a contact that cannot carry the robot, no gravity)
-    "contact.k_z", "sim.gravity_g",
-})
+
+
+def _parameter_info() -> dict[str, tuple[str, str]]:
+    """``group.field`` → (FMI unit, description) of every scalar parameter, from its facts."""
+    from .params import fmi_unit, parameter_facts
+
+    out: dict[str, tuple[str, str]] = {}
+    for key, (f, fact) in parameter_facts().items():
+        if isinstance(f.default, tuple) or key.split(".")[0] not in GROUPS:
+            continue  # design.points is not scalar: it stays as built
+        desc = f"{fact.doc} ({fact.symbol})" if fact.symbol else fact.doc
+        if key in OPTIONAL_FLOATS:
+            desc = desc.replace("null = ", "0 = ")
+        if key in FMU_NOTES:
+            desc = f"{desc}; {FMU_NOTES[key]}"
+        out[key] = (fmi_unit(fact.unit), desc)
+    return out
+
+
+def _parameter_bounds() -> tuple[dict[str, tuple[float | None, float | None]], frozenset[str]]:
+    """The facts' bounds of the FMU's parameters, and the parameters whose minimum is excluded."""
+    from .params import parameter_facts
+
+    bounds, strict = {}, set()
+    for key, (_, fact) in parameter_facts().items():
+        if key not in PARAMETER_INFO or (fact.lower is None and fact.upper is None):
+            continue
+        bounds[key] = (fact.lower, fact.upper)
+        if fact.above:
+            strict.add(key)
+    return bounds, frozenset(strict)
+
+
+#: ``group.field`` → (FMI unit, description); "" for dimensionless/strings. Every scalar
+#: parameter, from the facts of :mod:`cbh_exu.params` (unit, doc, report symbol) and FMU_NOTES.
+PARAMETER_INFO: dict[str, tuple[str, str]] = _parameter_info()
+
+#: ``group.field`` → (min, max) for FMI's ``min``/``max`` (None: unbounded): the facts' bounds,
+#: the ones :func:`cbh_exu.params.problems` enforces. FMI bounds are inclusive; where the
+#: validation demands > 0 (:data:`STRICT_MIN`, the facts' ``above``), min is 0 and 0 itself is
+#: refused at initialization (the description says "> 0"); contact.k_z and sim.gravity_g are
+#: refused at 0 by the physical check (a contact that cannot carry the robot, no gravity).
+PARAMETER_BOUNDS, STRICT_MIN = _parameter_bounds()
 
 #: output name (without the ``contact{j}_`` prefix) → (unit, description)
 OUTPUT_UNITS: dict[str, tuple[str, str]] = {
