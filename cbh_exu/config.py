@@ -58,7 +58,7 @@ def field_comment(f: Any) -> str:
     """
     fact = fact_of(f)
     text = isinstance(f.default, str)
-    tag = fact.unit_tag or ("" if text else "[-]")
+    tag = fact.unit_tag
     what = f"{fact.symbol}, {fact.doc}" if fact.symbol else fact.doc
     if text and fact.choices:
         what = f"{' | '.join(fact.choices)}: {what}"
@@ -176,19 +176,19 @@ def help_table(cfg: Any = None) -> str:
     indent = 2 + 24 + 1 + 9 + 1
     for key, (f, fact) in parameter_facts().items():
         group, name = key.split(".")
-        text = isinstance(f.default, str)
-        unit = fact.unit or ("--" if text else "-")
+        unit = fact.unit or "--"
         what = f"{fact.symbol}, {fact.doc}" if fact.symbol else fact.doc
         choices = beam_kinds() if key == "beam.kind" else fact.choices
         if choices:
             what = f"{'|'.join(str(c) for c in choices)}: {what}"
         elif fact.bounds is not None:
-            what = f"{what} ({fact.range_text()})"
+            what = f"{what} " + f"({fact.range_text()})".replace(" ", "\0")
         node = cfg.get(group) if cfg is not None else None
         value = node.get(name) if node is not None else (
             f.default if f.default is not MISSING else f.default_factory())
-        body = textwrap.wrap(f"{what} (now {_now_text(value)})", HELP_WIDTH - indent,
-                             break_on_hyphens=False)
+        now = f"(now {_now_text(value)})".replace(" ", "\0")  # kept on one line
+        body = [line.replace("\0", " ") for line in textwrap.wrap(
+            f"{what} {now}", HELP_WIDTH - indent, break_on_hyphens=False)]
         rows.append(f"  {key:<24} {unit:<9} {body[0]}")
         rows += [" " * indent + line for line in body[1:]]
     return "\n".join(rows)

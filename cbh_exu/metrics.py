@@ -1,46 +1,7 @@
 """Performance figures of one run, computed from its trajectory.
 
-=====================  ======  ==========================================================
-key                    unit    meaning
-=====================  ======  ==========================================================
-speed                  m/s     the report's criterion: forward (+x) distance of the foot's
-                               middle over the last ``sim.speed_window`` s (8 s of a 10 s
-                               run) divided by that window; for a fallen run, up to the fall
-                               (the report's MATLAB); NaN when the run failed (``ok`` false:
-                               the report's -1 with NaN performance) or fell before the
-                               window opened (nothing measured: 0 would be a real speed)
-success                bool    ran to the end, did not fall and the beam did not yield
-                               (false for every failed run)
-fallen                 bool    the head touched the ground: either end of the top element
-                               (the head's extent) reached z <= 0
-t_fall                 s       first time the head touched the ground (NaN if never)
-ok / reason            --      solver status (False + reason when the run failed)
-hop_height_mean/max    m       mean / max apex height of a contact point (foot edge) over
-                               its airborne phases (the CBH often rocks: one edge lifts)
-hop_frequency          Hz      lift-offs per second of the edge that lifts most often
-duty_factor            --      stance fraction, averaged over the contact points
-omega_error_rms        rad/s   RMS of rotor speed minus command, in the window
-omega_error_max        rad/s   max |rotor speed − command| in the window
-motor_power_mean       W       mean mechanical motor power T·ω_rel, in the window
-cost_of_transport      --      motor energy / (m·g·distance) in the window (|distance|)
-distance               m       forward distance in the window (NaN where speed is NaN)
-lifts_per_turn         --      lift-offs of the lifting edge (the contact point that lifts
-                               most often) per rotor turn relative to the head
-lift_height_median     m       median apex height of the lifting edge's airborne phases
-lifting_point          --      index of the lifting edge (0 = back edge, last = front edge)
-flight_share           --      share of the window with every contact point airborne
-slide_share            --      share of the contact points' stance time spent sliding
-hop_1to1               bool    1:1 hop: the lifting edge lifts once per rotor turn
-                               (±10 %) by a median apex >= 5 mm (:func:`gait_metrics`)
-gait                   --      ``hop_1to1``; ``hop_other`` (lifts >= 5 mm, not one per turn,
-                               e.g. every other turn); ``shuffle`` (no lift of 5 mm)
-max_bending_stress     Pa      largest bending stress E·(t/2)·|Δκ| in the beam over the run
-                               (up to a fall; :mod:`cbh_exu.analysis.stress`)
-stress_ratio           --      max_bending_stress / design.yield_strength (>= 1: yields)
-yielded                bool    stress_ratio >= 1 (the run is then not a success)
-t_max_stress           s       when the peak stress occurred
-max_stress_position    --      where: arc length from the foot / elastic beam length
-=====================  ======  ==========================================================
+:data:`METRICS` is the table of every key :func:`compute_metrics` returns: its unit and meaning
+(the one place of these facts: ``outputs.METRIC_UNITS`` and the metrics table on stdout read it).
 
 Runs shorter than the default 8 s window use their last 80 % (:func:`window_start`); a window
 set longer than the run is refused by :func:`cbh_exu.params.physical_problems`.
@@ -69,6 +30,56 @@ if TYPE_CHECKING:
 HOP_1TO1_TOLERANCE = 0.1
 #: [m] median apex height of the lifting edge's airborne phases below which lifts are chatter
 HOP_MIN_HEIGHT = 5e-3
+
+
+#: metric key → (unit, meaning): every key of :func:`compute_metrics` ("" unit: dimensionless,
+#: a flag or a word). The speed is the report's criterion; "the window" is the last
+#: ``sim.speed_window`` seconds of the run (:func:`window_start`).
+METRICS: dict[str, tuple[str, str]] = {
+    "ok": ("", "solver status: false when the run failed (see reason)"),
+    "reason": ("", "why the run failed ('' when ok)"),
+    "success": ("", "ran to the end, did not fall and the beam did not yield (false for every"
+                    " failed run)"),
+    "speed": ("m/s", "forward (+x) distance of the foot's middle over the window divided by the"
+                     " window; for a fallen run up to the fall (the report's MATLAB); NaN when the"
+                     " run failed (the report's -1 with NaN performance) or fell before the window"
+                     " opened (nothing measured: 0 would be a real speed)"),
+    "distance": ("m", "forward distance in the window (NaN where speed is NaN)"),
+    "fallen": ("", "the head touched the ground: either end of the top element (the head's"
+                   " extent) reached z <= 0"),
+    "t_fall": ("s", "first time the head touched the ground (NaN if never)"),
+    "hop_height_mean": ("m", "mean apex height of a contact point (foot edge) over its airborne"
+                             " phases that lift off in the window (the CBH often rocks: one edge"
+                             " lifts)"),
+    "hop_height_max": ("m", "max apex height of a contact point over its airborne phases that"
+                            " lift off in the window"),
+    "hop_frequency": ("Hz", "lift-offs per second of the edge that lifts most often"),
+    "duty_factor": ("", "stance fraction, averaged over the contact points"),
+    "omega_error_rms": ("rad/s", "RMS of rotor speed minus command, in the window"),
+    "omega_error_max": ("rad/s", "max |rotor speed - command| in the window"),
+    "motor_power_mean": ("W", "mean mechanical motor power T*omega_rel, in the window"),
+    "cost_of_transport": ("", "motor energy / (m*g*distance) in the window (|distance|)"),
+    "total_mass": ("kg", "the robot's mass"),
+    "lifts_per_turn": ("", "lift-offs of the lifting edge (the contact point that lifts most"
+                           " often) per rotor turn relative to the head"),
+    "lift_height_median": ("m", "median apex height of the lifting edge's airborne phases"),
+    "lifting_point": ("", "index of the lifting edge (0 = back edge, last = front edge)"),
+    "flight_share": ("", "share of the window with every contact point airborne"),
+    "slide_share": ("", "share of the contact points' stance time spent sliding"),
+    "hop_1to1": ("", "1:1 hop: the lifting edge lifts once per rotor turn (+-10 %) by a median"
+                     " apex >= 5 mm (gait_metrics)"),
+    "gait": ("", "hop_1to1; hop_other (lifts >= 5 mm, not one per turn, e.g. every other turn);"
+                 " shuffle (no lift of 5 mm)"),
+    "max_bending_stress": ("Pa", "largest bending stress E*(t/2)*|dkappa| in the beam over the run"
+                                 " (up to a fall; cbh_exu.analysis.stress)"),
+    "stress_ratio": ("", "max_bending_stress / design.yield_strength (>= 1: yields)"),
+    "yielded": ("", "stress_ratio >= 1 (the run is then not a success)"),
+    "t_max_stress": ("s", "when the peak stress occurred"),
+    "max_stress_position": ("", "where: arc length from the foot / elastic beam length"),
+    "wall_time": ("s", "wall-clock time of the run"),
+    "steps": ("", "time steps taken"),
+    "newton_iterations": ("", "Newton iterations over the run"),
+}
 
 
 def gait_metrics(contact_state: np.ndarray, z_points: np.ndarray,

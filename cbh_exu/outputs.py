@@ -30,6 +30,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .metrics import METRICS
+
 if TYPE_CHECKING:
     from .simulation import Result
 
@@ -40,11 +42,8 @@ UNITS: dict[str, str] = {
     "qt": "their rates (m/s, rad/s)", "nodes": "m, beam joint positions (T, N+1, [x, z])",
 }
 
-METRIC_UNITS: dict[str, str] = {
-    "speed": "m/s", "distance": "m", "t_fall": "s", "hop_height_mean": "m",
-    "hop_height_max": "m", "hop_frequency": "Hz", "omega_error_rms": "rad/s",
-    "omega_error_max": "rad/s", "motor_power_mean": "W", "total_mass": "kg", "wall_time": "s",
-}
+#: metric key → unit, for the metrics that have one (the table: :data:`cbh_exu.metrics.METRICS`)
+METRIC_UNITS: dict[str, str] = {k: unit for k, (unit, _) in METRICS.items() if unit}
 
 
 # ------------------------------------------------------------------------------------------------

@@ -12,7 +12,8 @@ that shows or checks a parameter reads it from there:
   bounds), in FMI's unit syntax (:func:`fmi_unit`).
 
 Units are written as in the config files and messages: SI, a space between factors
-(``N m s/rad``), ``^`` for powers (``kg/m^3``); ``""`` is dimensionless or not a number.
+(``N m s/rad``), ``^`` for powers (``kg/m^3``); ``-`` is a dimensionless number, ``""`` a field
+that is not a number (a name such as ``design.shape``).
 ``tests/test_facts.py`` checks that the YAML files under ``conf/`` state the same units.
 """
 
@@ -37,7 +38,7 @@ class Fact:
     a field that takes a few (strings, or integers such as ``contact.points``).
     """
 
-    unit: str = ""
+    unit: str = ""  # SI; "-": a dimensionless number; "": not a number
     symbol: str = ""
     doc: str = ""
     bounds: tuple[float | None, float | None] | None = None
@@ -115,8 +116,9 @@ def fact(cls: type, name: str) -> Fact:
 
 
 def fmi_unit(unit: str) -> str:
-    """A unit in FMI's syntax (factors joined by ``.``, powers without ``^``): ``N.m.s/rad``."""
-    return unit.replace(" ", ".").replace("^", "")
+    """A unit in FMI's syntax (factors joined by ``.``, powers without ``^``): ``N.m.s/rad``;
+    ``""`` for a dimensionless number (FMI has no unit for it)."""
+    return "" if unit == "-" else unit.replace(" ", ".").replace("^", "")
 
 
 def range_problem(key: str, value: Any, f: Fact, *, integer: bool = False, lo_ok: bool = False,
@@ -130,7 +132,7 @@ def range_problem(key: str, value: Any, f: Fact, *, integer: bool = False, lo_ok
     """
     lo, hi = f.bounds or (None, None)
     above = f.above and not lo_ok
-    tag = f" {f.unit_tag}" if f.unit else ""
+    tag = f" {f.unit_tag}" if f.unit not in ("", "-") else ""
     if integer:
         bad = not isinstance(value, int) or isinstance(value, bool) or (
             lo is not None and value < lo) or (hi is not None and value > hi)

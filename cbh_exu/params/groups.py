@@ -93,7 +93,7 @@ class Design:
                          doc="end point height z (shapes ellipse_trim, triangle)")
     points: tuple[tuple[float, float], ...] = param((), unit="m",
                                                     doc="[[x, z], ...] (shape polyline)")
-    head_n_chords: int = param(16, symbol="N", bounds=(2, None),
+    head_n_chords: int = param(16, unit="-", symbol="N", bounds=(2, None),
                                doc="the head is the last of this many equal chords of the curve")
 
     @property
@@ -187,7 +187,7 @@ class Head:
                                   doc="rotor radius")
     gain_k_ctrl: float = param(0.1, unit="N m s/rad", symbol="k_ctrl", **NON_NEGATIVE,
                                doc="rotor speed controller gain")
-    direction: int = param(-1, choices=(1, -1),
+    direction: int = param(-1, unit="-", choices=(1, -1),
                            doc="sense of rotation: +1 counter-clockwise, -1 clockwise (hops"
                                " forward, +x)")
     initial_speed: float = param(0.0, unit="rad/s",
@@ -204,9 +204,9 @@ class Contact:
     each, which is exact in the plane; ``points`` = 4 models every corner separately.
     """
 
-    mu_slide: float = param(0.4, symbol="mu_slide", **NON_NEGATIVE,
+    mu_slide: float = param(0.4, unit="-", symbol="mu_slide", **NON_NEGATIVE,
                             doc="sliding (Coulomb) friction coefficient")
-    mu_stick: float = param(0.5, symbol="mu_stick", **NON_NEGATIVE,
+    mu_stick: float = param(0.5, unit="-", symbol="mu_stick", **NON_NEGATIVE,
                             doc="sticking friction coefficient: slides when |F_xy| > mu_stick F_z")
     # k_z = 0 is refused by physical_problems (with the smallest k_z that carries the robot)
     k_z: float = param(140.0, unit="N/m", symbol="k_z", **POSITIVE,
@@ -219,7 +219,7 @@ class Contact:
                         doc="tangential damping while sticking, per foot corner")
     stickyness: float = param(1e-4, unit="m", symbol="stickynessVal", **NON_NEGATIVE,
                               doc="stance hysteresis: a point stays in stance up to this height")
-    points: int = param(2, choices=(2, 4),
+    points: int = param(2, unit="-", choices=(2, 4),
                         doc="contact points: 2 (back/front edge, two corners each) or 4 (every"
                             " corner)")
     backend: str = param("python", choices=CONTACT_BACKENDS,
@@ -234,7 +234,7 @@ class BeamModel:
     kind: str = param("rigid_chain", doc="beam model (beams/registry.py)")
     # N, counted as the report counts its chain: the rigid head (fixed by the design, see
     # Design.head_n_chords) is the N-th element; the elastic beam has N - 1 elements
-    n_elements: int = param(16, symbol="N", bounds=(2, None),
+    n_elements: int = param(16, unit="-", symbol="N", bounds=(2, None),
                             doc="beam elements, the head included (even for ellipse, circle,"
                                 " ellipse_trim, triangle)")
     joint_damping_d: float = param(0.003, unit="N m s/rad", symbol="d_elem", **NON_NEGATIVE,
@@ -254,18 +254,19 @@ class Sim:
 
     t_end: float = param(10.0, unit="s", **POSITIVE, doc="simulated time")
     dt: float = param(1e-3, unit="s", **POSITIVE, doc="fixed time step")
-    spectral_radius: float = param(0.8, symbol="rho_inf", bounds=(0.0, 1.0),
+    spectral_radius: float = param(0.8, unit="-", symbol="rho_inf", bounds=(0.0, 1.0),
                                    doc="generalized-alpha's numerical damping of high modes")
     # speed moves < 0.15 % vs 1e-8 (bench/RESULTS.md)
-    newton_rel_tol: float = param(1e-4, **POSITIVE, doc="relative Newton tolerance")
+    newton_rel_tol: float = param(1e-4, unit="-", **POSITIVE, doc="relative Newton tolerance")
     newton_abs_tol: float = param(1e-7, unit="N", **POSITIVE,
                                   doc="absolute Newton residual tolerance |r|/n_coords")
-    newton_max_iter: int = param(25, bounds=(1, None), doc="Newton iterations per step, at most")
+    newton_max_iter: int = param(25, unit="-", bounds=(1, None),
+                                 doc="Newton iterations per step, at most")
     # g = 0 is refused by physical_problems (a hopper needs gravity)
     gravity_g: float = param(9.81, unit="m/s^2", symbol="g", **POSITIVE, doc="gravity")
     speed_window: float = param(8.0, unit="s", **POSITIVE,
                                 doc="speed = distance over the run's last speed_window seconds")
-    record_every: int = param(1, bounds=(1, None), doc="trajectory sample every n steps")
+    record_every: int = param(1, unit="-", bounds=(1, None), doc="trajectory sample every n steps")
     # where the contact state advances (see simulation.py): "step" = once after each accepted
     # step (a switch acts from the next step on); "event" = event-consistent steps (a step whose
     # end state switches the contact force is re-solved with the new state; every beam kind);
