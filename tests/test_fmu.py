@@ -277,3 +277,25 @@ def test_build_cli(tmp_path):
     assert "no problems" in out.stdout
     md = fmpy.read_model_description(str(tmp_path / "CurvedBeamHopper.fmu"))
     assert {v.name: v.start for v in md.modelVariables}["beam.n_elements"] == "4"
+
+
+def test_model_description_units_and_bounds_are_the_parameter_facts(fmu):
+    """Every parameter's unit, min and max in the built FMU are its facts (cbh_exu.params)."""
+    from cbh_exu.params import fmi_unit, parameter_facts
+
+    md = fmpy.read_model_description(fmu)
+    names = {v.name: v for v in md.modelVariables}
+    checked = 0
+    for key, (f, fact) in parameter_facts().items():
+        if key == "design.points":  # not scalar: stays as built
+            assert key not in names
+            continue
+        v = names[key]
+        assert (v.unit or "") == fmi_unit(fact.unit), key
+        for got, want in ((v.min, fact.lower), (v.max, fact.upper)):
+            assert (got is None) == (want is None), key
+            if want is not None:
+                assert float(got) == want, key
+        assert fact.doc.split(",")[0] in v.description, key
+        checked += 1
+    assert checked == len(parameter_facts()) - 1
