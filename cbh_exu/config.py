@@ -1,10 +1,13 @@
 """Hydra configuration at the edge: typed config schema, config → :class:`HopperParams`, and back.
 
 The schema is **generated** from the dataclasses of :mod:`cbh_exu.params` (one mutable structured
-config per parameter group, same field names, same defaults), so a key that params.py does not
-know is rejected by Hydra and a value of the wrong type ("abc" for a float) is rejected when it is
-merged. The YAML files under ``conf/`` repeat the defaults with their units and report symbols as
-documentation; ``tests/test_config.py`` checks that they agree with params.py.
+config per parameter group, same field names, same defaults, the same field metadata: the
+parameters' facts), so a key that params does not know is rejected by Hydra and a value of the
+wrong type ("abc" for a float) is rejected when it is merged. The YAML files under ``conf/``
+repeat the defaults with their units and report symbols as documentation;
+``tests/test_config.py`` checks their values against params, ``tests/test_facts.py`` their
+units against the facts. ``--help``'s parameter table is generated from the facts
+(:func:`help_table`, called by the help template through the resolver ``cbh_exu_parameters``).
 
 Config tree (``conf/config.yaml``): groups ``design``, ``beam``, ``contact``, ``sim``, ``foot``,
 ``head`` (↔ ``Design``, ``BeamModel``, ``Contact``, ``Sim``, ``Foot``, ``Head``), a free-form
@@ -42,7 +45,7 @@ from .params import (
     validate,
 )
 
-#: config group name → parameter dataclass of params.py
+#: config group name → parameter dataclass of cbh_exu.params
 GROUPS: dict[str, type] = {"design": Design, "beam": BeamModel, "contact": Contact, "sim": Sim,
                            "foot": Foot, "head": Head}
 
@@ -71,11 +74,11 @@ DESIGN_UNITS: dict[str, str] = {f.name: field_comment(f) for f in fields(Design)
 
 
 # ------------------------------------------------------------------------------------------------
-# schema generated from params.py
+# schema generated from cbh_exu.params
 
 
 def _schema_type(tp: Any) -> Any:
-    """An OmegaConf-supported annotation for a params.py field type."""
+    """An OmegaConf-supported annotation for a parameter field type."""
     origin = typing.get_origin(tp)
     if origin in (Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -213,7 +216,7 @@ _register_help_resolver()  # a help template resolved anywhere (--cfg all --reso
 def to_params(cfg: DictConfig | Mapping[str, Any]) -> HopperParams:
     """The validated parameters of a composed config (its groups design, beam, ... sim).
 
-    Groups missing from ``cfg`` take params.py's defaults. Raises :class:`ParameterError` (one
+    Groups missing from ``cfg`` take the parameters' defaults. Raises :class:`ParameterError` (one
     line, naming every bad key and its allowed values) for unknown keys or invalid values.
     """
     if isinstance(cfg, DictConfig):

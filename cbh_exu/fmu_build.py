@@ -37,7 +37,7 @@ from .console import say
 
 GROUPS = ("design", "foot", "head", "contact", "beam", "sim")
 
-#: parameters that may be None in params.py: 0 in the FMU means None
+#: parameters that may be None in cbh_exu.params: 0 in the FMU means None
 OPTIONAL_FLOATS = ("design.youngs_modulus", "design.density", "design.yield_strength")
 #: parameters that fix the FMU's interface (number of outputs)
 STRUCTURAL = ("contact.points",)
@@ -256,7 +256,7 @@ def _finish_fmu(fmu: Path, shim: Path | None) -> None:
 
 def build_fmu(params: Any = None, dest: str | Path = ".", *,
               can_get_and_set_state: bool = True, status_shim: bool | None = None) -> Path:
-    """Build the FMU with ``params`` (a HopperParams; default: params.py's defaults) as defaults.
+    """Build the FMU with ``params`` (a HopperParams; default: the parameters' defaults) as defaults.
 
     ``dest`` is a directory (the FMU is ``dest/CurvedBeamHopper.fmu``) or a ``.fmu`` path.
     ``status_shim``: None builds the linux64 status shim when a C compiler is there (with a

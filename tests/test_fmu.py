@@ -286,7 +286,7 @@ def test_model_description_units_and_bounds_are_the_parameter_facts(fmu):
     md = fmpy.read_model_description(fmu)
     names = {v.name: v for v in md.modelVariables}
     checked = 0
-    for key, (f, fact) in parameter_facts().items():
+    for key, (_, fact) in parameter_facts().items():
         if key == "design.points":  # not scalar: stays as built
             assert key not in names
             continue

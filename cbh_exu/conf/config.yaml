@@ -1,6 +1,7 @@
 # cbh_exu: curved-beam hopper simulation (python -m cbh_exu --help).
-# The groups' keys are the fields of the dataclasses in cbh_exu/params.py; base_config is the typed
-# schema generated from them (cbh_exu/config.py), so unknown keys and non-numbers are rejected.
+# The groups' keys are the fields of the dataclasses in cbh_exu/params/groups.py (with their units,
+# symbols and bounds); base_config is the typed schema generated from them (cbh_exu/config.py), so
+# unknown keys and non-numbers are rejected.
 defaults:
   - base_config
   - design: table4_1    # Table 4.1 design, aluminium
