@@ -256,7 +256,7 @@ def _finish_fmu(fmu: Path, shim: Path | None) -> None:
 
 def build_fmu(params: Any = None, dest: str | Path = ".", *,
               can_get_and_set_state: bool = True, status_shim: bool | None = None) -> Path:
-    """Build the FMU with ``params`` (a HopperParams; default: the parameters' defaults) as defaults.
+    """Build the FMU with ``params`` (a HopperParams; default: the parameters' defaults).
 
     ``dest`` is a directory (the FMU is ``dest/CurvedBeamHopper.fmu``) or a ``.fmu`` path.
     ``status_shim``: None builds the linux64 status shim when a C compiler is there (with a
