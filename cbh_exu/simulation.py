@@ -9,28 +9,16 @@ Integration settings that matter (measured, see ``bench/``):
   coordinates), sparse LU with the constant mass matrix reused for body assemblies (the robot's
   ``adjust_settings`` hook);
 - the contact's discrete state (:mod:`cbh_exu.contact`) is constant during every Newton solve;
-  ``sim.contact_update`` decides where it advances (``"auto"``, the default: ``"event"`` for the
-  ANCF beam, ``"step"`` for the chains; :attr:`cbh_exu.params.HopperParams.contact_update_mode`):
+  a contact-update policy of :mod:`cbh_exu.contact_update` decides where it advances
+  (``sim.contact_update``: ``"step"`` after every step, or ``"event"``, event-consistent steps
+  re-solved at a contact switch; ``"auto"``, the default, is ``"event"`` for every beam kind).
 
-  - ``"step"`` (the chains' default): in the post-step function, ``s_{n+1} = update_state(end of
-    step n+1, s_n)``. The step that crosses a switching condition (touchdown, lift-off, stick/slide,
-    slide direction) is solved with the old state; the new one acts from the next step on (a lag of
-    one step: on the report's robot -2.2 % forward speed at dt = 1e-3, -6.4 % at 2.5e-3,
-    bench/RESULTS.md).
-  - ``"event"``: event-consistent steps (every beam kind: the foot is ``q[0:3]`` in each robot). A
-    pre-step function restores the step's start state ``s_n`` on every attempt of a step. After each
-    converged Newton solve a PostNewton function evaluates ``s' = update_state(end, s_n)``; if
-    ``s'`` changes some point's contact force at the step end by more than :data:`EVENT_FORCE_TOL`
-    per foot corner (the airborne anchor that follows the point does not count), it applies ``s'``
-    and returns a discontinuous error, so Exudyn solves the step again with it. Guards against
-    chattering: at most :data:`EVENT_MAX_SOLVES` solves per step, and a candidate that flips back to
-    a state already tried in the step ends the iteration; the step is then accepted with the state
-    of its last solve (counted in ``Simulation.n_event_guarded``). The post-step function sets
-    ``s_{n+1} = update_state(end, s_n)`` (keeping the stick anchor of a state applied in a
-    re-solve). An accepted step's end is thus a fixed point of ``update_state`` from ``s_n`` (up to
-    the force tolerance) except at guarded steps. Rigid chain: within 1 % of the converged speed up
-    to dt = 5e-3 on Table 4.1 (+0.55 % at 3e-3, ~200 re-solves and 3 guarded steps per 10 s), up
-    to 2.5e-3 on three designs; ANCF 16: up to 2e-3 (bench/bench_ancf.py).
+Hooks for drivers, tests and benches (no private member needed): ``Simulation(p, update=...)``
+takes another :class:`~cbh_exu.contact_update.ContactUpdate`; :meth:`Simulation.add_step_callback`
+calls a function after every accepted step; :meth:`Simulation.post_step` is the post-step
+function (the :class:`~cbh_exu.stepper.Stepper` pauses in a step callback);
+:meth:`Simulation.run` takes modified solver settings and leaves its solver in
+:attr:`Simulation.solver` (counters, timers).
 
 A solver failure or a non-finite state ends the run as a failed :class:`Result` carrying the reason;
 it never escapes as an exception. An interruption does: Ctrl-C (or a SIGTERM that a study turned
@@ -41,11 +29,12 @@ function as a "solver error".
 
 from __future__ import annotations
 
+import logging
 import math
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -53,36 +42,31 @@ from typing import Any
 import exudyn as exu
 import numpy as np
 
-from . import contact as cl
+from .contact_update import (  # noqa: F401 -- EVENT_*: re-exported (their old home)
+    EVENT_FORCE_TOL,
+    EVENT_MAX_SOLVES,
+    ContactUpdate,
+    PointForces,
+    policy_for,
+)
 from .params import HopperParams, ParameterError, validate
+from .recording import (  # noqa: F401 -- re-exported (their old home)
+    MAX_RECORD_BYTES,
+    Recorder,
+    Trajectory,
+    record_bytes_per_sample,
+    run_size_problems,
+)
 from .robots.protocol import HopperModel
 from .robots.registry import build_robot
 
-#: [N] change of a contact point's force per foot corner, |ΔF_x| + |ΔF_z| at the step end, that
-#: makes ``contact_update=event`` re-solve the step (per corner: contact.points 2 and 4 decide
-#: alike; also the discontinuous-iteration tolerance)
-EVENT_FORCE_TOL = 1e-6
-#: Newton solves per step at most with ``contact_update=event`` (the first one included)
-EVENT_MAX_SOLVES = 3
-#: [B] largest trajectory a run may record (t, q, qt and the contact data of every sample in
-#: memory; the files of ``task=simulate`` are about as large). 200 MB is ~220 s of the default
-#: rigid chain at 1 ms (906 B per sample), 22x the report's 10 s run; beyond it
-#: :func:`run_size_problems` refuses the run and names the ``sim.record_every`` that fits.
-MAX_RECORD_BYTES = 200e6
+log = logging.getLogger(__name__)
+
 #: [s] wall time after which a run with ``progress=True`` shows a progress bar (on stderr)
 PROGRESS_AFTER = 3.0
-
-
-@dataclass
-class Trajectory:
-    """Samples of the state at step ends: t (T,), q and qt (T, n), contact data (T, points)."""
-
-    t: np.ndarray
-    q: np.ndarray
-    qt: np.ndarray
-    contact_fx: np.ndarray  # tangential force per contact point [N]
-    contact_fz: np.ndarray  # normal force per contact point [N]
-    contact_state: np.ndarray  # 0 air, 1 stick, 2 slide
+#: A step callback (:meth:`Simulation.add_step_callback`): ``fn(t, q, qt)`` after every accepted
+#: step; returning False ends the run (as a failure) at that step.
+StepCallback = Callable[[float, np.ndarray, np.ndarray], "bool | None"]
 
 
 @dataclass
@@ -100,11 +84,15 @@ class Result:
     metrics: dict[str, Any] = field(default_factory=dict)
 
 
-def solver_settings(p: HopperParams, n_steps: int, robot: Any = None) -> exu.SimulationSettings:
+def solver_settings(p: HopperParams, n_steps: int, robot: Any = None,
+                    update: ContactUpdate | None = None) -> exu.SimulationSettings:
     """Exudyn settings for a fixed-step implicit run of ``n_steps`` steps of ``sim.dt``.
 
-    With a ``robot`` that has an ``adjust_settings(ss)`` hook, the hook then adapts them to its
-    formulation (e.g. the body chain's sparse solver and reused constant mass matrix).
+    The contact-update policy ``update`` (default: the one of ``p.contact_update_mode``) adds
+    its settings (:meth:`~cbh_exu.contact_update.ContactUpdate.adjust_settings`: the event
+    update's discontinuous iteration). With a ``robot`` that has an ``adjust_settings(ss)`` hook,
+    the hook then adapts them to its formulation (e.g. the body chain's sparse solver and reused
+    constant mass matrix).
     """
     s = p.sim
     ss = exu.SimulationSettings()
@@ -132,47 +120,11 @@ def solver_settings(p: HopperParams, n_steps: int, robot: Any = None) -> exu.Sim
     # accepted residuals of ~1e4 until the run broke down (ANCF 16, event, 2 ms). Off: the
     # chains give bitwise the same runs, ANCF runs converge at the same cost.
     ti.newton.adaptInitialResidual = False
-    if p.contact_update_mode == "event":
-        dc = ti.discontinuous
-        dc.iterationTolerance = EVENT_FORCE_TOL
-        dc.maxIterations = EVENT_MAX_SOLVES + 1  # Simulation._post_newton ends it earlier
-        dc.ignoreMaxIterations = True
-        dc.useRecommendedStepSize = True
+    (update if update is not None else policy_for(p.contact_update_mode)).adjust_settings(ss)
     adjust = getattr(robot, "adjust_settings", None)
     if adjust is not None:
         adjust(ss)
     return ss
-
-
-def record_bytes_per_sample(n_coords: int, n_points: int) -> int:
-    """[B] one recorded sample: t, q and qt (float64), contact fx, fz (float64), state (int8)."""
-    return 8 * (1 + 2 * n_coords + 2 * n_points) + n_points
-
-
-def run_size_problems(p: HopperParams, n_coords: int, n_points: int) -> list[str]:
-    """The recorded trajectory of a run with ``n_coords`` coordinates and ``n_points`` contact
-    points, estimated before it starts: [] or one sentence when above :data:`MAX_RECORD_BYTES`.
-
-    Steps = t_end/dt, samples = steps/record_every + 1 (t = 0), bytes per sample from
-    :func:`record_bytes_per_sample`.
-    """
-    s = p.sim
-    steps = max(1, int(round(s.t_end / s.dt)))
-    per = record_bytes_per_sample(n_coords, n_points)
-    samples = steps // s.record_every + 1
-    size = samples * per
-    if size <= MAX_RECORD_BYTES:
-        return []
-    every = math.ceil(steps / (MAX_RECORD_BYTES / per - 1))
-    return [f"the run would record {_bytes(size)} of trajectory ({samples} samples of"
-            f" {per} B: sim.t_end / (sim.dt * sim.record_every) = {s.t_end:g} s /"
-            f" ({s.dt:g} s * {s.record_every})), more than {MAX_RECORD_BYTES / 1e6:.0f} MB;"
-            f" set sim.record_every={every} (or larger), or a shorter sim.t_end or larger"
-            " sim.dt"]
-
-
-def _bytes(n: float) -> str:
-    return f"{n / 1e9:.3g} GB" if n >= 1e9 else f"{n / 1e6:.3g} MB"
 
 
 def check_run_size(p: HopperParams) -> None:
@@ -194,15 +146,18 @@ class Simulation:
     without ground on purpose). ``progress=True`` shows a progress bar on stderr once the run
     has taken :data:`PROGRESS_AFTER` seconds (single runs of the CLI; never in sweep workers).
 
-    With ``sim.contact_update = "event"`` it also sets a pre-step and a PostNewton user function
-    (see the module doc); ``n_event_resolves`` counts the re-solves requested for a contact
-    switch, ``n_event_guarded`` the steps accepted by the chattering guard.
+    The contact update is the policy :attr:`update` (module :mod:`cbh_exu.contact_update`); with
+    one that :attr:`~cbh_exu.contact_update.ContactUpdate.resolves` (the event update) it also
+    sets a pre-step and a PostNewton user function that call it. ``n_event_resolves`` counts the
+    re-solves requested for a contact switch, ``n_event_guarded`` the steps accepted by the
+    chattering guard (both 0 with the step update).
     """
 
     def __init__(self, p: HopperParams, *, record: bool = True, physical: bool = True,
-                 progress: bool = False, robot: Any = None):
+                 progress: bool = False, robot: Any = None, update: ContactUpdate | None = None):
         """``robot``: a robot of ``p`` built by the caller (e.g. around a custom beam); default
-        :func:`cbh_exu.robots.build_robot`."""
+        :func:`cbh_exu.robots.build_robot`. ``update``: a new contact-update policy (e.g. a
+        subclass that records or checks); default the one of ``p.contact_update_mode``."""
         self.p = validate(p, physical=physical)
         self.record = record
         self._t_last = -math.inf
@@ -216,169 +171,80 @@ class Simulation:
         self._bar: Any = None
         self._tick_every = max(1, self.n_steps // 200)
         self._wall0 = time.perf_counter()
-        every = p.sim.record_every
-        self._cap = self.n_steps // every + 2 if record else 2  # record=False: t = 0 only
-        n, npts = self.robot.n, len(self.robot.points)
-        self._t = np.zeros(self._cap)
-        self._q = np.zeros((self._cap, n))
-        self._qt = np.zeros((self._cap, n))
-        self._fx = np.zeros((self._cap, npts))
-        self._fz = np.zeros((self._cap, npts))
-        self._state = np.zeros((self._cap, npts), dtype=np.int8)
-        self._k = 0
-        self._step = 0
+        cap = self.n_steps // p.sim.record_every + 2 if record else 2  # record=False: t = 0
+        self._rec = Recorder(cap, self.robot.n, len(self.robot.points))
+        self._steps = 0
         self.failure = ""
+        self.solver: exu.MainSolverImplicitSecondOrder | None = None  # of the last run()
         self._signals: list[int] = []  # signals noted during the solve (_deferred_signals)
-        self.event = p.contact_update_mode == "event"
-        self.n_event_resolves = 0
-        self.n_event_guarded = 0
+        self._callbacks: list[StepCallback] = []
+        self.update = update if update is not None else policy_for(p.contact_update_mode)
         mbs = self.robot.mbs
-        mbs.SetPostStepUserFunction(self._post_step)
-        if self.event:
+        mbs.SetPostStepUserFunction(self.post_step)
+        if self.update.resolves:
             mbs.SetPreStepUserFunction(self._pre_step)
             mbs.SetPostNewtonUserFunction(self._post_newton)
         self.robot.mbs.Assemble()
         q0 = np.array(self.robot.mbs.systemData.GetODE2Coordinates())
-        self.robot.reset_contact_states(q0)
-        self._accepted = [pt.state for pt in self.robot.points]  # s_n of the current step
-        self._tried: list[list[tuple]] | None = None  # force-law keys tried per point (lazy)
-        self._changed: set[int] = set()
-        self._solves = 0
-        self._dirty = False  # a solve of this step ran with states other than s_n
-        self._end: tuple | None = None  # last accepted solve: (foot q/qt, kinematics, s')
+        self.update.attach(self.robot, q0)
         self._record(0.0, q0, np.array(self.robot.mbs.systemData.GetODE2Coordinates_t()))
         self._t_last = 0.0
 
-    def _grow(self) -> None:
-        self._cap *= 2
-        for name in ("_t", "_q", "_qt", "_fx", "_fz", "_state"):
-            old = getattr(self, name)
-            new = np.zeros((self._cap,) + old.shape[1:], dtype=old.dtype)
-            new[: len(old)] = old
-            setattr(self, name, new)
+    # -- public hooks -------------------------------------------------------------------------
+    @property
+    def event(self) -> bool:
+        """Whether the contact update re-solves steps (``sim.contact_update = "event"``)."""
+        return self.update.resolves
 
+    @property
+    def n_event_resolves(self) -> int:
+        """Re-solves the contact update requested for a contact switch so far."""
+        return self.update.n_resolves
+
+    @property
+    def n_event_guarded(self) -> int:
+        """Steps accepted by the contact update's chattering guard so far."""
+        return self.update.n_guarded
+
+    @property
+    def steps(self) -> int:
+        """Accepted integrator steps so far."""
+        return self._steps
+
+    def add_step_callback(self, fn: StepCallback) -> None:
+        """Call ``fn(t, q, qt)`` after every accepted step (after the contact update and the
+        recorder, in the order added). ``fn`` returning False ends the run at that step as a
+        failure (:attr:`failure`: its own if it set one, else "stopped by a step callback")."""
+        self._callbacks.append(fn)
+
+    def detach(self) -> None:
+        """Unset the Exudyn user functions this simulation set (no run afterwards)."""
+        mbs = self.robot.mbs
+        mbs.SetPostStepUserFunction(0)
+        if self.update.resolves:
+            mbs.SetPreStepUserFunction(0)
+            mbs.SetPostNewtonUserFunction(0)
+
+    # -- recorder -------------------------------------------------------------------------------
     def _record(self, t: float, q: np.ndarray, qt: np.ndarray) -> None:
         forces = [(fx, fz, pt.state.code) for (fx, fz), pt in
                   zip(self.robot.contact_forces(q, qt), self.robot.points, strict=True)]
-        self._store(t, q, qt, forces)
+        self._rec.store(t, q, qt, forces)
 
-    def _store(self, t: float, q: np.ndarray, qt: np.ndarray,
-               forces: list[tuple[float, float, int]]) -> None:
-        k = self._k
-        if k >= self._cap:
-            self._grow()
-        self._t[k] = t
-        self._q[k] = q
-        self._qt[k] = qt
-        for j, (fx, fz, code) in enumerate(forces):
-            self._fx[k, j] = fx
-            self._fz[k, j] = fz
-            self._state[k, j] = code
-        self._k = k + 1
-
-    # -- contact_update = "event" -----------------------------------------------------------
-    def _set_states(self, states) -> None:
-        for pt, st in zip(self.robot.points, states, strict=True):
-            pt.state = st
-        sym = getattr(self.robot, "symbolic_contact", None)
-        if sym is not None:
-            sym.set_states(self.robot.points)
-
+    # -- Exudyn user functions ------------------------------------------------------------------
     def _pre_step(self, mbs: exu.MainSystem, t: float) -> bool:
-        """Every attempt of a step (also after a step reduction) starts from s_n."""
-        if self._dirty:
-            self._set_states(self._accepted)
-            self._dirty = False
-        self._tried = None
-        self._changed = set()
-        self._solves = 0
-        self._end = None
+        self.update.begin_attempt(t)
         return True
 
     def _post_newton(self, mbs: exu.MainSystem, t: float) -> list[float]:
-        """[discontinuous error, recommended step]: > 0 re-solves the step with the new state.
-
-        A solve it accepts is remembered (foot coordinates, point kinematics and
-        ``update_state(end, s_n)``) so that the post-step function of that step reuses them.
-        """
-        self._solves += 1
         sd = mbs.systemData
-        q, qt = sd.GetODE2Coordinates(), sd.GetODE2Coordinates_t()
-        pc = self.p.contact
-        acc = self._accepted
-        kin = self.robot.points_kinematics(q, qt)
-        news = []
-        jump_total = 0.0
-        proposals = []
-        for j, (pt, x, z, vx, vz) in enumerate(kin):
-            new = cl.update_state(x, z, vx, vz, acc[j], pc)
-            news.append(new)
-            if _key(new) == _key(pt.state):
-                continue
-            f_old = cl.force(x, z, vx, vz, pt.state, pc)
-            f_new = cl.force(x, z, vx, vz, new, pc)
-            jump = abs(f_new[0] - f_old[0]) + abs(f_new[1] - f_old[1])  # per corner
-            if jump > EVENT_FORCE_TOL:
-                proposals.append((j, new))
-                jump_total += jump
-        if proposals:
-            if self._tried is None:
-                self._tried = [[_key(st)] for st in acc]
-            tried = self._tried
-            if self._solves >= EVENT_MAX_SOLVES or any(
-                    _key(new) in tried[j] for j, new in proposals):
-                self.n_event_guarded += 1  # accepted; the post-step sets update_state(end, s_n)
-            else:
-                states = [pt.state for pt in self.robot.points]
-                for j, new in proposals:
-                    states[j] = new
-                    tried[j].append(_key(new))
-                    self._changed.add(j)
-                self._set_states(states)
-                self._dirty = True
-                self._end = None
-                self.n_event_resolves += 1
-                return [max(jump_total, 2.0 * EVENT_FORCE_TOL), -1.0]
-        self._end = (_foot(q, qt), kin, news)
-        return [0.0, -1.0]
+        err, step = self.update.after_solve(t, sd.GetODE2Coordinates(),
+                                            sd.GetODE2Coordinates_t())
+        return [err, step]
 
-    def _step_contact_event(self, q, qt) -> list[tuple[float, float, int]]:
-        """Accepted step: s_{n+1} = update_state(end, s_n), keeping a re-solve's stick anchor."""
-        pc = self.p.contact
-        end = self._end
-        if end is not None and end[0] == _foot(q, qt):  # the solve _post_newton accepted
-            _, kin, news = end
-        else:
-            kin = self.robot.points_kinematics(q, qt)
-            news = [cl.update_state(x, z, vx, vz, s_n, pc)
-                    for (_, x, z, vx, vz), s_n in zip(kin, self._accepted, strict=True)]
-        out = []
-        states = []
-        for j, ((pt, x, z, vx, vz), new) in enumerate(zip(kin, news, strict=True)):
-            if j in self._changed and _key(new) == _key(pt.state):
-                new = pt.state  # keep the anchor the re-solved step used
-            states.append(new)
-            fx, fz = cl.force(x, z, vx, vz, new, pc)
-            out.append((pt.corners * fx, pt.corners * fz, new.code))
-        self._set_states(states)
-        self._dirty = False
-        self._accepted = states
-        self._changed = set()
-        self._end = None
-        return out
-
-    # ------------------------------------------------------------------------------------------
-    def _step_contact(self, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float, int]]:
-        if self.event:
-            return self._step_contact_event(q, qt)
-        step = getattr(self.robot, "step_contact", None)
-        if step is not None:
-            return step(q, qt)
-        self.robot.update_contact_states(q, qt)
-        return [(fx, fz, pt.state.code) for (fx, fz), pt in
-                zip(self.robot.contact_forces(q, qt), self.robot.points, strict=True)]
-
-    def _post_step(self, mbs: exu.MainSystem, t: float) -> bool:
+    def post_step(self, mbs: exu.MainSystem, t: float) -> bool:
+        """Exudyn's post-step function: check the state, advance the contact update, record,
+        call the step callbacks; False stops the solver (:attr:`failure` says why)."""
         if self._signals:  # Ctrl-C/SIGTERM noted: stop here, run() raises it again
             return False
         if t <= self._t_last:  # Exudyn also calls it once at t = 0: not a step
@@ -393,15 +259,20 @@ class Simulation:
         if abs(q[0]) > 1e3 or abs(q[1]) > 1e3:
             self.failure = f"foot left the domain (|x| or |z| > 1 km) at t = {t:.6g} s"
             return False
-        self._step += 1
-        forces = self._step_contact(q, qt)
+        self._steps += 1
+        forces = self.update.step(t, q, qt)
         if not math.isfinite(sum(fx + fz for fx, fz, _ in forces)):
             self.failure = f"non-finite contact force at t = {t:.6g} s"
             return False
-        if self.record and self._step % self.p.sim.record_every == 0:
-            self._store(t, q, qt, forces)
-        if self.progress and self._step % self._tick_every == 0:
+        if self.record and self._steps % self.p.sim.record_every == 0:
+            self._rec.store(t, q, qt, forces)
+        if self.progress and self._steps % self._tick_every == 0:
             self._tick(t)
+        for fn in self._callbacks:
+            if fn(t, q, qt) is False:
+                if not self.failure:
+                    self.failure = f"stopped by a step callback at t = {t:.6g} s"
+                return False
         return True
 
     def _tick(self, t: float) -> None:
@@ -427,15 +298,19 @@ class Simulation:
             self._bar = None
 
     def trajectory(self) -> Trajectory:
-        k = self._k
-        return Trajectory(self._t[:k].copy(), self._q[:k].copy(), self._qt[:k].copy(),
-                          self._fx[:k].copy(), self._fz[:k].copy(), self._state[:k].copy())
+        """The samples recorded so far (t = 0 and every ``sim.record_every``-th step)."""
+        return self._rec.trajectory()
 
-    def run(self) -> Result:
-        """Integrate to ``sim.t_end``; failures become a failed :class:`Result`."""
+    def run(self, settings: exu.SimulationSettings | None = None) -> Result:
+        """Integrate to ``sim.t_end``; failures become a failed :class:`Result`.
+
+        ``settings``: Exudyn settings to use instead of :func:`solver_settings` (benches that
+        switch on timers or change the step control). The solver stays in :attr:`solver`.
+        """
         p = self.p
-        settings = solver_settings(p, self.n_steps, self.robot)
-        solver = exu.MainSolverImplicitSecondOrder()
+        if settings is None:
+            settings = solver_settings(p, self.n_steps, self.robot, self.update)
+        solver = self.solver = exu.MainSolverImplicitSecondOrder()
         t0 = self._wall0 = time.perf_counter()
         reason = ""
         try:
@@ -452,10 +327,13 @@ class Simulation:
         wall = time.perf_counter() - t0
         if self.failure:
             ok, reason = False, self.failure
-        if ok and self._step < self.n_steps:
-            ok, reason = False, f"stopped after {self._step} of {self.n_steps} steps"
+        if ok and self._steps < self.n_steps:
+            ok, reason = False, f"stopped after {self._steps} of {self.n_steps} steps"
         newton = int(getattr(solver.it, "newtonStepsCount", 0))
-        return Result(p, ok, reason, self.trajectory(), self.robot, wall, newton, self._step)
+        log.debug("run of %d steps in %.3g s: ok=%s %s, %d Newton iterations, %d event re-solves,"
+                  " %d guarded", self._steps, wall, ok, reason, newton, self.n_event_resolves,
+                  self.n_event_guarded)
+        return Result(p, ok, reason, self.trajectory(), self.robot, wall, newton, self._steps)
 
 
 @contextmanager
@@ -486,16 +364,6 @@ def _deferred_signals(noted: list[int]) -> Iterator[None]:
             handler = saved.get(signum)
             if callable(handler):
                 handler(signum, None)
-
-
-def _foot(q, qt) -> tuple[float, ...]:
-    """The foot's coordinates and rates (x, z, pitch): what the contact kinematics depend on."""
-    return (q[0], q[1], q[2], qt[0], qt[1], qt[2])
-
-
-def _key(s: cl.ContactState) -> tuple:
-    """The part of a contact state that decides the force law (not the airborne anchor)."""
-    return (s.stance, s.sliding, s.slide_dir)
 
 
 def simulate(p: HopperParams, *, with_metrics: bool = True, physical: bool = True,

@@ -5,10 +5,11 @@ Exudyn's integrator**: the solver is initialized once and one ``solver.SolveStep
 worker thread for the whole run. The post-step function pauses that thread at every
 communication point (it waits on an event while the master works) and, when released, moves
 ``solver.it.endTime`` on to the next communication point, so Exudyn never leaves ``SolveSteps``.
-The stepper reuses the simulation's robot, its post-step recorder and :func:`solver_settings`, so
-the physics is exactly that of :func:`cbh_exu.simulation.simulate` (with
-``sim.contact_update = "event"`` also the simulation's pre-step and PostNewton functions, which
-the stepper leaves in place: the paused post-step runs after the step's re-solves).
+The stepper reuses the simulation whole (its robot, contact-update policy, user functions and
+recorder) and :func:`solver_settings`, so the physics is exactly that of
+:func:`cbh_exu.simulation.simulate`; it pauses in a step callback
+(:meth:`~cbh_exu.simulation.Simulation.add_step_callback`), i.e. after the step's re-solves, its
+contact update and its record.
 
 Why not one ``SolveSteps`` call per communication step
 ------------------------------------------------------
@@ -40,9 +41,8 @@ least as accurate as one at ``sim.dt``; the cost is the larger number of solver 
 
 Other details
 -------------
-- ``SolveSteps`` calls the post-step function at its start (step index 0) as well as after every
-  step; the contact state machine must advance once per accepted step, so only the first such
-  call (t = 0, as in the continuous run) is passed on.
+- ``SolveSteps`` calls the post-step function at its start (t = 0) as well as after every step;
+  the simulation's post-step function skips that call (not a step), as in the continuous run.
 - A communication point is reached when the solver's time is within :data:`END_TOL` of it (the
   tolerance with which Exudyn itself ends ``SolveSteps``); steps shorter than :data:`MIN_STEP` are
   refused for that reason (:meth:`Stepper.step_problem`).
@@ -63,6 +63,7 @@ Other details
 from __future__ import annotations
 
 import atexit
+import logging
 import math
 import threading
 import weakref
@@ -73,6 +74,8 @@ import numpy as np
 
 from .params import HopperParams, validate
 from .simulation import Simulation, solver_settings
+
+log = logging.getLogger(__name__)
 
 #: Names of the scalar outputs of :meth:`Stepper.outputs` besides the per-contact-point ones.
 OUTPUT_NAMES = ("foot_x", "foot_z", "foot_pitch", "head_x", "head_z", "rotor_angle",
@@ -141,16 +144,15 @@ class Stepper:
         self.close()
         self.sim = Simulation(self.p, record=self.record)
         self.robot = self.sim.robot
-        self.settings = solver_settings(self.p, self.sim.n_steps, self.robot)
+        self.settings = solver_settings(self.p, self.sim.n_steps, self.robot, self.sim.update)
         self.solver = exu.MainSolverImplicitSecondOrder()
-        self.robot.mbs.SetPostStepUserFunction(self._post_step)
+        self.sim.add_step_callback(self._on_step)
         if not self.solver.InitializeSolver(self.robot.mbs, self.settings):
             raise StepperError("Exudyn could not initialize the solver")
         self._dt = float(self.solver.it.maxStepSize)
         self.time = 0.0
         self.steps = 0
         self.failure = ""
-        self._started = False
         self._journal = []
         self.omega_command = float(self.p.design.omega)
         self._pending_omega = None
@@ -179,10 +181,8 @@ class Stepper:
                 pass
         if self.robot is not None:
             try:
-                self.robot.mbs.SetPostStepUserFunction(0)
-                if self.sim is not None and self.sim.event:
-                    self.robot.mbs.SetPreStepUserFunction(0)
-                    self.robot.mbs.SetPostNewtonUserFunction(0)
+                if self.sim is not None:
+                    self.sim.detach()
                 self.robot.SC.Reset()
             except Exception:  # noqa: BLE001
                 pass
@@ -238,6 +238,9 @@ class Stepper:
             if not self._resume():
                 return
             ok = bool(self.solver.SolveSteps(self.robot.mbs, self.settings))
+            self.steps = self.sim.steps
+            if not ok and not self.failure and not self._stop:
+                self.failure = self.sim.failure  # the simulation's checks stopped it
             if not ok and not self.failure and not self._stop:
                 self.failure = (f"solver did not converge (stopped at"
                                 f" t = {float(self.solver.it.currentTime):.6g} s)")
@@ -249,29 +252,16 @@ class Stepper:
                 self.failure = "the solver ended unexpectedly"
             self._paused.set()
 
-    def _post_step(self, mbs: exu.MainSystem, t: float) -> bool:
-        # SolveSteps calls the post-step function at its start (step index 0) too; only the very
-        # first such call (t = 0) is part of a continuous run.
-        if self.solver.it.currentStepIndex == 0:
-            if self._started:
-                return True
-            self._started = True
-        if not self._record_step(mbs, t):
-            return False
-        if t > 0.0 and t >= float(self.solver.it.endTime) - END_TOL:
-            # communication point reached: hand over to the master, wait for the next do_step
+    def _on_step(self, t: float, q: np.ndarray, qt: np.ndarray) -> bool:
+        """Step callback of the simulation (after its contact update and record): at a
+        communication point hand over to the master and wait for the next :meth:`do_step`."""
+        self.steps = self.sim.steps
+        if t >= float(self.solver.it.endTime) - END_TOL:
             self._paused.set()
             self._go.wait()
             self._go.clear()
             return self._resume()
         return True
-
-    def _record_step(self, mbs: exu.MainSystem, t: float) -> bool:
-        ok = self.sim._post_step(mbs, t)
-        if not ok:
-            self.failure = self.sim.failure
-        self.steps = self.sim._step
-        return ok
 
     def step_problem(self, t: float, h: float) -> str:
         """Why :meth:`do_step` ``(t, h)`` cannot be done ("" when it can), one sentence."""

@@ -3,21 +3,24 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import exudyn as exu
 import numpy as np
 import yaml
 
 from cbh_exu import contact as cl
-from cbh_exu.params import HopperParams
-from cbh_exu.simulation import EVENT_FORCE_TOL, Simulation
+from cbh_exu.contact_update import EVENT_FORCE_TOL, EventUpdate, StepUpdate
+from cbh_exu.params import HopperParams, validate
+from cbh_exu.simulation import Simulation
 from cbh_exu.stepper import Stepper
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-class CheckedSimulation(Simulation):
-    """Checks every accepted step's contact state against the state machine at its end.
+class ContactCheck:
+    """Mixin for a contact-update policy: checks every accepted step's contact state against the
+    state machine at its end, before the policy advances it.
 
     The foot points' position and velocity come from Exudyn's own body output (not from the
     package's ``points_kinematics``, whose ``q[0:3]`` shortcut is checked against it:
@@ -26,18 +29,21 @@ class CheckedSimulation(Simulation):
     EVENT_FORCE_TOL (s_n: the step's start state; with the step update that is the state used).
     """
 
-    def __init__(self, p: HopperParams):
-        super().__init__(p)
+    robot: Any
+
+    def __init__(self, **kw: Any) -> None:
+        super().__init__(**kw)
         self.inconsistent = 0
         self.switches = 0  # accepted steps x points whose state differs from s_n (stance/slide)
         self.kin_dev = 0.0
 
-    def _step_contact(self, q, qt):
-        pc = self.p.contact
+    def step(self, t: float, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float, int]]:
+        pc = self.robot.p.contact
         mbs, foot = self.robot.mbs, self.robot.foot
+        start = self.start_states
         bad = False
         for j, (pt, *xv) in enumerate(self.robot.points_kinematics(q, qt)):
-            s_n = self._accepted[j] if self.event else pt.state
+            s_n = start[j]
             local = [pt.local_x, 0.0, 0.0]
             pos = mbs.GetObjectOutputBody(foot, exu.OutputVariableType.Position, local)
             vel = mbs.GetObjectOutputBody(foot, exu.OutputVariableType.Velocity, local)
@@ -56,7 +62,39 @@ class CheckedSimulation(Simulation):
             if not same_law and jump > EVENT_FORCE_TOL:
                 bad = True
         self.inconsistent += bad
-        return super()._step_contact(q, qt)
+        return super().step(t, q, qt)
+
+
+class CheckedEventUpdate(ContactCheck, EventUpdate):
+    """The event update, checked."""
+
+
+class CheckedStepUpdate(ContactCheck, StepUpdate):
+    """The step update, checked."""
+
+
+CHECKED = {"event": CheckedEventUpdate, "step": CheckedStepUpdate}
+
+
+class CheckedSimulation(Simulation):
+    """A :class:`Simulation` whose contact update (that of ``p``) is checked
+    (:class:`ContactCheck`); the check's counters are read through."""
+
+    def __init__(self, p: HopperParams):
+        super().__init__(p, update=CHECKED[validate(p).contact_update_mode]())
+        self.check: ContactCheck = self.update  # type: ignore[assignment]
+
+    @property
+    def inconsistent(self) -> int:
+        return self.check.inconsistent
+
+    @property
+    def switches(self) -> int:
+        return self.check.switches
+
+    @property
+    def kin_dev(self) -> float:
+        return self.check.kin_dev
 
 
 def assert_stepper_matches_run(p: HopperParams, h: float, min_resolves: int) -> Simulation:

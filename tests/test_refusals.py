@@ -200,7 +200,7 @@ def test_run_size_is_checked_before_the_run() -> None:
 
 def failing_after(monkeypatch, t_fail: float) -> None:
     """Make every Simulation fail at t_fail (as a non-finite state would)."""
-    orig = Simulation._post_step
+    orig = Simulation.post_step
 
     def post_step(self, mbs, t):
         if t > t_fail:
@@ -208,7 +208,7 @@ def failing_after(monkeypatch, t_fail: float) -> None:
             return False
         return orig(self, mbs, t)
 
-    monkeypatch.setattr(Simulation, "_post_step", post_step)
+    monkeypatch.setattr(Simulation, "post_step", post_step)
 
 
 def test_failed_run_has_nan_speed(monkeypatch) -> None:
