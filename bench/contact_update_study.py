@@ -3,9 +3,10 @@
 (Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
 geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
 
-The event variant is now the product's ``sim.contact_update=event`` (cbh_exu/simulation.py,
-tests/test_contact_update.py); this script keeps the three variants side by side as the record of
-the study that chose it.
+The event variant is now the product's ``sim.contact_update=event`` (cbh_exu/contact_update.py,
+tests/test_contact_update.py); this script keeps the variants side by side as the record of the
+study that chose it. It runs the package's policies (``lag`` = :class:`StepUpdate`, ``event`` =
+:class:`EventUpdate`); ``refine`` is :class:`RefineUpdate` here, a subclass of the event policy.
 
 Question: can a larger fixed step (2e-3 … 5e-3 s) keep the 10 s forward speed of the Table 4.1
 design (design.omega = 20, default formulation and tolerances) within 1 % of the converged
@@ -14,9 +15,9 @@ reference, without changing the contact law of :mod:`cbh_exu.contact`?
 Variants (all keep :func:`cbh_exu.contact.force` / :func:`cbh_exu.contact.update_state` as they are;
 the state is constant during every Newton solve):
 
-- ``lag``: the current :class:`cbh_exu.simulation.Simulation` (state advanced in the post-step
-  function, from the accepted step's end: the step that crosses a switching condition is solved
-  with the old state, the new one acts from the next step on).
+- ``lag``: ``sim.contact_update=step`` (state advanced after the step, from the accepted step's
+  end: the step that crosses a switching condition is solved with the old state, the new one
+  acts from the next step on).
 - ``event``: event-consistent steps. A PostNewton user function evaluates
   ``s' = update_state(end of step, s_n)`` (``s_n``: state accepted at the step's start) on the
   converged step; if ``s'`` changes the contact force at the step's end (a stance/stick/slide/
@@ -71,16 +72,17 @@ import time
 from pathlib import Path
 
 import exudyn as exu
+import numpy as np
 
-from cbh_exu import contact as cl
+from cbh_exu.contact_update import EVENT_FORCE_TOL, ContactUpdate, EventUpdate, StepUpdate
 from cbh_exu.metrics import compute_metrics
 from cbh_exu.params import HopperParams
-from cbh_exu.simulation import Result, Simulation, solver_settings
+from cbh_exu.simulation import Simulation
 
 HERE = Path(__file__).resolve().parent
 VARIANTS = ("lag", "event", "refine", "event+refine")
 V_FLOOR = 0.1  # [m/s] error scale as in convergence_study (1 % rule: 1 mm/s at omega 19.45)
-FORCE_TOL = 1e-6  # [N] force jump at the step end that counts as a switch (discontinuous error)
+FORCE_TOL = EVENT_FORCE_TOL  # [N] force jump per corner at the step end that counts as a switch
 
 
 def reference_speed(omega: float = 20.0) -> float:
@@ -94,145 +96,76 @@ def reference_speed(omega: float = 20.0) -> float:
     return 2.0 * v[5e-5] - v[1e-4]
 
 
-def params(dt: float, omega: float = 20.0, rel: float | None = None) -> HopperParams:
-    sim = {"dt": dt, "t_end": 10.0}
+def params(dt: float, omega: float = 20.0, rel: float | None = None,
+           mode: str = "event") -> HopperParams:
+    sim = {"dt": dt, "t_end": 10.0, "contact_update": mode}
     if rel is not None:
         sim["newton_rel_tol"] = rel
     return HopperParams().replace(design={"omega": omega}, sim=sim)
 
 
-def _key(s: cl.ContactState) -> tuple:
-    return (s.stance, s.sliding, s.slide_dir)
+class RefineUpdate(EventUpdate):
+    """``refine`` (``consistent=False``) / ``event+refine``: a step whose end switches some
+    point's force law is rejected and retried at ``h_min`` (PostNewton ``recommendedStepSize``);
+    there the lagged (``refine``) or event-consistent (``event+refine``) update applies."""
 
-
-class StudySimulation(Simulation):
-    """:class:`Simulation` with the contact update moved to a PostNewton function (see doc)."""
-
-    def __init__(self, p: HopperParams, variant: str = "lag", *, h_min: float = 1e-4,
-                 max_disc: int = 3, recovery_steps: int = 2, increase: float = 2.0):
-        super().__init__(p)
-        self.variant = variant
-        self.consistent = variant in ("event", "event+refine")
-        self.refine = variant in ("refine", "event+refine")
+    def __init__(self, dt: float, *, consistent: bool, h_min: float = 1e-4,
+                 max_solves: int = 3, recovery_steps: int = 2, increase: float = 2.0):
+        super().__init__(max_solves=max_solves, force_tol=FORCE_TOL)
+        self.dt = dt
+        self.consistent = consistent
         self.h_min = h_min
-        self.max_disc = max_disc
         self.recovery_steps = recovery_steps
         self.increase = increase
-        self._accepted = [pt.state for pt in self.robot.points]  # s_n of the current step
-        self._tried: list[list[tuple]] = []
-        self._changed: set[int] = set()
-        self._solves = 0
-        self.n_switch_resolves = 0  # re-solves requested for a state switch (event)
-        self.n_refine_rejects = 0  # steps rejected for a smaller step (refine)
-        self.n_unresolved = 0  # steps accepted with an inconsistent state (guards)
-        if variant != "lag":
-            mbs = self.robot.mbs
-            mbs.SetPreStepUserFunction(self._pre_step)
-            mbs.SetPostNewtonUserFunction(self._post_newton)
+        self.t_accepted = 0.0  # end of the last accepted step
+        self.n_rejects = 0  # steps rejected for a smaller step
 
-    # -- step attempt start: every try of a step (also after a step reduction) starts from s_n --
-    def _pre_step(self, mbs, t: float) -> bool:
-        for pt, st in zip(self.robot.points, self._accepted, strict=True):
-            pt.state = st
-        self._tried = [[_key(st)] for st in self._accepted]
-        self._changed = set()
-        self._solves = 0
-        return True
+    def adjust_settings(self, ss: exu.SimulationSettings) -> None:
+        super().adjust_settings(ss)
+        ti = ss.timeIntegration
+        ti.minimumStepSize = min(self.h_min, self.dt) * 0.5
+        ti.adaptiveStepRecoverySteps = self.recovery_steps
+        ti.adaptiveStepIncrease = self.increase
 
-    def _post_newton(self, mbs, t: float) -> list[float]:
-        self._solves += 1
-        sd = mbs.systemData
-        q = sd.GetODE2Coordinates()
-        qt = sd.GetODE2Coordinates_t()
-        pc = self.p.contact
-        h = t - self._t_last
-        jump_total = 0.0
-        proposals = []
-        for j, (pt, x, z, vx, vz) in enumerate(self.robot.points_kinematics(q, qt)):
-            new = cl.update_state(x, z, vx, vz, self._accepted[j], pc)
-            if _key(new) == _key(pt.state):
-                continue
-            f_old = cl.force(x, z, vx, vz, pt.state, pc)
-            f_new = cl.force(x, z, vx, vz, new, pc)
-            jump = pt.corners * (abs(f_new[0] - f_old[0]) + abs(f_new[1] - f_old[1]))
-            if jump > FORCE_TOL:
-                proposals.append((j, new))
-                jump_total += jump
-        if not proposals:
-            return [0.0, -1.0]
-        if self.refine and h > self.h_min * (1.0 + 1e-9):
-            self.n_refine_rejects += 1
-            return [max(jump_total, 2.0 * FORCE_TOL), self.h_min]
+    def after_solve(self, t: float, q: np.ndarray, qt: np.ndarray) -> tuple[float, float]:
+        _, proposals, jump_total = self.switches(self.robot.points_kinematics(q, qt))
+        if proposals and t - self.t_accepted > self.h_min * (1.0 + 1e-9):
+            self.n_rejects += 1
+            return max(jump_total, 2.0 * FORCE_TOL), self.h_min
         if not self.consistent:
-            return [0.0, -1.0]  # lagged update in the post-step function
-        if self._solves >= self.max_disc or any(
-                _key(new) in self._tried[j] for j, new in proposals):
-            self.n_unresolved += 1  # accept; the post-step sets update_state(end, s_n)
-            return [0.0, -1.0]
-        pts = self.robot.points
-        for j, new in proposals:
-            pts[j].state = new
-            self._tried[j].append(_key(new))
-            self._changed.add(j)
-        self.n_switch_resolves += 1
-        return [max(jump_total, 2.0 * FORCE_TOL), -1.0]
+            return 0.0, -1.0  # lagged update after the step
+        return super().after_solve(t, q, qt)
 
-    # -- accepted step: next step's state --
-    def _step_contact(self, q, qt) -> list[tuple[float, float, int]]:
-        if self.variant == "lag":
-            return super()._step_contact(q, qt)
-        pc = self.p.contact
-        out = []
-        for j, (pt, x, z, vx, vz) in enumerate(self.robot.points_kinematics(q, qt)):
-            if self.consistent:
-                new = cl.update_state(x, z, vx, vz, self._accepted[j], pc)
-                if j in self._changed and _key(new) == _key(pt.state):
-                    new = pt.state  # keep the anchor the re-solved step used
-            else:
-                new = cl.update_state(x, z, vx, vz, pt.state, pc)
-            pt.state = new
-            fx, fz = cl.force(x, z, vx, vz, new, pc)
-            out.append((pt.corners * fx, pt.corners * fz, new.code))
-        self._accepted = [pt.state for pt in self.robot.points]
-        return out
+    def step(self, t: float, q: np.ndarray, qt: np.ndarray) -> list[tuple[float, float, int]]:
+        self.t_accepted = t
+        return super().step(t, q, qt)
 
-    def run(self) -> tuple[Result, exu.MainSolverImplicitSecondOrder]:  # type: ignore[override]
-        p = self.p
-        ss = solver_settings(p, self.n_steps, self.robot)
-        dc = ss.timeIntegration.discontinuous
-        dc.iterationTolerance = FORCE_TOL
-        dc.maxIterations = self.max_disc + 1  # the guard in _post_newton ends it earlier
-        dc.ignoreMaxIterations = True
-        dc.useRecommendedStepSize = True
-        if self.refine:
-            ss.timeIntegration.minimumStepSize = min(self.h_min, p.sim.dt) * 0.5
-            ss.timeIntegration.adaptiveStepRecoverySteps = self.recovery_steps
-            ss.timeIntegration.adaptiveStepIncrease = self.increase
-        solver = exu.MainSolverImplicitSecondOrder()
-        t0 = time.perf_counter()
-        ok = solver.SolveSystem(self.robot.mbs, ss)
-        wall = time.perf_counter() - t0
-        reason = "" if ok else "solver did not converge"
-        if self.failure:
-            ok, reason = False, self.failure
-        newton = int(solver.it.newtonStepsCount)
-        res = Result(p, ok, reason, self.trajectory(), self.robot, wall, newton, self._step)
-        return res, solver
+
+def policy(variant: str, dt: float, *, h_min: float = 1e-4, max_disc: int = 3) -> ContactUpdate:
+    """The contact-update policy of a study variant."""
+    if variant == "lag":
+        return StepUpdate()
+    if variant == "event":
+        return EventUpdate(max_solves=max_disc, force_tol=FORCE_TOL)
+    return RefineUpdate(dt, consistent=variant == "event+refine", h_min=h_min,
+                        max_solves=max_disc)
 
 
 def run_once(variant: str, dt: float, omega: float = 20.0, rel: float | None = None,
              **kw) -> dict:
     c0, t0 = time.process_time(), time.perf_counter()
-    sim = StudySimulation(params(dt, omega, rel), variant, **kw)
-    res, solver = sim.run()
+    p = params(dt, omega, rel, "step" if variant == "lag" else "event")
+    update = policy(variant, dt, **kw)
+    sim = Simulation(p, update=update)
+    res = sim.run()
     m = compute_metrics(res)
     return {"ok": res.ok, "reason": res.reason, "speed": m["speed"],
             "fallen": m["fallen"], "wall": time.perf_counter() - t0,
             "cpu": time.process_time() - c0, "solve": res.wall_time, "steps": res.steps,
             "newton": res.newton_iterations,
-            "disc": int(solver.it.discontinuousIterationsCount),
-            "resolves": sim.n_switch_resolves, "rejects": sim.n_refine_rejects,
-            "unresolved": sim.n_unresolved}
+            "disc": int(sim.solver.it.discontinuousIterationsCount),
+            "resolves": update.n_resolves, "rejects": getattr(update, "n_rejects", 0),
+            "unresolved": update.n_guarded}
 
 
 def main(argv: list[str] | None = None) -> int:

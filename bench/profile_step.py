@@ -55,7 +55,7 @@ def profile(name: str) -> dict[str, float]:
     ss.timeIntegration.verboseMode = 0
     solver = exu.MainSolverImplicitSecondOrder()
     solver.SolveSystem(sim.robot.mbs, ss)
-    steps = max(1, sim._step)
+    steps = max(1, sim.steps)
     t = solver.timer
     row = {label: 1e6 * getattr(t, attr) / steps for label, attr in PARTS}
     row["other"] = 1e6 * t.total / steps - sum(row.values())
