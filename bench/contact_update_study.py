@@ -128,7 +128,7 @@ class RefineUpdate(EventUpdate):
         ti.adaptiveStepIncrease = self.increase
 
     def after_solve(self, t: float, q: np.ndarray, qt: np.ndarray) -> tuple[float, float]:
-        _, proposals, jump_total = self.switches(self.robot.points_kinematics(q, qt))
+        _, proposals, jump_total = self.switch_proposals(self.robot.points_kinematics(q, qt))
         if proposals and t - self.t_accepted > self.h_min * (1.0 + 1e-9):
             self.n_rejects += 1
             return max(jump_total, 2.0 * FORCE_TOL), self.h_min

@@ -201,7 +201,7 @@ class EventUpdate(ContactUpdate):
         self._solves = 0
         self._end = None
 
-    def switches(self, kin: PointsKinematics
+    def switch_proposals(self, kin: PointsKinematics
                  ) -> tuple[list[cl.ContactState], list[tuple[int, cl.ContactState]], float]:
         """For the points' kinematics at a solve's end: ``s' = update_state(end, s_n)`` of every
         point, the (index, s') that change its force by more than ``force_tol`` per corner, and
@@ -232,7 +232,7 @@ class EventUpdate(ContactUpdate):
         """
         self._solves += 1
         kin = self.robot.points_kinematics(q, qt)
-        news, proposals, jump_total = self.switches(kin)
+        news, proposals, jump_total = self.switch_proposals(kin)
         if proposals:
             if self._tried is None:
                 self._tried = [[state_key(st)] for st in self._accepted]

@@ -250,6 +250,8 @@ class Stepper:
         finally:
             if not self.failure and not self._stop:
                 self.failure = "the solver ended unexpectedly"
+            if self.failure:
+                log.debug("stepper run ended at step %d: %s", self.steps, self.failure)
             self._paused.set()
 
     def _on_step(self, t: float, q: np.ndarray, qt: np.ndarray) -> bool:
