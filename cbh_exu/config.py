@@ -1,10 +1,13 @@
 """Hydra configuration at the edge: typed config schema, config → :class:`HopperParams`, and back.
 
 The schema is **generated** from the dataclasses of :mod:`cbh_exu.params` (one mutable structured
-config per parameter group, same field names, same defaults), so a key that params.py does not
-know is rejected by Hydra and a value of the wrong type ("abc" for a float) is rejected when it is
-merged. The YAML files under ``conf/`` repeat the defaults with their units and report symbols as
-documentation; ``tests/test_config.py`` checks that they agree with params.py.
+config per parameter group, same field names, same defaults, the same field metadata: the
+parameters' facts), so a key that params does not know is rejected by Hydra and a value of the
+wrong type ("abc" for a float) is rejected when it is merged. The YAML files under ``conf/``
+repeat the defaults with their units and report symbols as documentation;
+``tests/test_config.py`` checks their values against params, ``tests/test_facts.py`` their
+units against the facts. ``--help``'s parameter table is generated from the facts
+(:func:`help_table`, called by the help template through the resolver ``cbh_exu_parameters``).
 
 Config tree (``conf/config.yaml``): groups ``design``, ``beam``, ``contact``, ``sim``, ``foot``,
 ``head`` (↔ ``Design``, ``BeamModel``, ``Contact``, ``Sim``, ``Foot``, ``Head``), a free-form
@@ -17,6 +20,7 @@ A saved design (e.g. the best one of a sweep) is a ``design`` group file; see :f
 from __future__ import annotations
 
 import math
+import textwrap
 import types
 import typing
 from collections.abc import Mapping
@@ -36,10 +40,12 @@ from .params import (
     HopperParams,
     ParameterError,
     Sim,
+    fact_of,
+    parameter_facts,
     validate,
 )
 
-#: config group name → parameter dataclass of params.py
+#: config group name → parameter dataclass of cbh_exu.params
 GROUPS: dict[str, type] = {"design": Design, "beam": BeamModel, "contact": Contact, "sim": Sim,
                            "foot": Foot, "head": Head}
 
@@ -47,33 +53,32 @@ GROUPS: dict[str, type] = {"design": Design, "beam": BeamModel, "contact": Conta
 #: so that an installed wheel finds it as an editable checkout does
 CONF_DIR = Path(__file__).resolve().parent / "conf"
 
-#: units of the design keys (the comments of a written design file)
-DESIGN_UNITS: dict[str, str] = {
-    "shape": "ellipse | circle | ellipse_trim | triangle | polyline",
-    "depth": "[m] a/2, horizontal semi-axis of the ellipse",
-    "height": "[m] b, full height of the beam shape",
-    "thickness": "[m] t, beam thickness",
-    "width": "[m] w, beam width (out of plane)",
-    "omega": "[rad/s] omega_rot, commanded rotor speed",
-    "offset_angle": "[rad] Alpha_offs, beam angle at the foot, + = CCW",
-    "material": "aluminium | steel (or set youngs_modulus and density)",
-    "youngs_modulus": "[Pa] E, null = the material's",
-    "density": "[kg/m^3] rho, null = the material's",
-    "yield_strength": "[Pa] sigma_y, null = the material's (stress_ratio, yield check)",
-    "radius": "[m] R, shape circle",
-    "total_length": "[m] N*l_elem, shapes ellipse_trim / triangle",
-    "end_x": "[m] x_trim, shapes ellipse_trim / triangle",
-    "end_z": "[m] y_trim, shapes ellipse_trim / triangle",
-    "points": "[m] [[x, z], ...], shape polyline",
-}
+
+
+def field_comment(f: Any) -> str:
+    """The comment of a parameter field in a group file, from its facts: ``[m] a/2, depth ...``.
+
+    Numbers carry their unit in brackets (``[-]`` when dimensionless), text fields their choices.
+    """
+    fact = fact_of(f)
+    text = isinstance(f.default, str)
+    tag = fact.unit_tag
+    what = f"{fact.symbol}, {fact.doc}" if fact.symbol else fact.doc
+    if text and fact.choices:
+        what = f"{' | '.join(fact.choices)}: {what}"
+    return " ".join(x for x in (tag, what) if x)
+
+
+#: design key → its comment in a written design file (``[unit] symbol, meaning``), from the facts
+DESIGN_UNITS: dict[str, str] = {f.name: field_comment(f) for f in fields(Design)}
 
 
 # ------------------------------------------------------------------------------------------------
-# schema generated from params.py
+# schema generated from cbh_exu.params
 
 
 def _schema_type(tp: Any) -> Any:
-    """An OmegaConf-supported annotation for a params.py field type."""
+    """An OmegaConf-supported annotation for a parameter field type."""
     origin = typing.get_origin(tp)
     if origin in (Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -85,20 +90,22 @@ def _schema_type(tp: Any) -> Any:
 
 
 def _schema_default(f: Any) -> Any:
+    meta = f.metadata  # the parameter's facts travel with the schema field
     if f.default is not MISSING:
         value = f.default
     elif f.default_factory is not MISSING:
         value = f.default_factory()
     else:
-        return field(default=MISSING)
+        return field(default=MISSING, metadata=meta)
     if isinstance(value, tuple):
         items = [list(v) if isinstance(v, tuple) else v for v in value]
-        return field(default_factory=lambda items=items: list(items))
-    return field(default=value)
+        return field(default_factory=lambda items=items: list(items), metadata=meta)
+    return field(default=value, metadata=meta)
 
 
 def schema_for(cls: type) -> type:
-    """A mutable structured-config dataclass with the fields and defaults of ``cls``."""
+    """A mutable structured-config dataclass with the fields, defaults and facts of ``cls``
+    (each schema field's ``metadata`` is the parameter's, :func:`cbh_exu.params.fact_of`)."""
     hints = typing.get_type_hints(cls)
     spec = [(f.name, _schema_type(hints[f.name]), _schema_default(f)) for f in fields(cls)]
     return make_dataclass(f"{cls.__name__}Conf", spec)
@@ -133,10 +140,73 @@ ConfigSchema = make_dataclass(
 
 
 def register_configs() -> None:
-    """Register the schema in Hydra's ConfigStore (idempotent; call before composing)."""
+    """Register the schema in Hydra's ConfigStore and the help table's resolver (idempotent;
+    call before composing)."""
     from hydra.core.config_store import ConfigStore
 
     ConfigStore.instance().store(name="base_config", node=ConfigSchema)
+    _register_help_resolver()
+
+
+# ------------------------------------------------------------------------------------------------
+# --help: the parameter table, from the facts
+
+#: the OmegaConf resolver the help template (conf/config.yaml) calls: ``${cbh_exu_parameters:}``
+HELP_RESOLVER = "cbh_exu_parameters"
+#: width of the help text
+HELP_WIDTH = 100
+
+
+def _now_text(value: Any) -> str:
+    """A value as the help shows it: YAML's spelling (``null``, ``true``, ``[[0, 0], ...]``)."""
+    if OmegaConf.is_config(value):
+        value = OmegaConf.to_container(value, resolve=True)
+    if value is None or isinstance(value, (bool, list, tuple)):
+        return yaml.safe_dump(_plain(value), default_flow_style=True, width=1000).strip() \
+            .removesuffix("...").strip()
+    return str(value)
+
+
+def help_table(cfg: Any = None) -> str:
+    """Every parameter ``group.field`` with its unit, report symbol and meaning, one row each;
+    ``(now V)`` is its value in ``cfg`` (a composed config; without one, the default).
+
+    The rows come from the fields' facts (:func:`cbh_exu.params.parameter_facts`); choices of a
+    text field are listed, the beam kinds from the registry.
+    """
+    from .beams.registry import beam_kinds
+
+    rows: list[str] = []
+    indent = 2 + 24 + 1 + 9 + 1
+    for key, (f, fact) in parameter_facts().items():
+        group, name = key.split(".")
+        unit = fact.unit or "--"
+        what = f"{fact.symbol}, {fact.doc}" if fact.symbol else fact.doc
+        choices = beam_kinds() if key == "beam.kind" else fact.choices
+        if choices:
+            what = f"{'|'.join(str(c) for c in choices)}: {what}"
+        elif fact.bounds is not None:
+            what = f"{what} " + f"({fact.range_text()})".replace(" ", "\0")
+        node = cfg.get(group) if cfg is not None else None
+        value = node.get(name) if node is not None else (
+            f.default if f.default is not MISSING else f.default_factory())
+        now = f"(now {_now_text(value)})".replace(" ", "\0")  # kept on one line
+        body = [line.replace("\0", " ") for line in textwrap.wrap(
+            f"{what} {now}", HELP_WIDTH - indent, break_on_hyphens=False)]
+        rows.append(f"  {key:<24} {unit:<9} {body[0]}")
+        rows += [" " * indent + line for line in body[1:]]
+    return "\n".join(rows)
+
+
+def _help_resolver(*, _root_: Any) -> str:
+    return help_table(_root_)
+
+
+def _register_help_resolver() -> None:
+    OmegaConf.register_new_resolver(HELP_RESOLVER, _help_resolver, replace=True)
+
+
+_register_help_resolver()  # a help template resolved anywhere (--cfg all --resolve) finds it
 
 
 # ------------------------------------------------------------------------------------------------
@@ -146,7 +216,7 @@ def register_configs() -> None:
 def to_params(cfg: DictConfig | Mapping[str, Any]) -> HopperParams:
     """The validated parameters of a composed config (its groups design, beam, ... sim).
 
-    Groups missing from ``cfg`` take params.py's defaults. Raises :class:`ParameterError` (one
+    Groups missing from ``cfg`` take the parameters' defaults. Raises :class:`ParameterError` (one
     line, naming every bad key and its allowed values) for unknown keys or invalid values.
     """
     if isinstance(cfg, DictConfig):
@@ -231,12 +301,11 @@ def group_to_yaml(p: HopperParams | Any, group: str = "design", header: str = ""
     if not isinstance(node, GROUPS[group]):
         raise TypeError(f"expected HopperParams or {GROUPS[group].__name__}, got {type(node)}")
     lines = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
-    units = DESIGN_UNITS if group == "design" else {}
     for f in fields(node):
         value = yaml.safe_dump({f.name: _plain(getattr(node, f.name))},
                                default_flow_style=True, width=1000).strip()[1:-1]
-        comment = f"  # {units[f.name]}" if f.name in units else ""
-        lines.append(f"{value}{comment}")
+        comment = field_comment(f)
+        lines.append(f"{value}  # {comment}" if comment else value)
     return "\n".join(lines) + "\n"
 
 
