@@ -103,7 +103,7 @@ def fake_rows() -> list[dict]:
 
 
 def texts(fig) -> str:
-    out = [fig._suptitle.get_text() if fig._suptitle else ""]
+    out = [fig.get_suptitle()]
     for ax in fig.axes:
         out += [ax.get_title(), ax.get_xlabel(), ax.get_ylabel()]
         out += [t.get_text() for t in ax.get_yticklabels()]
@@ -121,7 +121,7 @@ def test_every_fidelity_plot_names_the_design_and_its_quantity() -> None:
     for name, fig in figs.items():
         text = texts(fig)
         assert "ellipse a/2 = 0.15 m, b = 0.3 m" in text and "19.45 rad/s" in text, name
-        assert fig._suptitle.get_text().split("\n")[0], name  # the quantity as the title
+        assert fig.get_suptitle().split("\n")[0], name  # the quantity as the title
         assert "number of beam elements N" in text, name
     assert "[N/m]" in texts(figs["stiffness"]) and "[m/s]" in texts(figs["speed"])
 

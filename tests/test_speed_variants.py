@@ -54,7 +54,7 @@ def test_python_contact_function_is_bitwise_the_law(points):
         q = [rng.uniform(-0.1, 0.1), rng.uniform(-2e-3, 2e-3), rng.uniform(-0.05, 0.05)]
         q += [0.0] * (robot.n - 3)
         qt = [rng.uniform(-1, 1) for _ in range(robot.n)]
-        got = np.array(robot._contact_user_function(robot.mbs, 0.0, 0, q, qt))
+        got = np.array(robot.contact_user_function(robot.mbs, 0.0, 0, q, qt))
         want = reference_generalized_force(robot, q, qt)
         assert np.array_equal(got, want), (q[:3], qt[:3], got[:3], want[:3])
 
@@ -68,7 +68,6 @@ def _run(p: HopperParams, reference_hook: bool = False):
             return reference_generalized_force(robot, q, q_t)
 
         sim.robot.mbs.SetObjectParameter(sim.robot.tree, "forceUserFunction", hook)
-        sim._keep_hook = hook
     res = sim.run()
     assert res.ok, res.reason
     return res

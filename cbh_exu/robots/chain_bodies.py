@@ -16,7 +16,7 @@ Same physics, interface and beam (:class:`~cbh_exu.beams.chain.ChainBeam`) as th
   ``ObjectConnectorCoordinateSpringDamperExt`` (stiffness 0, damping k_ctrl, velocity offset
   ω_des), as in :mod:`cbh_exu.robots.ancf`;
 - the ground contact is the same inlined law as the tree's
-  (:meth:`cbh_exu.robots.foot.FootContact._contact_user_function`) as the ``forceUserFunction``
+  (:meth:`cbh_exu.robots.foot.FootContact.contact_user_function`) as the ``forceUserFunction``
   of an ``ObjectGenericODE2`` on the foot node: one Python call per residual evaluation with the
   foot's x, z, pitch, no marker calls; ``contact.backend = symbolic`` uses the C++ connectors of
   :mod:`cbh_exu.robots.contact_symbolic` on foot-body position markers instead.

@@ -145,7 +145,7 @@ class Robot(FootContactRobot):
             objectNumber=self.tree, linkNumber=self.i_beam + seg, localPosition=[local, 0.0, 0.0]))
 
     def _add_contact_load(self) -> None:
-        self.mbs.SetObjectParameter(self.tree, "forceUserFunction", self._contact_user_function)
+        self.mbs.SetObjectParameter(self.tree, "forceUserFunction", self.contact_user_function)
 
     def foot_marker(self, local_x: float) -> int:
         return self.mbs.AddMarker(eii.MarkerKinematicTreeRigid(

@@ -67,7 +67,7 @@ class FootContact:
     Shared by every robot (the chain formulations :class:`~cbh_exu.robots.chain_tree.Robot` and
     :class:`~cbh_exu.robots.chain_bodies.BodyChainRobot`, and
     :class:`~cbh_exu.robots.ancf.AncfRobot`): the contact points and their states, the inlined
-    generalized contact load on the foot's three coordinates (:meth:`_contact_user_function`) or
+    generalized contact load on the foot's three coordinates (:meth:`contact_user_function`) or
     its symbolic (C++) counterpart, the per-step state update and the contact forces. Subclasses
     set ``p``, ``points``, ``mbs`` and ``n``,
     build their items and call :meth:`_init_contact`.
@@ -91,10 +91,10 @@ class FootContact:
             self._add_contact_load()
 
     def _add_contact_load(self) -> None:
-        """Register :meth:`_contact_user_function` as a generalized load on the foot coordinates:
+        """Register :meth:`contact_user_function` as a generalized load on the foot coordinates:
         here on the foot body's node ``foot_node`` (x, z, φ); the kinematic tree overrides it."""
         self.contact_object = self.mbs.AddObject(eii.ObjectGenericODE2(
-            nodeNumbers=[self.foot_node], forceUserFunction=self._contact_user_function,
+            nodeNumbers=[self.foot_node], forceUserFunction=self.contact_user_function,
             visualization=eii.VObjectGenericODE2(show=False)))
 
     def foot_marker(self, local_x: float) -> int:
@@ -117,7 +117,7 @@ class FootContact:
             out.append((pt.corners * fx, pt.corners * fz))
         return out
 
-    def _contact_user_function(self, mbs, t, itemNumber, q, q_t):  # noqa: N803 (Exudyn's names)
+    def contact_user_function(self, mbs, t, itemNumber, q, q_t):  # noqa: N803 (Exudyn's names)
         """Generalized contact load: :func:`cbh_exu.contact.force` inlined, operation for operation.
 
         Same products and sums in the same order as ``cl.force`` (constants negated once, which
