@@ -215,6 +215,7 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+@pytest.mark.slow
 def test_reset_and_reinstantiate_many_times(tiny_fmu):
     s = _instance(tiny_fmu, "reset")
     _init(s)
@@ -267,6 +268,7 @@ def test_libcosim_parameter_and_input(fmu):
     assert res["rotor_speed"][-1] > 27.0
 
 
+@pytest.mark.slow
 def test_build_cli(tmp_path):
     """`python -m cbh_exu task=fmu` builds and validates the FMU into task.dest."""
     env = dict(os.environ, PYTHONPATH=str(REPO))
@@ -277,3 +279,25 @@ def test_build_cli(tmp_path):
     assert "no problems" in out.stdout
     md = fmpy.read_model_description(str(tmp_path / "CurvedBeamHopper.fmu"))
     assert {v.name: v.start for v in md.modelVariables}["beam.n_elements"] == "4"
+
+
+def test_model_description_units_and_bounds_are_the_parameter_facts(fmu):
+    """Every parameter's unit, min and max in the built FMU are its facts (cbh_exu.params)."""
+    from cbh_exu.params import fmi_unit, parameter_facts
+
+    md = fmpy.read_model_description(fmu)
+    names = {v.name: v for v in md.modelVariables}
+    checked = 0
+    for key, (_, fact) in parameter_facts().items():
+        if key == "design.points":  # not scalar: stays as built
+            assert key not in names
+            continue
+        v = names[key]
+        assert (v.unit or "") == fmi_unit(fact.unit), key
+        for got, want in ((v.min, fact.lower), (v.max, fact.upper)):
+            assert (got is None) == (want is None), key
+            if want is not None:
+                assert float(got) == want, key
+        assert fact.doc.split(",")[0] in v.description, key
+        checked += 1
+    assert checked == len(parameter_facts()) - 1

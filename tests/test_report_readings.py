@@ -90,6 +90,7 @@ def test_reading_3_one_head_for_every_beam_model(kind: str, n: int) -> None:
     assert np.linalg.norm(top - base) == pytest.approx(chord, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_table_4_1_hops_at_the_defaults() -> None:
     """`python -m cbh_exu` hops: one lift of the back edge per rotor turn, >= 1 cm, success."""
     m = simulate(HopperParams()).metrics
@@ -115,6 +116,7 @@ def _x_at_end(kind: str, n: int, omega: float = 21.0, t_end: float = 3.0) -> flo
     return float(res.metrics["distance"])
 
 
+@pytest.mark.slow
 def test_flexible_models_converge_to_one_robot() -> None:
     """With the head fixed by the design the refined beams are one robot: forward distance in the
     window of a 3 s hop at ω = 21 rad/s (the continuum robot's 1:1 hop; at 20 rad/s it sits at the

@@ -95,7 +95,7 @@ class SweepInterrupted(KeyboardInterrupt):
 
 def evaluate(p: HopperParams) -> dict[str, Any]:
     """:func:`cbh_exu.studies.evaluate.evaluate` with this module's ``simulate`` (looked up at
-    call time, so a test may replace ``sweep.simulate``)."""
+    call time, so a test may replace ``cbh_exu.studies.sweep.simulate``)."""
     return _evaluate(p, simulate)
 
 
