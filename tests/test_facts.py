@@ -261,6 +261,7 @@ def help_rows(text: str) -> dict[str, tuple[str, str]]:
     return {k: (u, rest) for k, (u, rest) in rows.items()}
 
 
+@pytest.mark.slow  # the CLI in a subprocess
 def test_help_lists_every_parameter_with_its_unit_and_value():
     rows = help_rows(_help("design.omega=21.5", "contact.points=4"))
     assert set(rows) == set(FACTS)

@@ -50,6 +50,7 @@ def stage_eps(run: Path) -> list[float]:
     return [float(r["eps"]) for r in read_table(run / "01_my_omega" / "results.csv")]
 
 
+@pytest.mark.slow  # the CLI in a subprocess
 def test_a_stage_file_in_a_config_dir_is_found_and_the_run_overrides_reach_it(tmp_path,
                                                                               extra_conf):
     run = tmp_path / "run"
@@ -69,6 +70,7 @@ def test_a_stage_file_in_a_config_dir_is_found_and_the_run_overrides_reach_it(tm
     assert res.stdout.count("optimize: speed ") == 1, res.stdout
 
 
+@pytest.mark.slow  # the CLI in a subprocess
 def test_a_stage_override_reaches_the_stage(tmp_path, extra_conf):
     run = tmp_path / "run"
     stage = "{task: my_omega, overrides: ['task.eps_range=[19.2,19.8]']}"
@@ -78,6 +80,7 @@ def test_a_stage_override_reaches_the_stage(tmp_path, extra_conf):
     assert stage_eps(run) == [19.2, 19.8]
 
 
+@pytest.mark.slow  # the CLI in a subprocess
 def test_without_the_config_dir_the_stage_is_an_unknown_task(tmp_path):
     res = run_cli("task=optimize", "task.stages=[my_omega]", *QUICK,
                   f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)
