@@ -24,7 +24,7 @@ import numpy as np
 def main() -> None:
     from fmpy import simulate_fmu
 
-    from cbh_exu.fmu_build import build_fmu
+    from cbh_exu.fmu.build import build_fmu
     from cbh_exu.params import HopperParams
     from cbh_exu.simulation import simulate
     from cbh_exu.stepper import Stepper

@@ -67,7 +67,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=40)
     ap.add_argument("--no-malloc-check", action="store_true")
     args = ap.parse_args()
-    from cbh_exu.fmu_build import build_fmu
+    from cbh_exu.fmu.build import build_fmu
     from cbh_exu.params import HopperParams
 
     env = dict(os.environ)

@@ -29,7 +29,7 @@ TASKS: dict[str, str] = {
     "sweep": "cbh_exu.studies.sweep:run_from_config",
     "optimize": "cbh_exu.studies.optimize:run_optimize_from_config",
     "fidelity": "cbh_exu.fidelity:run_from_config",
-    "fmu": "cbh_exu.fmu_build:run_from_config",
+    "fmu": "cbh_exu.fmu.build:run_from_config",
     "robustness": "cbh_exu.studies.robustness:run_from_config",
     "search": "cbh_exu.studies.search:run_from_config",
     "compare_methods": "cbh_exu.studies.compare:run_from_config",

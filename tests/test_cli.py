@@ -361,6 +361,7 @@ def test_eps_comma_list_sweeps_with_multirun(tmp_path):
 # logging: Hydra's job log tells the story of a run
 
 
+@pytest.mark.slow  # the CLI in a subprocess
 def test_job_log_has_the_progress_and_the_result_which_the_console_shows_once(tmp_path):
     run = tmp_path / "run"
     res = run_cli("sim.t_end=0.1", "n=3", f"hydra.run.dir={run}", cwd=tmp_path)

@@ -284,7 +284,7 @@ def test_help_lists_every_parameter_with_its_unit_and_value():
 
 
 def test_fmu_parameter_info_is_the_facts():
-    from cbh_exu.fmu_build import (
+    from cbh_exu.fmu.build import (
         PARAMETER_BOUNDS,
         PARAMETER_INFO,
         STRICT_MIN,

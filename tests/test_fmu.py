@@ -20,7 +20,7 @@ from fmpy import simulate_fmu  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from cbh_exu.fmu_build import PARAMETER_INFO, build_fmu  # noqa: E402
+from cbh_exu.fmu.build import PARAMETER_INFO, build_fmu  # noqa: E402
 from cbh_exu.params import HopperParams  # noqa: E402
 from cbh_exu.simulation import simulate  # noqa: E402
 

@@ -21,7 +21,7 @@ pytestmark = pytest.mark.slow  # builds a fresh venv and installs into it
 
 pytest.importorskip("pythonfmu")
 
-from cbh_exu.fmu_build import build_fmu  # noqa: E402
+from cbh_exu.fmu.build import build_fmu  # noqa: E402
 from cbh_exu.params import HopperParams  # noqa: E402
 from cbh_exu.robot import build_robot  # noqa: E402
 from cbh_exu.simulation import simulate  # noqa: E402

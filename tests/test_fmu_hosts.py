@@ -30,7 +30,7 @@ from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE  # noqa: E402
 from fmpy.simulation import apply_start_values  # noqa: E402
 
-from cbh_exu.fmu_build import (  # noqa: E402
+from cbh_exu.fmu.build import (  # noqa: E402
     LINUX_INNER,
     PARAMETER_BOUNDS,
     STRICT_MIN,

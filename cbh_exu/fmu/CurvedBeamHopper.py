@@ -1,9 +1,9 @@
 """FMI 2.0 co-simulation slave of the curved-beam hopper (pythonfmu entry point).
 
-Built by :mod:`cbh_exu.fmu_build` (``python -m cbh_exu task=fmu``), which ships this file, the
+Built by :mod:`cbh_exu.fmu.build` (``python -m cbh_exu task=fmu``), which ships this file, the
 ``cbh_exu`` package, ``requirements.txt`` and ``defaults.json`` (the parameters of the config the
 FMU was built from) in the FMU's resources. The model itself is
-:class:`cbh_exu.fmu_slave.SlaveModel`; this file only loads it and forwards the FMI calls. See
+:class:`cbh_exu.fmu.slave.SlaveModel`; this file only loads it and forwards the FMI calls. See
 fmu/README.md.
 
 Why the package is loaded this way
@@ -83,7 +83,7 @@ def load_package(root: Path):
             sources[".".join([name, *parts])] = (data, filename, is_pkg)
         sys.meta_path.append(_InMemoryPackage(name, sources))
         importlib.import_module(name)
-    return importlib.import_module(name + ".fmu_slave")
+    return importlib.import_module(name + ".fmu.slave")
 
 
 def behind_status_shim(resources: Path) -> bool:

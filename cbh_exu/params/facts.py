@@ -8,7 +8,7 @@ that shows or checks a parameter reads it from there:
 - the Hydra schema (:func:`cbh_exu.config.schema_for`: the schema fields carry the same metadata),
 - ``python -m cbh_exu --help`` (its parameter table, :func:`help_table`),
 - the comments of a written design file and the sweeps' axis labels (``config.DESIGN_UNITS``),
-- the FMU's variables (``fmu_build.PARAMETER_INFO``: unit and description; min/max from the
+- the FMU's variables (``fmu.build.PARAMETER_INFO``: unit and description; min/max from the
   bounds), in FMI's unit syntax (:func:`fmi_unit`).
 
 Units are written as in the config files and messages: SI, a space between factors

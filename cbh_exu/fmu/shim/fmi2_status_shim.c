@@ -1,7 +1,7 @@
 /*
  * FMI 2.0 status shim of the CurvedBeamHopper FMU (linux64).
  *
- * Built by cbh_exu/fmu_build.py into binaries/linux64/CurvedBeamHopper.so; pythonfmu's own native
+ * Built by cbh_exu/fmu/build.py into binaries/linux64/CurvedBeamHopper.so; pythonfmu's own native
  * wrapper (pythonfmu 0.7.0) ships beside it as binaries/linux64/libpythonfmu-export.so and does all
  * the work. Every fmi2 function is forwarded to it; the shim only changes what a host sees:
  *
