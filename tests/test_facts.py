@@ -302,6 +302,10 @@ def test_fmu_parameter_info_is_the_facts():
     assert PARAMETER_INFO["design.density"][0] == "kg/m3"
     assert PARAMETER_INFO["sim.spectral_radius"][0] == ""
     assert "0 = the material's" in PARAMETER_INFO["design.youngs_modulus"][1]
+    # the beam kinds are the registry's, named in the FMU's description as in --help
+    from cbh_exu.beams.registry import beam_kinds
+
+    assert all(kind in PARAMETER_INFO["beam.kind"][1] for kind in beam_kinds())
     for key in PARAMETER_INFO:
         fact = FACTS[key][1]
         if fact.lower is None and fact.upper is None:

@@ -56,6 +56,7 @@ FMU_NOTES: dict[str, str] = {
 
 def _parameter_info() -> dict[str, tuple[str, str]]:
     """``group.field`` → (FMI unit, description) of every scalar parameter, from its facts."""
+    from ..beams.registry import beam_kinds_text
     from ..params import fmi_unit, parameter_facts
 
     out: dict[str, tuple[str, str]] = {}
@@ -63,6 +64,8 @@ def _parameter_info() -> dict[str, tuple[str, str]]:
         if isinstance(f.default, tuple) or key.split(".")[0] not in GROUPS:
             continue  # design.points is not scalar: it stays as built
         desc = f"{fact.doc} ({fact.symbol})" if fact.symbol else fact.doc
+        if key == "beam.kind":  # the kinds are the registry's (as in --help)
+            desc = f"{desc}: {beam_kinds_text()}"
         if key in OPTIONAL_FLOATS:
             desc = desc.replace("null = ", "0 = ")
         if key in FMU_NOTES:
