@@ -260,21 +260,6 @@ def _points(raw: Any) -> list[list[float]]:
     return out
 
 
-def eps_values(cfg: DictConfig | Mapping[str, Any]) -> list[float] | None:
-    """The top-level ``eps`` as a list of floats (None when unset); ValueError naming ``eps``."""
-    raw = cfg.get("eps")
-    if raw is None:
-        return None
-    items = list(raw) if isinstance(raw, (list, tuple)) or OmegaConf.is_list(raw) else [raw]
-    out = []
-    for v in items:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ParameterError(f"eps must be a number or a list of numbers, e.g. eps=0.8 or"
-                                 f" eps=[0.8,1.2] (got {v!r})")
-        out.append(float(v))
-    return out
-
-
 # ------------------------------------------------------------------------------------------------
 # parameters → YAML
 

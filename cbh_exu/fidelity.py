@@ -88,8 +88,12 @@ def default_counts(kind: str) -> tuple[int, ...]:
 
 def count_keys() -> dict[str, str]:
     """``{task key: beam.kind}`` of every registered kind (``{"rigid_n": "rigid_chain", ...}``)."""
-    keys = {count_key(kind): kind for kind in beam_kinds()}
-    assert len(keys) == len(beam_kinds()), f"two beam kinds share a task key: {keys}"
+    keys: dict[str, str] = {}
+    for kind in beam_kinds():
+        other = keys.setdefault(count_key(kind), kind)
+        if other != kind:
+            raise ValueError(f"beam kinds {other} and {kind} share the fidelity task key"
+                             f" task.{count_key(kind)} (its first word + '_n'): rename one")
     return keys
 
 

@@ -35,17 +35,12 @@ import yaml
 
 from .console import say
 from .exit_status import record_exit_codes
+from .studies.plots import best_row, plot_sweep
 from .studies.store import default_sort_key, format_value, read_csv, read_store, write_csv
-from .sweep import (
-    TaskSpec,
-    best_row,
-    columns_for,
-    load_task,
-    plot_sweep,
-    study_config,
-    write_best,
-)
-from .tasks import task_from_dict
+from .studies.sweep import write_best
+from .studies.sweep_points import columns_for, study_config
+from .studies.task_files import load_task
+from .studies.task_spec import TaskSpec, task_from_dict
 
 log = logging.getLogger(__name__)
 

@@ -127,3 +127,66 @@ def test_no_import_cycle_in_the_package():
     cycle = find_cycle(graph)
     if cycle:
         pytest.fail("import cycle: " + " -> ".join(cycle))
+
+
+# ------------------------------------------------------------------------------------------------
+# layers: the physics knows nothing of Hydra, the files or the studies
+
+#: the physics core: parameters, geometry, beams, contact, robots, simulation, metrics, analyses
+PHYSICS = ("params", "geometry", "beams", "contact", "contact_symbolic", "robots", "robot",
+           "robot_ancf", "robot_bodies", "contact_update", "recording", "simulation", "stepper",
+           "metrics", "structure", "analysis")
+#: what the physics must not import: studies and outputs, the FMU, the Hydra edge
+ABOVE_PHYSICS = ("studies", "sweep", "tasks", "fidelity", "outputs", "console", "fmu",
+                 "fmu_build", "fmu_slave", "config", "cli", "task_registry", "hydra_collect",
+                 "exit_status", "__main__")
+#: third-party packages of the edge (configs, CLI)
+EDGE_LIBRARIES = ("hydra", "omegaconf")
+
+
+def _in(module: str, names: tuple[str, ...]) -> bool:
+    rest = module.removeprefix(f"{PACKAGE}.")
+    return rest.split(".")[0] in names
+
+
+def _external_imports(tree: ast.AST) -> set[str]:
+    """Top-level names of the absolute imports in ``tree`` (any depth, TYPE_CHECKING included:
+    an annotation naming a Hydra type is a dependency too)."""
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            out.add(node.module.split(".")[0])
+    return out
+
+
+def layer_violations(root: Path = ROOT) -> list[str]:
+    """'module -> imported' for every physics module importing above the physics or Hydra."""
+    found = []
+    for module, targets in import_graph(root).items():
+        if not _in(module, PHYSICS):
+            continue
+        found += [f"{module} -> {t}" for t in sorted(targets) if _in(t, ABOVE_PHYSICS)]
+    for f in sorted(root.rglob("*.py")):
+        module = _module_name(f, root)
+        if _in(module, PHYSICS):
+            libs = _external_imports(ast.parse(f.read_text(encoding="utf-8")))
+            found += [f"{module} -> {lib}" for lib in sorted(libs & set(EDGE_LIBRARIES))]
+    return found
+
+
+def test_layer_checker_finds_a_physics_module_reaching_up(tmp_path):
+    pkg = tmp_path / PACKAGE
+    (pkg / "studies").mkdir(parents=True)
+    for f in ("__init__.py", "studies/__init__.py", "studies/sweep.py", "config.py"):
+        (pkg / f).write_text("")
+    (pkg / "simulation.py").write_text("def f():\n    from .studies import sweep\n")
+    (pkg / "metrics.py").write_text("from omegaconf import DictConfig\n")
+    (pkg / "geometry.py").write_text("import numpy\n")
+    assert layer_violations(pkg) == [f"{PACKAGE}.simulation -> {PACKAGE}.studies.sweep",
+                                     f"{PACKAGE}.metrics -> omegaconf"]
+
+
+def test_the_physics_imports_neither_hydra_nor_the_layers_above_it():
+    assert not layer_violations(), "\n".join(layer_violations())

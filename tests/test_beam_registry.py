@@ -86,3 +86,9 @@ def test_fidelity_study_includes_it(registered: str) -> None:
         "rigid chain (the report's)", "stiff_chain"]  # unlabelled kinds go by their name
     colours = {fidelity.model_style(k)[0] for k in registry.beam_kinds()}
     assert len(colours) == len(registry.beam_kinds()) and "C3" not in colours  # C3 marks failures
+
+
+def test_two_kinds_with_one_fidelity_task_key_are_refused_by_name(monkeypatch) -> None:
+    monkeypatch.setitem(registry.CHAIN_BEAMS, "rigid_stiff", stiff_chain)  # rigid_n is taken
+    with pytest.raises(ValueError, match="rigid_chain and rigid_stiff share .*task.rigid_n"):
+        fidelity.count_keys()

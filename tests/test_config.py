@@ -17,7 +17,6 @@ from cbh_exu.config import (
     CONF_DIR,
     GROUPS,
     SCHEMAS,
-    eps_values,
     group_to_yaml,
     params_to_yaml,
     register_configs,
@@ -225,9 +224,3 @@ def test_group_to_yaml_other_group():
         group_to_yaml(Design(), "sim")
 
 
-def test_eps_values():
-    assert eps_values(compose_cfg()) is None
-    assert eps_values(compose_cfg(["eps=1.1"])) == [1.1]
-    assert eps_values(compose_cfg(["eps=[0.8,1.2]"])) == [0.8, 1.2]
-    with pytest.raises(ParameterError, match="eps"):
-        eps_values(compose_cfg(["eps=abc"]))

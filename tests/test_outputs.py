@@ -51,7 +51,7 @@ def test_summary_contact_rows_name_the_foot_edge(points: int, rows: list[str]) -
 
 def test_summary_title_names_the_design_and_the_speed_window() -> None:
     res = run()
-    title = summary_figure(res)._suptitle.get_text()
+    title = summary_figure(res).get_suptitle()
     assert design_label(res.params) in title
     assert "m/s" in title and "t = 0.06 to 0.3 s" in title  # the last 80 % of a 0.3 s run
     for ax in summary_figure(res).axes:
