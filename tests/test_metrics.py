@@ -29,6 +29,7 @@ from cbh_exu.metrics import (
     window_start,
 )
 from cbh_exu.params import HopperParams
+from cbh_exu.robots.chain_base import FootContactRobot
 from cbh_exu.simulation import Result, Trajectory
 
 G = 9.81
@@ -76,6 +77,9 @@ class StubRobot:
 
     def total_mass(self) -> float:
         return MASS
+
+    # a chain robot's stress: from the joint springs' moments (kinematics' foot pitch and angles)
+    bending_stress = FootContactRobot.bending_stress
 
     def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
         head_z = q[:, 5]

@@ -118,26 +118,14 @@ def ancf_stress(coords: np.ndarray, reference: np.ndarray, element_length: float
 def beam_stress(robot: Any, q: np.ndarray, kin: dict[str, np.ndarray] | None = None
                 ) -> BeamStress:
     """The bending stress of samples ``q`` (T, n) of any robot of
-    :func:`cbh_exu.robot.build_robot` (chain robots: from ``kinematics``' foot pitch and segment
-    angles, reused when ``kin`` is given; the ANCF robot: from its nodal coordinates)."""
-    d = robot.p.design
-    q = np.atleast_2d(q)
-    chain = getattr(robot, "beam", None)
-    if chain is not None and hasattr(chain, "rest_angles"):
-        kin = kin if kin is not None else robot.kinematics(q, np.zeros_like(q))
-        dev = chain_joint_deviations(kin["foot"][:, 2], kin["angles"], chain.rest_angles)
-        sigma = chain_stress(chain.stiffness, dev, d.width, d.thickness)
-        elastic = chain.lengths[:-1]
-        pos = np.concatenate([[0.0], np.cumsum(elastic)]) / float(np.sum(elastic))
-        return BeamStress(sigma, pos)
-    geometry = getattr(robot, "geometry", None)
-    if geometry is not None and hasattr(robot, "q_ref"):
-        n_nodes = geometry.n_elements + 1
-        x = q + robot.q_ref[None, :]
-        coords = x[:, robot.i_beam:robot.i_head].reshape(-1, n_nodes, 4)
-        ref = robot.q_ref[robot.i_beam:robot.i_head].reshape(n_nodes, 4)
-        return ancf_stress(coords, ref, geometry.element_length, d.E, d.thickness)
-    raise TypeError(f"no bending stress for a robot of type {type(robot).__name__}")
+    :func:`cbh_exu.robots.build_robot`: its :meth:`~cbh_exu.robots.protocol.HopperModel.
+    bending_stress` (chain robots: from ``kinematics``' foot pitch and segment angles, reused when
+    ``kin`` is given; the ANCF robot: from its nodal coordinates)."""
+    method = getattr(robot, "bending_stress", None)
+    if method is None:
+        raise TypeError(f"no bending stress for a robot of type {type(robot).__name__}"
+                        " (a HopperModel has a bending_stress method)")
+    return method(np.atleast_2d(q), kin)
 
 
 def stress_metrics(p: HopperParams, robot: Any, t: np.ndarray, q: np.ndarray,

@@ -41,6 +41,7 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
+from ..analysis.stress import BeamStress, ancf_stress
 from ..beams.ancf import AncfBeam, add_ancf_beam, ancf_geometry, hermite_points, section
 from ..beams.layout import design_layout, head_mass
 from .foot import FootContact, foot_contact_points
@@ -280,6 +281,17 @@ class AncfRobot(FootContact):
             self._mass = np.array(solver.GetSystemMassMatrix())
             solver.FinalizeSolver(self.mbs, ss)
         return self._mass
+
+    def bending_stress(self, q: np.ndarray, kin: dict[str, np.ndarray] | None = None
+                       ) -> BeamStress:
+        """σ [Pa] at the Gauss points of every element, from the curvature of the nodal
+        coordinates (:func:`cbh_exu.analysis.stress.ancf_stress`); ``kin`` is not needed."""
+        d = self.p.design
+        x = np.atleast_2d(q) + self.q_ref[None, :]
+        n_nodes = self.geometry.n_elements + 1
+        coords = x[:, self.i_beam:self.i_head].reshape(-1, n_nodes, 4)
+        ref = self.q_ref[self.i_beam:self.i_head].reshape(n_nodes, 4)
+        return ancf_stress(coords, ref, self.geometry.element_length, d.E, d.thickness)
 
     def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
         """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n).

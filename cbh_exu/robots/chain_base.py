@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import exudyn as exu
 import numpy as np
 
+from ..analysis.stress import BeamStress, chain_joint_deviations, chain_stress
 from ..beams.chain import ChainBeam, rigid_chain
 from ..beams.registry import chain_beam
 from .foot import FootContact, foot_contact_points
@@ -48,6 +49,19 @@ class FootContactRobot(FootContact):
     def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
         """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n)."""
         return chain_energy(self.p, self.beam, self.kinematics(q, qt))
+
+    def bending_stress(self, q: np.ndarray, kin: dict[str, np.ndarray] | None = None
+                       ) -> BeamStress:
+        """σ [Pa] at the elastic joints, from the joint springs' moments
+        (:func:`cbh_exu.analysis.stress.chain_stress`); positions: fraction of the elastic arc."""
+        d, chain = self.p.design, self.beam
+        q = np.atleast_2d(q)
+        kin = kin if kin is not None else self.kinematics(q, np.zeros_like(q))
+        dev = chain_joint_deviations(kin["foot"][:, 2], kin["angles"], chain.rest_angles)
+        sigma = chain_stress(chain.stiffness, dev, d.width, d.thickness)
+        elastic = chain.lengths[:-1]
+        pos = np.concatenate([[0.0], np.cumsum(elastic)]) / float(np.sum(elastic))
+        return BeamStress(sigma, pos)
 
     def adjust_settings(self, ss: exu.SimulationSettings) -> None:  # noqa: B027 -- optional hook
         """Settings this formulation needs on top of :func:`cbh_exu.simulation.solver_settings`

@@ -15,6 +15,7 @@ if TYPE_CHECKING:
     import exudyn as exu
     import numpy as np
 
+    from ..analysis.stress import BeamStress
     from ..params import HopperParams
     from .foot import ContactPoint
 
@@ -39,6 +40,13 @@ class HopperModel(Protocol):
 
     def total_mass(self) -> float:
         """Mass of the whole robot [kg]."""
+        ...
+
+    def bending_stress(self, q: np.ndarray, kin: dict[str, np.ndarray] | None = None
+                       ) -> BeamStress:
+        """Bending stress σ [Pa] along the elastic beam for samples ``q`` (T, n)
+        (:class:`cbh_exu.analysis.stress.BeamStress`; ``kin``: this robot's ``kinematics`` of
+        ``q``, reused when given)."""
         ...
 
     def foot_marker(self, local_x: float) -> int:
