@@ -1,6 +1,6 @@
 """Command line: ``python -m cbh_exu [task=NAME] [KEY=VALUE ...]`` (Hydra; ``--help`` for more).
 
-- The config lives in the repository's ``conf/`` (``conf/config.yaml``; see :mod:`cbh_exu.config`).
+- The config is the package's ``conf/`` (package data, ``conf/config.yaml``; :mod:`cbh_exu.config`).
 - ``cfg.task.kind`` picks the runner (:mod:`cbh_exu.task_registry`: :data:`TASKS`, else
   ``cbh_exu.studies.<kind>``); runners are imported lazily and have the signature
   ``f(cfg: DictConfig, params: HopperParams, outdir: pathlib.Path) -> int`` (exit code),

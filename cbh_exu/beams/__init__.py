@@ -1,7 +1,12 @@
 """Beam models: how the curved beam between foot and head is discretized.
 
-- :mod:`.chain` -- rigid-body chains with torsional spring-dampers (the report's model and a
-  convergent Hencky variant); they become links of one minimal-coordinate kinematic tree.
+- :mod:`.layout` -- the design's head (the last of ``design.head_n_chords`` chords) and the
+  elastic part before it, the same for every beam model;
+- :mod:`.chain` -- rigid-body chains with torsional spring-dampers (the report's model);
+- :mod:`.hencky` -- the convergent Hencky chain;
+- :mod:`.ancf` -- ANCF cable elements (the continuum beam; its robot is
+  :mod:`cbh_exu.robots.ancf`);
+- :mod:`.registry` -- the beam kinds (``CHAIN_BEAMS``, ``OTHER_BEAMS``, ``beam_kinds()``).
 """
 
 from .chain import ChainBeam, rigid_chain

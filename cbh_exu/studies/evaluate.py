@@ -1,8 +1,8 @@
 """One point of a sweep, optimize, search or robustness study: simulate it, never raise.
 
 The lowest layer of :mod:`cbh_exu.studies`: it knows the simulation and nothing of tables, pools
-or tasks, so every study (:mod:`cbh_exu.sweep`, :mod:`cbh_exu.studies.robustness`, ...) can use it
-without importing another study.
+or tasks, so every study (:mod:`cbh_exu.studies.sweep`, :mod:`cbh_exu.studies.robustness`, ...)
+can use it without importing another study.
 """
 
 from __future__ import annotations

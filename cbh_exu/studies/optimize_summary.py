@@ -1,7 +1,7 @@
 """Reading ``optimize_summary.csv``: the initial → final table of ``task=optimize``.
 
-``task=optimize`` (:func:`cbh_exu.sweep.write_optimize_outputs`) writes one row per summarized
-quantity -- the design parameters ``design.depth`` [m], ``design.height`` [m],
+``task=optimize`` (:func:`cbh_exu.studies.optimize.write_optimize_outputs`) writes one row per
+summarized quantity -- the design parameters ``design.depth`` [m], ``design.height`` [m],
 ``design.thickness`` [m], ``design.width`` [m], ``design.omega`` [rad/s],
 ``design.offset_angle`` [rad], and ``speed`` [m/s] -- with the columns ``quantity, initial,
 final, ratio`` (ratio = final/initial, dimensionless). It is not a sweep's results table (no

@@ -4,6 +4,6 @@ defaults:
   - joblib
   - _self_
 n_jobs: -1          # all cores
-backend: loky       # processes (spawned, like cbh_exu.sweep's pool)
+backend: loky       # processes (spawned, like the sweeps' pool, cbh_exu.studies.pool)
 prefer: processes
 verbose: 0
