@@ -1,5 +1,6 @@
 # Logging of a run (replaces Hydra's default, same file): progress and diagnostics of the package's
-# loggers (cbh_exu.*) go to the console (stdout, short) and to RUN_DIR/cbh_exu.log (with times);
+# loggers (cbh_exu.*) go to the console (stderr, short: stdout keeps only the result, so
+# `python -m cbh_exu > out` holds the metrics table) and to RUN_DIR/cbh_exu.log (with times);
 # a run's final result (the metrics table, the files written, a one-line error) is printed and also
 # written to the log file by the logger cbh_exu.result, which does not echo on the console.
 version: 1
@@ -12,7 +13,7 @@ handlers:
   console:
     class: logging.StreamHandler
     formatter: console
-    stream: ext://sys.stdout
+    stream: ext://sys.stderr
   file:
     class: logging.FileHandler
     formatter: file
