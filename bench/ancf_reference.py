@@ -1,7 +1,7 @@
-"""Converged forward speed of the ANCF hopper (Table 4.1 design, ω = 20 rad/s, 10 s, N = 8, 16).
+"""Converged forward speed of the ANCF hopper (Table 4.1 design, ω = OMEGA, 10 s, N = 8, 16).
 
-(Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
-geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
+(The tolerance figures below predate the report's robot of 2026-12-15; the measured references:
+bench/RESULTS.md.)
 
 The reference of each model is the Richardson extrapolation ``2·v(dt/2) − v(dt)`` of the default
 ``sim.contact_update = "step"`` at the two smallest steps of :data:`STEP_DTS` (the speed error of
@@ -20,15 +20,8 @@ rel 1e-8 instead of 1e-10 then moves the speed by < 1e-8 (relative; ``tol_check`
 Newton tolerance does not limit the reference. ``short_steps`` counts steps that Exudyn shortened
 (step halving at contact kinks, as in the product runs; <= 76 of 50k-200k steps here).
 
-Measured (speeds [m/s]; step update at dt = 2e-4 / 1e-4 / 5e-5 s, event update likewise):
-
-    model    step 2e-4  step 1e-4  step 5e-5  v_ref     ratio  event 2e-4 1e-4     5e-5
-    ancf:8   0.045625   0.045706   0.045737   0.045768  2.60   0.045752   0.045783 0.045768
-    ancf:16  0.064216   0.064364   0.064441   0.064519  1.90   0.064522   0.064506 0.064501
-
-v(5e-5) − v(1e-4) = +3.1e-5 (ANCF 8) / +7.8e-5 m/s (ANCF 16), half (ratio 1.9-2.6) the
-difference before it; the event update at 5e-5 is within +0.001 % / −0.027 % of v_ref, so both
-updates tend to the same limit (to ~0.03 %, far below the 1 % rule). 10-30 s per run.
+Measured table (ω = 20, before the report's robot): bench/RESULTS.md, section "ANCF converged
+references at ω = 20".
 
 Results are cached in ``tests/data/ancf_reference.json`` (``runs``: one entry per setting, keyed by
 every setting; ``references``: derived per model, what the tests and bench_ancf.py read), so a
@@ -57,7 +50,7 @@ from cbh_exu.simulation import Simulation
 
 HERE = Path(__file__).resolve().parent
 CACHE = HERE.parent / "tests" / "data" / "ancf_reference.json"
-OMEGA = 21.0  # [rad/s] design.omega of the study: the flexible robot's 1:1 hop (~0.1 m/s; at 20 it
+OMEGA = 21.0  # [rad/s] design.omega of the study: the flexible robot's 1:1 hop (at 20 it
 #               sits at the onset of hopping, bench/RESULTS.md)
 T_END = 10.0  # [s]
 MODELS = (8, 16)  # ANCF n_elements

@@ -7,18 +7,8 @@ per step, µs of CPU per step, the forward speed and its difference from the tre
 
     PYTHONPATH=. python bench/bench_formulation.py [--repeats 5] [--kinds rigid_chain hencky_chain]
 
-Measured (idle 2-core machine, median of 5, CPU s, after the post-step was slimmed to one
-contact evaluation per step): rigid_chain tree 1.253 (4.56 Newton it/step), bodies 0.806 (2.90),
-speed +0.105 %: bodies = 0.64x the tree's time.
-
-Findings of the body prototype that preceded robot_bodies.py (same Table 4.1 design, ω = 20):
-full Newton is slower for both (tree 4.5 s at 1.42 it/step: its numerical Jacobian costs ~40
-force evaluations; bodies 1.14 s at 1.03 it/step); the dense solver makes the bodies 35 % slower;
-reuseConstantMassMatrix saves a few %; index-2 constraints (Newmark only) need 4.2 it/step. The
-floor: the body system with the foot held by a C++ spring (no Python contact, no post-step) costs
-47 µs/step (2.45 it/step, ≈ 19 µs per Newton iteration for 54 ODE2 + 36 AE unknowns), so a 10 s
-hop at dt = 1 ms cannot go below ≈ 0.45 s this way. Agreement with the tree: 9.4e-8 m (foot x)
-over 0.5 s at dt = 1e-4 (tests/test_robot_bodies.py asserts it).
+Measured figures and the findings of the body prototype that preceded robot_bodies.py:
+bench/RESULTS.md, section "Chain formulation: bodies vs tree".
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ on 2 cores), the CPU time of this process (Optuna, its storage, the sampler) and
 processes (the simulations), the sum of the trials' solver wall times, trials per
 second, and the best feasible speed found. Wall times on a shared machine are noisy (the load
 average is printed): the CPU times say what the study costs. Plots are off (they are written once
-at the end, ~2-4 s, not part of the study's scaling).
+at the end, not part of the study's scaling).
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ Prints ONE table (issue 6's evidence): per variant the median wall and CPU time 
 runs in sequence), the real-time factor, Newton iterations per step, steps taken (more than
 t_end/dt means adaptive step halving), the forward speed at ω = 20 rad/s and its error against
 the converged reference **of the same model** (rigid chain: ``bench/convergence_study.py``,
-Richardson extrapolation of dt = 1e-4 / 5e-5, v_ref = 0.102456 m/s; ANCF:
+Richardson extrapolation of dt = 1e-4 / 5e-5; ANCF:
 ``bench/ancf_reference.py``), the ω = 19.45 rad/s speed and its error in mm/s (rigid chain only:
 that design hops in place at ~1 mm/s, the rule there is 1 mm/s absolute), and the time ratio
 against the plain Python-contact rigid chain (variant ``plain``: kinematic tree, step update,

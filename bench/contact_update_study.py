@@ -1,8 +1,5 @@
 """Where the contact state machine advances: once per step after it (now) vs event-consistent steps.
 
-(Figures quoted in this docstring predate the report's robot of 2026-12-15 — exact Table 4.1
-geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
-
 The event variant is now the product's ``sim.contact_update=event`` (cbh_exu/contact_update.py,
 tests/test_contact_update.py); this script keeps the variants side by side as the record of the
 study that chose it. It runs the package's policies (``lag`` = :class:`StepUpdate`, ``event`` =
@@ -36,29 +33,13 @@ the state is constant during every Newton solve):
     PYTHONPATH=. python bench/contact_update_study.py [--dts 1e-3 2e-3 3e-3 5e-3] [--repeats 3]
         [--variants lag event refine event+refine]
 
-Speed error against the Richardson reference of ``tests/data/convergence_results.json`` (dt 1e-4 and
-5e-5, tight Newton): 0.102456 m/s.
-
-Measured (2-core shared machine, omega = 20, default tolerances, median of 3 CPU s incl. build):
-
-    dt     lag            event          refine (h_min 1e-4)
-    1e-3   -0.83 % 0.75   +0.13 % 0.94   -0.08 % 1.07
-    2e-3   -1.88 % 0.46   +0.75 % 0.51   +0.35 % 0.89
-    3e-3   -3.98 % 0.50   +0.55 % 0.41   +0.36 % 0.73
-    4e-3   -6.61 % 0.33   +0.71 % 0.32   +0.24 % 0.71
-    5e-3  -10.45 % 0.27   +0.70 % 0.35   +0.99 % 0.72
-
-event: ~190 re-solved steps per 10 s (one per switch), <= 12 accepted by the chattering guard;
-at dt 1e-4 it gives -0.02 % (lag -0.11 %), so it converges to the same limit. With
-newton_rel_tol 1e-8: event +0.21 / +0.78 / +0.98 % at 1e-3 / 3e-3 / 5e-3. omega = 19.45 (1 mm/s
-rule): event within 0.73 mm/s at 1e-3 … 5e-3, lag 3 mm/s off at 5e-3.
+Speed error against the Richardson reference of ``tests/data/convergence_results.json`` (dt 1e-4
+and 5e-5, tight Newton). Measured table and findings: bench/RESULTS.md, section "Contact update
+study: step (lag) vs event vs refine".
 
 The ``event`` variant is now the opt-in ``sim.contact_update = "event"`` of
 :class:`cbh_exu.simulation.Simulation` (``lag`` = the default ``"step"``), with one change: the
 force-jump threshold is per foot corner (contact.points 2 and 4 decide alike); same speeds here.
-Measured through :func:`cbh_exu.simulation.simulate` (median of 5 interleaved, CPU s incl. build
-and metrics): step 1e-3 0.851 s (-0.83 %), event 3e-3 0.439 s (+0.55 %, 208 re-solves, 3 guarded
-steps), step 3e-3 0.350 s (-3.98 %), event 1e-3 0.955 s (+0.13 %).
 """
 
 from __future__ import annotations

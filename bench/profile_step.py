@@ -9,22 +9,7 @@ counts that multiply them (Newton iterations and Jacobians per step).
 
     PYTHONPATH=. python bench/profile_step.py [--variants fast fast_symbolic ancf16_fast]
 
-Measured (2-core machine, quiet; µs per accepted step; "user" = Python and symbolic user
-functions: the contact law and the once-per-step hooks; M = mass matrix, the tree's):
-
-    variant   steps it/st jac/st total ODE2RHS AERHS Cᵀλ incr.  M jacODE2 jacAE fact. user other
-    plain     10038  4.56  0.08   118      36     0   0     1  44      21     0     1   13     2
-    bodies    10070  2.90  0.12    77      19    12  16     6   0       2     1     6   14     2
-    fast       4109  3.60  0.25   104      22    14  19     7   0       4     2    12   22     3
-    fast_sym.  4109  3.60  0.25   100      17    14  19     7   0       2     2    12   24     3
-    ancf16_f.  5066  4.96  0.63   189      58     7  16    12   1      30     3    32   28     4
-
-Reading: the chain as bodies costs ~17 µs per Newton iteration (residual: ODE2 right-hand side,
-constraints, reaction forces; and the increment) and ~70 µs per Jacobian update with its sparse
-LU; the tree's mass matrix alone costs more than the bodies' whole residual. Python is ~15-20 %.
-Without any user-function cost, a 10 s hop within 1 % would still need 4000 steps x (3.6 x 17 +
-0.25 x 70) µs = 0.31 s at 2.5 ms (the largest step within 1 % on three designs), or 2500 x
-(4.2 x 17 + 0.35 x 70) µs = 0.24 s at 4 ms (within 1 % on Table 4.1 alone): above 0.2 s.
+Measured table and its reading: bench/RESULTS.md, section "Where the microseconds of a step go".
 """
 
 from __future__ import annotations

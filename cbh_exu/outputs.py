@@ -278,7 +278,8 @@ def animate(result: Result, path: str | Path, fps: float = 25.0, dpi: int = 80,
         bar = tqdm(total=len(frames), desc=f"rendering {path.name}", unit="frame",
                    file=sys.stderr, mininterval=0.5, dynamic_ncols=True)
     # blitting: the axes, legend and title are drawn once, each frame redraws only the moving
-    # artists (what matplotlib's PillowWriter redraws in full every frame, ~5x slower)
+    # artists (what matplotlib's PillowWriter redraws in full every frame: slower; timings:
+    # bench/bench_outputs.py, bench/RESULTS.md section "Smaller costs")
     fig.set_dpi(dpi)
     canvas = fig.canvas
     for artist in draw(frames[0]):

@@ -129,7 +129,7 @@ def solver_settings(p: HopperParams, n_steps: int, robot: Any = None,
 
 def check_run_size(p: HopperParams) -> None:
     """Raise :class:`ParameterError` when a run of ``p`` would record more than
-    :data:`MAX_RECORD_BYTES` (builds the robot to count its coordinates, ~20 ms)."""
+    :data:`MAX_RECORD_BYTES` (builds the robot to count its coordinates: cheap next to a run)."""
     robot = build_robot(p)
     found = run_size_problems(p, robot.n, len(robot.points))
     if found:

@@ -78,7 +78,7 @@ hydra:
         python -m cbh_exu task=stiffness eps=0.8,1.2 n=11 workers=4  # a sweep: width * 0.8..1.2
         python -m cbh_exu task=frequency eps=18,21 n=7             # omega = 18..21 rad/s itself
         python -m cbh_exu task=optimize                            # writes RUN_DIR/conf/design/best.yaml
-        python -m cbh_exu task=optimize sim=fast                   # ~1.7x faster, within 1 %
+        python -m cbh_exu task=optimize sim=fast                   # faster, within the 1 % rule
         python -m cbh_exu task=fidelity
         python -m cbh_exu task=search sim=fast                     # 200 trials of CMA-ES
         python -m cbh_exu task=search hydra.run.dir=RUN_DIR        # continue that study

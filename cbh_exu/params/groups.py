@@ -240,9 +240,10 @@ class BeamModel:
     joint_damping_d: float = param(0.003, unit="N m s/rad", symbol="d_elem", **NON_NEGATIVE,
                                    doc="damping of every element joint (ancf: of the bending)")
     # chain models' assembly: "bodies" (rigid bodies + revolute joints, redundant coordinates,
-    # robots/chain_bodies.py; ~1.5x faster: analytic joint Jacobians, constant mass matrix) or
+    # robots/chain_bodies.py; faster: analytic joint Jacobians, constant mass matrix) or
     # "tree" (one minimal-coordinate ObjectKinematicTree, robots/chain_tree.py); the same
     # equations of motion (tests/test_robot_bodies.py). Ignored for ancf (always bodies).
+    # Timings: bench/RESULTS.md, section "Chain formulation: bodies vs tree".
     formulation: str = param("bodies", choices=FORMULATIONS,
                              doc="chain assembly: bodies (rigid bodies + joints) or tree"
                                  " (kinematic tree); ignored for ancf")
@@ -256,7 +257,8 @@ class Sim:
     dt: float = param(1e-3, unit="s", **POSITIVE, doc="fixed time step")
     spectral_radius: float = param(0.8, unit="-", symbol="rho_inf", bounds=(0.0, 1.0),
                                    doc="generalized-alpha's numerical damping of high modes")
-    # speed moves < 0.15 % vs 1e-8 (bench/RESULTS.md)
+    # 1e-4: the speed barely moves against 1e-8 at less CPU (bench/RESULTS.md, section
+    # "Sim presets, the Newton tolerance, the contact-update default")
     newton_rel_tol: float = param(1e-4, unit="-", **POSITIVE, doc="relative Newton tolerance")
     newton_abs_tol: float = param(1e-7, unit="N", **POSITIVE,
                                   doc="absolute Newton residual tolerance |r|/n_coords")
@@ -323,9 +325,9 @@ class HopperParams:
         """The contact update a run uses: ``sim.contact_update`` with ``"auto"`` resolved.
 
         ``"auto"`` is ``"event"`` for every beam kind. On the report's robot (which hops, exact
-        Table 4.1 geometry) the step update is 2.2 % slow at the default 1 ms on the rigid chain
-        (5 % at 2 ms) while event stays within 0.6 % up to 2.5 ms at a similar cost; the ANCF
-        beam's step update is off by more (bench/RESULTS.md).
+        Table 4.1 geometry) the step update misses the 1 % rule at the default 1 ms on the rigid
+        chain while event meets it up to 2.5 ms at a similar cost; the ANCF beam's step update is
+        off by more (bench/RESULTS.md, section "Step size and contact update").
         """
         mode = self.sim.contact_update
         if mode == "auto":

@@ -203,7 +203,8 @@ class AncfRobot(FootContact):
                                     self.p.head.direction * float(omega))
 
     def adjust_settings(self, ss: exu.SimulationSettings) -> None:
-        """Sparse LU: ~1.3x faster at 16 elements, identical trajectory (measured, 10 s hop)."""
+        """Sparse LU: faster than dense, identical trajectory (bench/RESULTS.md, section "ANCF
+        linear solver")."""
         ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
 
     def _weight(self, body: int, grav: list[float]) -> None:

@@ -1,8 +1,8 @@
 """The chain hopper as 2D rigid bodies and joints in redundant coordinates (formulation bodies).
 
 Same physics, interface and beam (:class:`~cbh_exu.beams.chain.ChainBeam`) as the kinematic tree
-:class:`cbh_exu.robots.chain_tree.Robot`, different coordinates (measured in
-``bench/bench_formulation.py``: ~1.6x faster than the tree for the Table 4.1 design):
+:class:`cbh_exu.robots.chain_tree.Robot`, different coordinates, faster than the tree (timings
+of ``bench/bench_formulation.py``: bench/RESULTS.md, section "Chain formulation: bodies vs tree"):
 
 - foot, every chain segment and the rotor (rotor + link, node at its centre of mass) are
   ``ObjectRigidBody2D`` bodies with constant mass matrices; the head mass M_top sits on the top
@@ -139,7 +139,8 @@ class BodyChainRobot(FootContactRobot):
                                     self.p.head.direction * float(omega))
 
     def adjust_settings(self, ss: exu.SimulationSettings) -> None:
-        """Sparse LU and the constant mass matrix reused (dense LU measured ~35 % slower)."""
+        """Sparse LU and the constant mass matrix reused (dense LU is slower: bench/RESULTS.md,
+        section "Chain formulation: bodies vs tree")."""
         ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
         ss.timeIntegration.reuseConstantMassMatrix = True
 

@@ -73,7 +73,7 @@ def evaluate_design(p: HopperParams, robust: int | None = None) -> dict[str, Any
 
 
 def _import_exudyn() -> None:
-    import exudyn  # noqa: F401 -- pay the import (~1 s) once per worker, not per design
+    import exudyn  # noqa: F401 -- pay the slow import once per worker, not per design
 
 
 def executor(n_workers: int) -> WorkerPool:

@@ -11,7 +11,7 @@ inherited: every worker imports the package anew, as on every platform). Its wor
   once (only for pools started from the main thread: the kernel ties it to the starting thread).
   With the workers gone, the pipe of multiprocessing's resource tracker closes and the tracker
   ends too;
-- import exudyn once (~1 s), not once per point.
+- import exudyn (slow) once, not once per point.
 
 :func:`get_pool` keeps a pool per size for the next sweep of the process (task=optimize runs
 several); :func:`shutdown_pools` (also at exit) ends them; :func:`map_in_workers` runs a list of
@@ -88,7 +88,7 @@ def _watch_parent(parent_pid: int) -> None:
 
 
 def preload_exudyn() -> None:
-    """The default worker initializer: pay the exudyn import (~1 s) once per worker."""
+    """The default worker initializer: pay the (slow) exudyn import once per worker."""
     import exudyn  # noqa: F401
 
 

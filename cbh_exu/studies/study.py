@@ -56,7 +56,7 @@ def open_storage(spec: str | None, outdir: Path) -> Any:
 
 def _sqlite(path: Path) -> Any:
     """An SQLite RDB storage in write-ahead-log mode with ``synchronous=NORMAL``: a commit does
-    not wait for a file sync (on a busy disk ~10x fewer waits); a crash of the process loses no
+    not wait for a file sync (far fewer waits on a busy disk); a crash of the process loses no
     committed trial (only an operating-system crash could lose the last ones)."""
     import sqlite3
 

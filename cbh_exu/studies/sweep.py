@@ -75,8 +75,9 @@ __all__ = ["EXPORT_EVERY_S", "StoreError", "SweepInterrupted", "SweepResult", "e
 log = logging.getLogger(__name__)
 
 #: [s] results.csv is rewritten from the store after a point at most this often (and at the
-#: end, also of an interrupted sweep); the store itself commits every point at once. Measured:
-#: an export of 100 rows takes ~12 ms, of 1000 rows ~0.1 s (bench/RESULTS.md).
+#: end, also of an interrupted sweep); the store itself commits every point at once. An export
+#: is cheap next to a point but grows with the rows (bench/RESULTS.md, section "results store,
+#: processes, signals (issue 12)", "Store cost").
 EXPORT_EVERY_S = 1.0
 
 

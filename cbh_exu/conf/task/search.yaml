@@ -13,7 +13,7 @@ sampler: cmaes          # cmaes | tpe | random
 n_trials: 200           # [-] trials of the whole study (trial 0 = the composed design)
 seed: 0                 # [-] sampler seed
 window: 8               # [-] trials in flight (asked, not told): results do not depend on workers
-storage: null           # null = RUN/study.db (SQLite); journal (~5x less parent CPU than SQLite,
+storage: null           # null = RUN/study.db (SQLite); journal (less parent CPU than SQLite,
                         # bench/RESULTS.md); a file path; a database URL
 study_name: search
 worker: 0               # [-] index of this process when several share one storage
