@@ -172,10 +172,8 @@ FOOT_CORNERS = 4
 #: z <= 0, a hop a foot edge above it) and has no contact between beam and ground, so the foot must
 #: rest near that surface. Table 2.5's k_z = 140 N/m sinks the Table 4.1 robot (0.245 kg) by
 #: 4.3 mm, 1.4 % of its head height 0.30 m; the bound 5 % (15 mm: k_z >= 40 N/m) leaves room for
-#: softer grounds, it does not promise a hop. Measured (Table 4.1 at ω = 20 rad/s, 2.5 ms event
-#: steps, 10 s): a 1:1 hop at 4.3 mm, a shuffle (no lift of 5 mm) from 8.6 mm of sinkage on
-#: (k_z <= 70 N/m), a fall from 120 mm on (k_z <= 5 N/m); with k_z = 0 the foot sinks without
-#: end (-0.07 m after 3 s) while the run "succeeds".
+#: softer grounds, it does not promise a hop (what softer grounds do to the gait: bench/RESULTS.md,
+#: section "Ground stiffness and sinkage").
 MAX_SINKAGE_FRACTION = 0.05
 
 
