@@ -261,6 +261,7 @@ def help_rows(text: str) -> dict[str, tuple[str, str]]:
     return {k: (u, rest) for k, (u, rest) in rows.items()}
 
 
+@pytest.mark.slow  # the CLI in a subprocess
 def test_help_lists_every_parameter_with_its_unit_and_value():
     rows = help_rows(_help("design.omega=21.5", "contact.points=4"))
     assert set(rows) == set(FACTS)
@@ -283,7 +284,7 @@ def test_help_lists_every_parameter_with_its_unit_and_value():
 
 
 def test_fmu_parameter_info_is_the_facts():
-    from cbh_exu.fmu_build import (
+    from cbh_exu.fmu.build import (
         PARAMETER_BOUNDS,
         PARAMETER_INFO,
         STRICT_MIN,
@@ -301,6 +302,10 @@ def test_fmu_parameter_info_is_the_facts():
     assert PARAMETER_INFO["design.density"][0] == "kg/m3"
     assert PARAMETER_INFO["sim.spectral_radius"][0] == ""
     assert "0 = the material's" in PARAMETER_INFO["design.youngs_modulus"][1]
+    # the beam kinds are the registry's, named in the FMU's description as in --help
+    from cbh_exu.beams.registry import beam_kinds
+
+    assert all(kind in PARAMETER_INFO["beam.kind"][1] for kind in beam_kinds())
     for key in PARAMETER_INFO:
         fact = FACTS[key][1]
         if fact.lower is None and fact.upper is None:
