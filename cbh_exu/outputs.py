@@ -31,15 +31,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .metrics import METRICS
+from .recording import SIGNALS
 
 if TYPE_CHECKING:
     from .simulation import Result
 
 UNITS: dict[str, str] = {
-    "t": "s", "foot_x": "m", "foot_z": "m", "foot_pitch": "rad", "head_x": "m", "head_z": "m",
-    "rotor_speed": "rad/s", "rotor_speed_cmd": "rad/s", "contact_fx": "N", "contact_fz": "N",
-    "contact_state": "0 air, 1 stick, 2 slide", "q": "generalized coordinates (SI: m, rad)",
-    "qt": "their rates (m/s, rad/s)", "nodes": "m, beam joint positions (T, N+1, [x, z])",
+    **{k: SIGNALS[k][0] or SIGNALS[k][1].split(": ")[-1]  # a code's unit is its meaning
+       for k in ("t", "foot_x", "foot_z", "foot_pitch", "head_x", "head_z", "rotor_speed",
+                 "rotor_speed_cmd", "contact_fx", "contact_fz", "contact_state")},
+    "q": "generalized coordinates (SI: m, rad)", "qt": "their rates (m/s, rad/s)",
+    "nodes": "m, beam joint positions (T, N+1, [x, z])",
 }
 
 #: metric key → unit, for the metrics that have one (the table: :data:`cbh_exu.metrics.METRICS`)

@@ -14,6 +14,25 @@ import numpy as np
 if TYPE_CHECKING:
     from .params import HopperParams
 
+#: signal name → (unit, meaning): the one table of the recorded and streamed quantities; the
+#: trajectory files (:data:`cbh_exu.outputs.UNITS`) and the FMU's outputs
+#: (:data:`cbh_exu.fmu.build.OUTPUT_UNITS`) read it. Frames: x forward, z up; angles CCW.
+SIGNALS: dict[str, tuple[str, str]] = {
+    "t": ("s", "time"),
+    "foot_x": ("m", "forward position x of the foot's middle"),
+    "foot_z": ("m", "height z of the foot's middle (underside of the plate)"),
+    "foot_pitch": ("rad", "pitch angle of the foot, + = counter-clockwise"),
+    "head_x": ("m", "forward position x of the head (centre of the top element)"),
+    "head_z": ("m", "height z of the head"),
+    "rotor_angle": ("rad", "rotor angle relative to the head, in the commanded sense"),
+    "rotor_speed": ("rad/s", "rotor speed relative to the head, in the commanded sense"),
+    "rotor_speed_cmd": ("rad/s", "commanded rotor speed"),
+    "forward_speed": ("m/s", "forward speed: foot velocity vx"),
+    "contact_fz": ("N", "normal contact force"),
+    "contact_fx": ("N", "tangential contact force (+ = forward)"),
+    "contact_state": ("", "contact state: 0 air, 1 stick, 2 slide"),
+}
+
 #: [B] largest trajectory a run may record (t, q, qt and the contact data of every sample in
 #: memory; the files of ``task=simulate`` are about as large). 200 MB is ~220 s of the default
 #: rigid chain at 1 ms (906 B per sample), 22x the report's 10 s run; beyond it

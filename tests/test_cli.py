@@ -375,3 +375,6 @@ def test_job_log_has_the_progress_and_the_result_which_the_console_shows_once(tm
     assert "speed" in log and "metrics:" in log
     assert res.stdout.count(f"outputs: {run}") == 1
     assert res.stdout.count("metrics:") == 1
+    # stdout is the result alone (`> out`); the log lines are on stderr
+    assert "[INFO]" not in res.stdout and "[WARNING]" not in res.stdout
+    assert "[WARNING] cbh_exu.cli: n is used by sweep tasks" in res.stderr

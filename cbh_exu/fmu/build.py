@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from ..console import say
+from ..recording import SIGNALS
 from . import SOURCES
 
 GROUPS = ("design", "foot", "head", "contact", "beam", "sim")
@@ -100,19 +101,14 @@ PARAMETER_INFO: dict[str, tuple[str, str]] = _parameter_info()
 PARAMETER_BOUNDS, STRICT_MIN = _parameter_bounds()
 
 #: output name (without the ``contact{j}_`` prefix) → (unit, description)
+#: (from the signal table :data:`cbh_exu.recording.SIGNALS`; the contact outputs'
+#: short names fn/ft/state are the trajectory's contact_fz/fx/state)
 OUTPUT_UNITS: dict[str, tuple[str, str]] = {
-    "foot_x": ("m", "forward position x of the foot's middle"),
-    "foot_z": ("m", "height z of the foot's middle (underside of the plate)"),
-    "foot_pitch": ("rad", "pitch angle of the foot, + = counter-clockwise"),
-    "head_x": ("m", "forward position x of the head (centre of the top element)"),
-    "head_z": ("m", "height z of the head"),
-    "rotor_angle": ("rad", "rotor angle relative to the head, in the commanded sense"),
-    "rotor_speed": ("rad/s", "rotor speed relative to the head, in the commanded sense"),
-    "forward_speed": ("m/s", "forward speed: foot velocity vx"),
-    "fn": ("N", "normal contact force"),
-    "ft": ("N", "tangential contact force (+ = forward)"),
-    "state": ("", "contact state: 0 air, 1 stick, 2 slide"),
-}
+    name: SIGNALS[signal] for name, signal in {
+        "foot_x": "foot_x", "foot_z": "foot_z", "foot_pitch": "foot_pitch", "head_x": "head_x",
+        "head_z": "head_z", "rotor_angle": "rotor_angle", "rotor_speed": "rotor_speed",
+        "forward_speed": "forward_speed", "fn": "contact_fz", "ft": "contact_fx",
+        "state": "contact_state"}.items()}
 
 #: unit name → exponents of SI base units for <BaseUnit>
 UNIT_DEFINITIONS: dict[str, dict[str, int]] = {

@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ..beams.registry import CHAIN_BEAMS, beam_kinds
+from ..params import FORMULATIONS
 from .ancf import AncfRobot
 from .chain_bodies import BodyChainRobot
 from .chain_tree import Robot
@@ -23,8 +24,9 @@ if TYPE_CHECKING:
     from ..params import HopperParams
     from .protocol import ClampedModel, HopperModel
 
-CHAIN_FORMULATIONS: dict[str, type] = {"tree": Robot, "bodies": BodyChainRobot}
-FORMULATIONS = tuple(CHAIN_FORMULATIONS)
+#: the robot class of each ``beam.formulation`` (the names are the parameter's choices)
+CHAIN_FORMULATIONS: dict[str, type] = dict(zip(FORMULATIONS, (Robot, BodyChainRobot), strict=True))
+assert CHAIN_FORMULATIONS["tree"] is Robot and CHAIN_FORMULATIONS["bodies"] is BodyChainRobot
 #: robots of the beam kinds that are not chains, one per formulation name
 OTHER_ROBOTS: dict[str, type] = {"ancf": AncfRobot}
 
