@@ -32,22 +32,17 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from .params import (
-    BeamModel,
-    Contact,
+    GROUP_CLASSES,
     Design,
-    Foot,
-    Head,
     HopperParams,
     ParameterError,
-    Sim,
     fact_of,
     parameter_facts,
     validate,
 )
 
-#: config group name → parameter dataclass of cbh_exu.params
-GROUPS: dict[str, type] = {"design": Design, "beam": BeamModel, "contact": Contact, "sim": Sim,
-                           "foot": Foot, "head": Head}
+#: config group name → parameter dataclass of cbh_exu.params (the fields of HopperParams)
+GROUPS: dict[str, type] = dict(GROUP_CLASSES)
 
 #: the config directory: package data (``cbh_exu/conf``; the repository's ``conf/`` links there),
 #: so that an installed wheel finds it as an editable checkout does

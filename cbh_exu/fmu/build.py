@@ -34,10 +34,13 @@ from pathlib import Path
 from typing import Any
 
 from ..console import say
+from ..params import GROUP_CLASSES
 from ..recording import SIGNALS
 from . import SOURCES
 
-GROUPS = ("design", "foot", "head", "contact", "beam", "sim")
+#: the parameter groups, in HopperParams' order (the FMU's variable order)
+GROUPS = tuple(GROUP_CLASSES)
+assert GROUPS == ("design", "foot", "head", "contact", "beam", "sim")  # value references
 
 #: parameters that may be None in cbh_exu.params: 0 in the FMU means None
 OPTIONAL_FLOATS = ("design.youngs_modulus", "design.density", "design.yield_strength")

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ..params import HopperParams
+from ..params import GROUP_CLASSES, HopperParams
 from .task_points import get_value
 
 #: parameters that only the ellipse shape uses
@@ -113,7 +113,7 @@ class SearchSpace:
 
 def _float_parameters(base: HopperParams) -> set[str]:
     out = set()
-    for group in ("design", "foot", "head", "contact", "beam", "sim"):
+    for group in GROUP_CLASSES:
         node = getattr(base, group)
         for name, value in vars(node).items():
             if isinstance(value, float) or (group == "design" and name in (
