@@ -68,8 +68,8 @@ def test_step_callback_returning_false_ends_the_run() -> None:
     assert res.steps == 10 and len(res.trajectory.t) == 11  # t = 0 and 10 steps
 
 
-class RecordingEventUpdate(EventUpdate):
-    """The event update, recording s_n and s_{n+1} of every accepted step."""
+class Recording:
+    """Mixin for a contact-update policy: records s_n and s_{n+1} of every accepted step."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -82,18 +82,12 @@ class RecordingEventUpdate(EventUpdate):
         return out
 
 
-class RecordingStepUpdate(StepUpdate):
-    """The step update, recording s_n and s_{n+1} of every accepted step."""
+class RecordingEventUpdate(Recording, EventUpdate):
+    """The event update, recording its steps."""
 
-    def __init__(self) -> None:
-        super().__init__()
-        self.log: list[tuple[float, list[cl.ContactState], list[cl.ContactState]]] = []
 
-    def step(self, t, q, qt):
-        start = self.start_states
-        out = super().step(t, q, qt)
-        self.log.append((t, start, [pt.state for pt in self.robot.points]))
-        return out
+class RecordingStepUpdate(Recording, StepUpdate):
+    """The step update, recording its steps."""
 
 
 @pytest.mark.parametrize(("mode", "policy"), [("event", RecordingEventUpdate),
