@@ -105,3 +105,16 @@ def test_outside_a_hydra_app_stages_compose_from_the_package_conf():
     with pytest.raises(TaskError, match="by name"):
         parse_stages({"stages": [{"task": {"name": "x", "couplings": {"design.width": 1}},
                                   "overrides": ["task.n_points=5"]}]})
+
+
+@pytest.mark.slow  # a joblib multirun: two worker processes
+def test_joblib_multirun_jobs_compose_their_stages_with_the_config_dir(tmp_path, extra_conf):
+    """Hydra's joblib launcher runs each job in another process: the stage still comes from the
+    --config-dir folder, and each job's own design.omega reaches it."""
+    sweep = tmp_path / "multi"
+    res = run_cli("-cd", str(extra_conf), "-m", "hydra/launcher=local", "hydra.launcher.n_jobs=2",
+                  "task=optimize", "task.stages=[my_omega]", "design.omega=19.5,20.0", *QUICK,
+                  f"hydra.sweep.dir={sweep}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert stage_eps(sweep / "0") == [19.5, 21.0]
+    assert stage_eps(sweep / "1") == [20.0, 21.0]
