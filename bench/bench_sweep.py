@@ -21,8 +21,10 @@ import yaml
 
 from cbh_exu.params import HopperParams
 from cbh_exu.simulation import simulate
-from cbh_exu.sweep import load_task, plan_points, run_sweep
-from cbh_exu.tasks import eps_values
+from cbh_exu.studies.sweep import run_sweep
+from cbh_exu.studies.sweep_points import plan_points
+from cbh_exu.studies.task_files import load_task
+from cbh_exu.studies.task_points import eps_values
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -17,6 +17,8 @@ This module re-exports their names so that tests, notebooks and benches written 
 
 from __future__ import annotations
 
+import warnings
+
 from .config import CONF_DIR
 from .studies.evaluate import one_line as _one_line
 from .studies.optimize import (
@@ -117,3 +119,9 @@ __all__ = [
     "write_optimize_outputs",
     "write_table",
 ]
+
+warnings.warn(
+    'cbh_exu.sweep is an old import path, kept for old code: import from '
+    'cbh_exu.studies (sweep, sweep_points, optimize, task_files, plots, store) '
+    '(ARCHITECTURE.md)',
+    DeprecationWarning, stacklevel=2)

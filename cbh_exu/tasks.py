@@ -9,6 +9,8 @@ re-exports them so that ``from cbh_exu.tasks import ...`` keeps working.
 
 from __future__ import annotations
 
+import warnings
+
 from .studies.task_points import (
     FAR_FACTOR,
     FAR_WIDTHS,
@@ -48,3 +50,8 @@ __all__ = [
     "range_warning",
     "task_from_dict",
 ]
+
+warnings.warn(
+    'cbh_exu.tasks is an old import path, kept for old code: import from '
+    'cbh_exu.studies.task_spec and cbh_exu.studies.task_points (ARCHITECTURE.md)',
+    DeprecationWarning, stacklevel=2)

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from cbh_exu.params import HopperParams
-from cbh_exu.robot import Robot, build_robot, rotor_properties
-from cbh_exu.robot_ancf import AncfRobot
+from cbh_exu.robots.ancf import AncfRobot
+from cbh_exu.robots.chain_tree import Robot
+from cbh_exu.robots.parts import rotor_properties
+from cbh_exu.robots.registry import build_robot
 from cbh_exu.simulation import Simulation, simulate
 
 

@@ -14,7 +14,8 @@ import pytest
 
 from cbh_exu import HopperParams
 from cbh_exu.beams.chain import element_mass, element_stiffness, rigid_chain
-from cbh_exu.robot import Robot, rotor_properties
+from cbh_exu.robots.chain_tree import Robot
+from cbh_exu.robots.parts import rotor_properties
 
 
 def test_appendix_a_steel_element_stiffness() -> None:

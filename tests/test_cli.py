@@ -266,7 +266,7 @@ def test_unwritable_output_folder_is_one_line(tmp_path):
 @pytest.mark.slow
 def test_help_examples_do_not_mislead(tmp_path):
     """A value task's eps is the value itself: its example must lie in the task's range."""
-    from cbh_exu.sweep import load_task
+    from cbh_exu.studies.task_files import load_task
 
     text = run_cli("--help", cwd=tmp_path).stdout
     examples = [ln.split("#")[0].split() for ln in text.splitlines()

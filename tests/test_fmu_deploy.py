@@ -23,7 +23,7 @@ pytest.importorskip("pythonfmu")
 
 from cbh_exu.fmu.build import build_fmu  # noqa: E402
 from cbh_exu.params import HopperParams  # noqa: E402
-from cbh_exu.robot import build_robot  # noqa: E402
+from cbh_exu.robots.registry import build_robot  # noqa: E402
 from cbh_exu.simulation import simulate  # noqa: E402
 
 P = HopperParams().replace(sim={"t_end": 0.3}, beam={"n_elements": 4})

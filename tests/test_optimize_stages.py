@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 
 from cbh_exu.studies.optimize import parse_stages
+from cbh_exu.studies.sweep import read_table
 from cbh_exu.studies.task_files import compose_task, load_task
 from cbh_exu.studies.task_spec import TaskError
-from cbh_exu.sweep import read_table
 
 REPO = Path(__file__).resolve().parent.parent
 QUICK = ("sim.t_end=0.05", "beam.n_elements=8", "workers=1", "n=2")

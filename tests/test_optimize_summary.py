@@ -7,8 +7,8 @@ import math
 import pytest
 
 from cbh_exu.params import HopperParams
+from cbh_exu.studies.optimize import OptimizeResult, write_optimize_outputs
 from cbh_exu.studies.optimize_summary import read_optimize_summary
-from cbh_exu.sweep import OptimizeResult, write_optimize_outputs
 
 
 def test_the_summary_reads_back_every_quantity(tmp_path):

@@ -17,7 +17,7 @@ import pytest
 from cbh_exu import HopperParams, simulate
 from cbh_exu import contact as contact_module
 from cbh_exu.metrics import compute_metrics
-from cbh_exu.robot import rotor_properties
+from cbh_exu.robots.parts import rotor_properties
 from cbh_exu.simulation import Result
 
 G = 9.81

@@ -19,7 +19,7 @@ pytestmark = pytest.mark.slow  # starts a local Ray cluster
 pytest.importorskip("ray")
 pytest.importorskip("hydra_plugins.hydra_ray_launcher")
 
-from cbh_exu.sweep import read_table  # noqa: E402
+from cbh_exu.studies.sweep import read_table  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -230,7 +230,9 @@ def test_fall_before_the_window_has_nan_speed() -> None:
 
 
 def test_sweep_rows_of_failed_points_have_nan_speed(tmp_path, monkeypatch) -> None:
-    from cbh_exu.sweep import best_row, load_task, run_sweep
+    from cbh_exu.studies.plots import best_row
+    from cbh_exu.studies.sweep import run_sweep
+    from cbh_exu.studies.task_files import load_task
 
     failing_after(monkeypatch, 0.5)
     res = run_sweep(load_task("frequency"), BASE.replace(sim={"t_end": 1.0}), [19.0, 20.0],

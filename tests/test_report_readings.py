@@ -17,8 +17,8 @@ import yaml
 from cbh_exu.beams.chain import ChainBeam, element_mass, element_stiffness
 from cbh_exu.geometry import discretize, ellipse
 from cbh_exu.params import HopperParams
-from cbh_exu.robot import build_robot
-from cbh_exu.robot_bodies import BodyChainRobot
+from cbh_exu.robots.chain_bodies import BodyChainRobot
+from cbh_exu.robots.registry import build_robot
 from cbh_exu.simulation import Simulation, simulate
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from cbh_exu.params import HopperParams, ParameterError, validate
-from cbh_exu.robot import Robot, build_robot
-from cbh_exu.robot_bodies import BodyChainRobot
+from cbh_exu.robots.chain_bodies import BodyChainRobot
+from cbh_exu.robots.chain_tree import Robot
+from cbh_exu.robots.registry import build_robot
 from cbh_exu.simulation import Simulation, simulate, solver_settings
 from cbh_exu.stepper import Stepper
 

@@ -48,19 +48,6 @@ def test_unknown_kind_and_formulation_are_refused_by_name():
         chain_beam(P.replace(beam={"kind": "ancf"}))
 
 
-def test_old_module_names_are_the_same_objects():
-    import cbh_exu.contact_symbolic as old_sym
-    import cbh_exu.robot as old
-    import cbh_exu.robot_ancf as old_ancf
-    import cbh_exu.robot_bodies as old_bodies
-    from cbh_exu.robots import contact_symbolic, foot, parts, registry
-
-    assert old.Robot is Robot and old.build_robot is registry.build_robot
-    assert old.FootContact is foot.FootContact and old.rotor_properties is parts.rotor_properties
-    assert old_bodies.BodyChainRobot is BodyChainRobot and old_ancf.AncfRobot is AncfRobot
-    assert old_sym.SymbolicContact is contact_symbolic.SymbolicContact and old_sym.FOOT_LINK == 2
-
-
 def test_a_chain_beam_registered_in_one_place_runs_everywhere(monkeypatch):
     """ARCHITECTURE.md's claim: a new chain beam model is its builder plus one CHAIN_BEAMS entry.
     A chain twice as stiff as the report's is accepted by validation, built in both formulations

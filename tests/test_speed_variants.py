@@ -17,7 +17,7 @@ import pytest
 
 from cbh_exu import contact as cl
 from cbh_exu.params import HopperParams
-from cbh_exu.robot import Robot
+from cbh_exu.robots.chain_tree import Robot
 from cbh_exu.simulation import Simulation
 
 # tight Newton tolerances: both backends then solve the same discrete equations to round-off

@@ -25,7 +25,8 @@ from processes import reap, start
 from cbh_exu.hydra_collect import collect
 from cbh_exu.params import HopperParams
 from cbh_exu.studies.store import DB_NAME, ResultsStore, StoreError
-from cbh_exu.sweep import load_task, read_table, run_from_config, run_sweep
+from cbh_exu.studies.sweep import read_table, run_from_config, run_sweep
+from cbh_exu.studies.task_files import load_task
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK = {"sim": {"t_end": 0.3}, "beam": {"n_elements": 8}}

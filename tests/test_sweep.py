@@ -13,19 +13,13 @@ import pytest
 import yaml
 from omegaconf import OmegaConf
 
+import cbh_exu.studies.plots as plots
 import cbh_exu.studies.sweep as sweep_impl  # where the sweep looks up simulate
-import cbh_exu.sweep as sweep
 from cbh_exu.params import HopperParams
-from cbh_exu.sweep import (
-    TIMING_COLUMNS,
-    load_task,
-    parse_stages,
-    read_table,
-    run_from_config,
-    run_optimize,
-    run_optimize_from_config,
-    run_sweep,
-)
+from cbh_exu.studies.optimize import parse_stages, run_optimize, run_optimize_from_config
+from cbh_exu.studies.sweep import read_table, run_from_config, run_sweep
+from cbh_exu.studies.sweep_points import TIMING_COLUMNS
+from cbh_exu.studies.task_files import load_task
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK = {"sim": {"t_end": 0.3}, "beam": {"n_elements": 8}}
@@ -239,15 +233,15 @@ def test_a_best_point_at_the_edge_of_the_range_is_flagged(tmp_path):
     edge = run_sweep(task, BASE, [0.9, 1.0, 1.1], tmp_path / "edge", workers=1, progress=False,
                      evaluate_fn=speed_is_depth)
     assert float(edge.best["eps"]) == 1.1 and edge.edge == "upper"
-    assert "at the upper edge of the range" in sweep.summary_line(edge)
+    assert "at the upper edge of the range" in sweep_impl.summary_line(edge)
     ax = figure().subplots()
-    sweep.plot_on(ax, task, edge.rows)
+    plots.plot_on(ax, task, edge.rows)
     assert any("upper edge" in t for t in legend_texts(ax)), legend_texts(ax)
     assert "best at the upper edge of the range" in ax.get_title()
     inside = run_sweep(task, BASE, [0.9, 1.0, 1.1], tmp_path / "inside", workers=1,
                        progress=False, plot=False, evaluate_fn=speed_peaks_at_base)
     assert float(inside.best["eps"]) == 1.0 and inside.edge == ""
-    assert "edge of the range" not in sweep.summary_line(inside)
+    assert "edge of the range" not in sweep_impl.summary_line(inside)
 
 
 def test_plot_labels_name_the_swept_value_with_its_unit_and_what_eps_1_is():
@@ -256,13 +250,13 @@ def test_plot_labels_name_the_swept_value_with_its_unit_and_what_eps_1_is():
     rows = [{"task": "frequency", "eps": e, "speed": s, "success": "1", "key": str(e)}
             for e, s in [(18.5, 0.01), (19.0, 0.03), (20.0, 0.02)]]
     ax = figure().subplots()
-    sweep.plot_on(ax, load_task("frequency"), rows)
+    plots.plot_on(ax, load_task("frequency"), rows)
     assert ax.get_xlabel().startswith("design.omega [rad/s]")
     assert "best: design.omega=19 rad/s" in legend_texts(ax)
     ax = figure().subplots()
-    sweep.plot_on(ax, load_task("size"), [dict(r, eps=e) for r, e in zip(rows, [0.9, 1, 1.1],
+    plots.plot_on(ax, load_task("size"), [dict(r, eps=e) for r, e in zip(rows, [0.9, 1, 1.1],
                                                                             strict=True)],
-                  base_label=sweep.OPTIMIZE_BASE_LABEL)
+                  base_label=plots.OPTIMIZE_BASE_LABEL)
     assert ax.get_xlabel() == "ε (scale factor, 1 = previous stage's best)"
     assert "best: eps=1" in legend_texts(ax)
 
@@ -275,7 +269,7 @@ def test_failed_points_are_gaps_marked_at_the_axis_not_drawn_at_zero():
             for e, s, c in [(0.8, "0.5", "1"), (0.9, "nan", "-1"), (1.0, "0.6", "1"),
                             (1.1, "0.55", "1"), (1.2, "nan", "0")]]
     ax = figure().subplots()
-    sweep.plot_on(ax, load_task("size"), rows)
+    plots.plot_on(ax, load_task("size"), rows)
     labels = legend_texts(ax)
     assert "failed (-1), no speed (a gap)" in labels, labels
     assert "fell, no speed (marked at the axis)" in labels, labels

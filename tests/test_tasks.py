@@ -9,8 +9,9 @@ import pytest
 
 from cbh_exu.beams.chain import rigid_chain
 from cbh_exu.params import HopperParams
-from cbh_exu.sweep import load_task
-from cbh_exu.tasks import TaskError, coupled_point, eps_values, task_from_dict
+from cbh_exu.studies.task_files import load_task
+from cbh_exu.studies.task_points import coupled_point, eps_values
+from cbh_exu.studies.task_spec import TaskError, task_from_dict
 
 BASE = HopperParams().replace(beam={"n_elements": 8})
 EPS = (0.8, 0.9, 1.0, 1.1, 1.3)
@@ -145,7 +146,7 @@ def test_bad_task_definitions(data, match):
 
 
 def test_shape_task_rejects_a_circle_design():
-    from cbh_exu.tasks import check_applicable
+    from cbh_exu.studies.task_points import check_applicable
 
     with pytest.raises(TaskError, match="design.depth.*circle"):
         check_applicable(load_task("size"), BASE.replace(design={"shape": "circle"}))
@@ -154,7 +155,8 @@ def test_shape_task_rejects_a_circle_design():
 def test_every_shipped_task_file_loads():
     import yaml
 
-    from cbh_exu.sweep import CONF_DIR, parse_stages
+    from cbh_exu.config import CONF_DIR
+    from cbh_exu.studies.optimize import parse_stages
 
     sweeps = 0
     for path in sorted((CONF_DIR / "task").glob("*.yaml")):
@@ -171,7 +173,7 @@ def test_every_shipped_task_file_loads():
 def load_task_dict(name):
     import yaml
 
-    from cbh_exu.sweep import CONF_DIR
+    from cbh_exu.config import CONF_DIR
 
     return yaml.safe_load((CONF_DIR / "task" / f"{name}.yaml").read_text())
 
@@ -181,7 +183,7 @@ def load_task_dict(name):
 
 
 def test_value_sweep_far_outside_its_range_is_flagged() -> None:
-    from cbh_exu.tasks import range_warning
+    from cbh_exu.studies.task_points import range_warning
 
     freq = load_task("frequency")
     msg = range_warning(freq, [0.8, 1.0, 1.2])  # reads like a scale factor: ω = 0.8 rad/s
