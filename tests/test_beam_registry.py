@@ -92,3 +92,13 @@ def test_two_kinds_with_one_fidelity_task_key_are_refused_by_name(monkeypatch) -
     monkeypatch.setitem(registry.CHAIN_BEAMS, "rigid_stiff", stiff_chain)  # rigid_n is taken
     with pytest.raises(ValueError, match="rigid_chain and rigid_stiff share .*task.rigid_n"):
         fidelity.count_keys()
+
+
+def test_a_constrained_kind_is_named_in_the_registry_alone(monkeypatch) -> None:
+    """Validation asks the registry which kinds carry index-3 constraints (ρ∞ = 1 refused)."""
+    monkeypatch.setattr(registry, "OTHER_BEAMS", (*registry.OTHER_BEAMS, "shell"))
+    p = BASE.replace(beam={"kind": "shell"}, sim={"spectral_radius": 1.0})
+    assert not [m for m in problems(p) if "spectral_radius" in m]
+    monkeypatch.setattr(registry, "CONSTRAINED_KINDS", registry.CONSTRAINED_KINDS | {"shell"})
+    (msg,) = [m for m in problems(p) if "spectral_radius" in m]
+    assert "beam=shell" in msg and "beam=ancf" in msg

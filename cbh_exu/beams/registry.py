@@ -23,6 +23,14 @@ CHAIN_BEAMS: dict[str, Callable[[HopperParams], ChainBeam]] = {
 
 #: beam kinds that are not chains: their own robot (``ancf``: :mod:`cbh_exu.robots.ancf`)
 OTHER_BEAMS: tuple[str, ...] = ("ancf",)
+#: beam kinds whose robot carries algebraic (index-3) constraints whatever ``beam.formulation``
+#: says (a chain has them in the ``bodies`` formulation): generalized-α needs ρ∞ < 1 there
+CONSTRAINED_KINDS: frozenset[str] = frozenset({"ancf"})
+
+
+def has_joint_constraints(kind: str, formulation: str) -> bool:
+    """Whether the robot of ``(beam.kind, beam.formulation)`` has index-3 constraints."""
+    return kind in CONSTRAINED_KINDS or (kind in CHAIN_BEAMS and formulation == "bodies")
 
 
 #: what plots and tables call a beam kind (a kind not listed is called by its name)

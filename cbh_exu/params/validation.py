@@ -110,7 +110,11 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
                    f" (allowed: {', '.join(CONTACT_BACKENDS)})")
 
     b = p.beam
-    from ..beams.registry import beam_kinds  # the registry: one place for beam kinds
+    from ..beams.registry import (  # the registry: one place for beam kinds
+        CONSTRAINED_KINDS,
+        beam_kinds,
+        has_joint_constraints,
+    )
 
     if b.kind not in beam_kinds():
         out.append(f"beam.kind '{b.kind}' is unknown (allowed: {', '.join(beam_kinds())})")
@@ -127,9 +131,10 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
                    f" (allowed: {', '.join(FORMULATIONS)})")
 
     s = p.sim
-    constrained = b.kind == "ancf" or b.formulation == "bodies"
+    constrained = has_joint_constraints(b.kind, b.formulation)
     if constrained and isinstance(s.spectral_radius, (int, float)) and s.spectral_radius >= 1:
-        out.append(f"sim.spectral_radius must be < 1 with beam.formulation=bodies or beam=ancf"
+        kinds = " or ".join(f"beam={k}" for k in sorted(CONSTRAINED_KINDS))
+        out.append(f"sim.spectral_radius must be < 1 with beam.formulation=bodies or {kinds}"
                    f" (got {s.spectral_radius!r}): generalized-alpha needs numerical damping for"
                    " their joint constraints; use beam.formulation=tree for rho_inf = 1")
     _check(out, "sim", s, "t_end")
