@@ -378,3 +378,42 @@ def test_job_log_has_the_progress_and_the_result_which_the_console_shows_once(tm
     # stdout is the result alone (`> out`); the log lines are on stderr
     assert "[INFO]" not in res.stdout and "[WARNING]" not in res.stdout
     assert "[WARNING] cbh_exu.cli: n is used by sweep tasks" in res.stderr
+
+
+@pytest.mark.slow  # the CLI in a subprocess
+def test_a_refused_run_leaves_no_folder_behind_but_touches_no_other_file(tmp_path):
+    res = run_cli("sim.t_end=-1", cwd=tmp_path)  # Hydra's default outputs/DATE/TIME
+    one_error_line(res, "sim.t_end")
+    assert not (tmp_path / "outputs").exists()
+    res = run_cli("sim.t_end=-1", f"hydra.run.dir={tmp_path / 'new'}", cwd=tmp_path)
+    one_error_line(res, "sim.t_end")
+    assert not (tmp_path / "new").exists()
+    kept = tmp_path / "mine"
+    kept.mkdir()
+    (kept / "notes.txt").write_text("a user's file")
+    res = run_cli("sim.t_end=-1", f"hydra.run.dir={kept}", cwd=tmp_path)
+    one_error_line(res, "sim.t_end")
+    assert (kept / "notes.txt").read_text() == "a user's file"
+
+
+def test_only_what_hydra_wrote_is_removed(tmp_path, monkeypatch):
+    from cbh_exu.cli import remove_empty_run_dir
+
+    monkeypatch.chdir(tmp_path)
+    run = tmp_path / "outputs" / "2026-12-17" / "10-00-00"
+    (run / ".hydra").mkdir(parents=True)
+    for f in ("config.yaml", "hydra.yaml", "overrides.yaml"):
+        (run / ".hydra" / f).write_text("x")
+    (run / "cbh_exu.log").write_text("error: ...")
+    (tmp_path / "outputs" / "2026-12-17" / "09-00-00").mkdir()  # another run of that day
+    assert remove_empty_run_dir(run)
+    assert not run.exists() and (tmp_path / "outputs" / "2026-12-17" / "09-00-00").exists()
+    study = tmp_path / "study"
+    (study / ".hydra").mkdir(parents=True)
+    (study / "results.db").write_text("finished points")
+    assert not remove_empty_run_dir(study) and (study / "results.db").exists()
+    odd = tmp_path / "odd"
+    (odd / ".hydra").mkdir(parents=True)
+    (odd / ".hydra" / "mine.yaml").write_text("not Hydra's")
+    assert not remove_empty_run_dir(odd) and (odd / ".hydra" / "mine.yaml").exists()
+    assert not remove_empty_run_dir(tmp_path)  # never the current folder
