@@ -42,6 +42,7 @@ the two) and is passed as ``Simulation(p, update=MyUpdate())``; it changes no ot
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, ClassVar
 
@@ -76,7 +77,7 @@ def foot_key(q, qt) -> tuple[float, ...]:
     return (q[0], q[1], q[2], qt[0], qt[1], qt[2])
 
 
-class ContactUpdate:
+class ContactUpdate(ABC):
     """A contact-update policy: when the contact points' discrete states advance (module doc).
 
     Subclasses implement :meth:`step`; a policy that re-solves steps sets :attr:`resolves` and
@@ -95,7 +96,7 @@ class ContactUpdate:
         self.n_guarded = 0  # steps accepted by a guard with a state that would switch again
 
     # -- set-up ---------------------------------------------------------------------------------
-    def adjust_settings(self, ss: exu.SimulationSettings) -> None:
+    def adjust_settings(self, ss: exu.SimulationSettings) -> None:  # noqa: B027 -- optional hook
         """Solver settings the policy needs (called by ``solver_settings``; default none)."""
 
     def attach(self, robot: HopperModel, q0: np.ndarray) -> None:
@@ -120,7 +121,7 @@ class ContactUpdate:
             sym.set_states(self.robot.points)
 
     # -- per step ------------------------------------------------------------------------------
-    def begin_attempt(self, t: float) -> None:
+    def begin_attempt(self, t: float) -> None:  # noqa: B027 -- optional hook
         """An attempt of the step ending at ``t`` starts (every attempt, also after a step
         reduction): only for policies that :attr:`resolves`."""
 
@@ -129,10 +130,10 @@ class ContactUpdate:
         (discontinuous error, recommended step [s] or -1). An error > 0 solves the step again."""
         return 0.0, -1.0
 
+    @abstractmethod
     def step(self, t: float, q: np.ndarray, qt: np.ndarray) -> PointForces:
         """The step to ``t`` is accepted with end state ``q``, ``qt``: set the states of the next
         step; return (F_x, F_z, code) of every point for its new state (what is recorded)."""
-        raise NotImplementedError
 
 
 class StepUpdate(ContactUpdate):
@@ -173,7 +174,7 @@ class EventUpdate(ContactUpdate):
         self._dirty = False  # a solve of this step ran with states other than s_n
         self._end: tuple | None = None  # last accepted solve: (foot q/qt, kinematics, s')
 
-    def adjust_settings(self, ss: exu.SimulationSettings) -> None:
+    def adjust_settings(self, ss: exu.SimulationSettings) -> None:  # noqa: B027 -- optional hook
         """Exudyn's discontinuous iteration re-solves a step while :meth:`after_solve` asks."""
         dc = ss.timeIntegration.discontinuous
         dc.iterationTolerance = self.force_tol
@@ -191,7 +192,7 @@ class EventUpdate(ContactUpdate):
         """``s_n`` (a re-solve may have given the points other states meanwhile)."""
         return list(self._accepted)
 
-    def begin_attempt(self, t: float) -> None:
+    def begin_attempt(self, t: float) -> None:  # noqa: B027 -- optional hook
         """Every attempt of a step (also after a step reduction) starts from ``s_n``."""
         if self._dirty:
             self.set_states(self._accepted)

@@ -4,14 +4,7 @@
 keep working; new code imports :mod:`cbh_exu.fmu.build`.
 """
 
-import sys
-import warnings
-
+from ._compat import alias
 from .fmu import build as _module
 
-sys.modules[__name__] = _module
-
-warnings.warn(
-    'cbh_exu.fmu_build is an old import path, kept for old code: import from '
-    'cbh_exu.fmu.build (ARCHITECTURE.md)',
-    DeprecationWarning, stacklevel=2)
+alias(__name__, _module)

@@ -4,14 +4,7 @@
 keep working; new code imports :mod:`cbh_exu.fmu.slave`.
 """
 
-import sys
-import warnings
-
+from ._compat import alias
 from .fmu import slave as _module
 
-sys.modules[__name__] = _module
-
-warnings.warn(
-    'cbh_exu.fmu_slave is an old import path, kept for old code: import from '
-    'cbh_exu.fmu.slave (ARCHITECTURE.md)',
-    DeprecationWarning, stacklevel=2)
+alias(__name__, _module)

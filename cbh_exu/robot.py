@@ -6,8 +6,8 @@ robot in :mod:`cbh_exu.robots.chain_tree` and :func:`build_robot` in
 :mod:`cbh_exu.robots.registry`. Re-exported here so old imports keep working.
 """
 
-import warnings
 
+from ._compat import moved
 from .robots.chain_base import FootContactRobot
 from .robots.chain_tree import N_BASE, Robot, _rot_z
 from .robots.foot import (
@@ -24,8 +24,6 @@ __all__ = ["N_BASE", "ContactPoint", "FootContact", "FootContactRobot", "Robot",
            "build_robot", "chain_energy", "contact_constants", "foot_contact_points",
            "foot_points_kinematics", "rotor_outputs", "rotor_properties"]
 
-warnings.warn(
-    'cbh_exu.robot is an old import path, kept for old code: import from '
-    'cbh_exu.robots (build_robot: robots.registry; Robot: robots.chain_tree; the foot'
-    ' contact: robots.foot) (ARCHITECTURE.md)',
-    DeprecationWarning, stacklevel=2)
+moved(__name__,
+      'cbh_exu.robots (build_robot: robots.registry; Robot: '
+      'robots.chain_tree; the foot contact: robots.foot)')

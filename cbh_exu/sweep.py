@@ -17,8 +17,7 @@ This module re-exports their names so that tests, notebooks and benches written 
 
 from __future__ import annotations
 
-import warnings
-
+from ._compat import moved
 from .config import CONF_DIR
 from .studies.evaluate import one_line as _one_line
 from .studies.optimize import (
@@ -120,8 +119,6 @@ __all__ = [
     "write_table",
 ]
 
-warnings.warn(
-    'cbh_exu.sweep is an old import path, kept for old code: import from '
-    'cbh_exu.studies (sweep, sweep_points, optimize, task_files, plots, store) '
-    '(ARCHITECTURE.md)',
-    DeprecationWarning, stacklevel=2)
+moved(__name__,
+      'cbh_exu.studies (sweep, sweep_points, optimize, task_files, plots, '
+      'store)')

@@ -9,8 +9,7 @@ re-exports them so that ``from cbh_exu.tasks import ...`` keeps working.
 
 from __future__ import annotations
 
-import warnings
-
+from ._compat import moved
 from .studies.task_points import (
     FAR_FACTOR,
     FAR_WIDTHS,
@@ -51,7 +50,5 @@ __all__ = [
     "task_from_dict",
 ]
 
-warnings.warn(
-    'cbh_exu.tasks is an old import path, kept for old code: import from '
-    'cbh_exu.studies.task_spec and cbh_exu.studies.task_points (ARCHITECTURE.md)',
-    DeprecationWarning, stacklevel=2)
+moved(__name__,
+      'cbh_exu.studies.task_spec and cbh_exu.studies.task_points')

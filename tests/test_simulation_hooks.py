@@ -136,8 +136,8 @@ def test_policies_cover_the_modes_and_serve_one_simulation() -> None:
     Simulation(hop(t_end=0.01), update=update)
     with pytest.raises(RuntimeError, match="already serves"):
         Simulation(hop(t_end=0.01), update=update)
-    with pytest.raises(NotImplementedError):
-        ContactUpdate().step(0.0, np.zeros(3), np.zeros(3))
+    with pytest.raises(TypeError, match="abstract method step"):  # a policy must have step()
+        ContactUpdate()
 
 
 #: the simulation area: these use the simulation's public API only
