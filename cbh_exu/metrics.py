@@ -7,7 +7,7 @@ Runs shorter than the default 8 s window use their last 80 % (:func:`window_star
 set longer than the run is refused by :func:`cbh_exu.params.physical_problems`.
 
 Gait detection uses the contact states the simulation recorded (the report's contact law decides
-stance per point): the CBH hops on one foot edge (Table 4.1: the back edge lifts ~3 cm once per
+stance per point): the CBH hops on one foot edge (Table 4.1: the back edge lifts 2-3 cm once per
 rotor turn while the front edge slides), so a hop is counted per edge, not as a flight of the
 whole foot. Near resonance several gaits coexist and the initial state decides which one a run
 ends in (``task=robustness``).
