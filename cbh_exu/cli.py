@@ -139,52 +139,7 @@ def _job(cfg: DictConfig) -> int:
             raise KeyboardInterrupt
     elif interrupted and kind in RESUMABLE:
         say(f"resume with: {resume_command(outdir)}", error=True)
-    if not multirun and code in (2, 130, 143):
-        remove_empty_run_dir(outdir)
     return code
-
-
-#: what Hydra writes into a run folder before the job starts
-_HYDRA_FILES = {".hydra": {"config.yaml", "hydra.yaml", "overrides.yaml"}, "cbh_exu.log": None}
-
-
-def remove_empty_run_dir(outdir: Path) -> bool:
-    """A run refused or interrupted before it wrote anything leaves no folder behind: remove
-    ``outdir`` when it holds only what Hydra wrote before the job (``.hydra/``, the log), and
-    its parents up to the default ``outputs/`` of the current folder when they are left empty.
-    A folder with anything else in it (a resumable study's results, a user's files) and the
-    current folder itself are never touched. True when the folder was removed."""
-    import shutil
-
-    try:
-        outdir = outdir.resolve()
-        items = {p.name: p for p in outdir.iterdir()}
-        cwd = Path.cwd().resolve()
-    except OSError:
-        return False
-    if outdir == cwd or not set(items) <= set(_HYDRA_FILES):
-        return False
-    hydra_dir = items.get(".hydra")
-    if hydra_dir is not None and (not hydra_dir.is_dir() or not {
-            p.name for p in hydra_dir.iterdir()} <= _HYDRA_FILES[".hydra"]):
-        return False
-    if hydra_dir is not None:
-        shutil.rmtree(hydra_dir, ignore_errors=True)
-    if "cbh_exu.log" in items and items["cbh_exu.log"].is_file():
-        items["cbh_exu.log"].unlink(missing_ok=True)
-    try:
-        outdir.rmdir()
-    except OSError:
-        return False
-    outputs = cwd / "outputs"  # Hydra's default outputs/DATE/TIME: drop what is left empty
-    for parent in outdir.parents:
-        if parent == cwd or outputs not in (parent, *parent.parents):
-            break
-        try:
-            parent.rmdir()
-        except OSError:
-            break
-    return True
 
 
 # ------------------------------------------------------------------------------------------------
