@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from cbh_exu.metrics import compute_metrics
+from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.params import HopperParams
 from cbh_exu.simulation import Simulation
 

@@ -4,11 +4,11 @@ Prints ONE table (Table 4.1 design, ω = 20 rad/s, 10 s, default Newton toleranc
 backend): per model (ANCF 8 and 16 elements, rigid chain 16 in the default formulation as the
 comparison) and variant (``sim.contact_update`` step at 1 ms = the default; event at 2, 2.5, 3 ms;
 ANCF 16 also event at 4 ms) the median wall and CPU time over ``--repeats`` runs of
-:func:`cbh_exu.simulation.simulate` (build + solve + metrics, :func:`timing.measure`; one process,
-repeats interleaved over the rows so that machine load hits all rows alike), the real-time factor
-(10 s / median wall), Newton iterations per step, steps taken (more than t_end/dt means adaptive
-step halving), the forward speed error against the converged reference **of that model** (ANCF:
-``bench/ancf_reference.py``; rigid chain: ``bench/convergence_study.py``),
+:func:`cbh_exu.simulation.run.simulate` (build + solve + metrics, :func:`timing.measure`; one
+process, repeats interleaved over the rows so that machine load hits all rows alike), the real-time
+factor (10 s / median wall), Newton iterations per step, steps taken (more than t_end/dt means
+adaptive step halving), the forward speed error against the converged reference **of that model**
+(ANCF: ``bench/ancf_reference.py``; rigid chain: ``bench/convergence_study.py``),
 whether it meets the 1 % rule (issue 6), and the wall-time ratio to the rigid chain's step-1 ms
 row of the same run.
 

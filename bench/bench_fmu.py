@@ -27,7 +27,7 @@ def main() -> None:
     from cbh_exu.fmu.build import build_fmu
     from cbh_exu.params import HopperParams
     from cbh_exu.simulation import simulate
-    from cbh_exu.stepper import Stepper
+    from cbh_exu.simulation.stepper import Stepper
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--t-end", type=float, default=2.0)
@@ -44,7 +44,7 @@ def main() -> None:
             times.append(time.perf_counter() - t0)
         return min(times)
 
-    physics = best(lambda: simulate(p, with_metrics=False))
+    physics = best(lambda: simulate(p))
     n_dt = round(a.t_end / p.sim.dt)
     print(f"physics (simulate): {physics:.3f} s for {n_dt} steps of {p.sim.dt} s"
           f" = {1e6 * physics / n_dt:.0f} us per solver step")

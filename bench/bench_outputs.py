@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from cbh_exu import HopperParams, simulate
-from cbh_exu.outputs import animate, plot_summary, write_trajectory
+from cbh_exu.app.outputs import animate, plot_summary, write_trajectory
 
 
 def main() -> None:

@@ -15,21 +15,22 @@ import time
 import exudyn as exu
 
 from cbh_exu import HopperParams, simulate
+from cbh_exu.evaluate import evaluate
 
 
 def bench(omega: float, repeat: int, t_end: float, dt: float) -> dict[str, float]:
     p = HopperParams().replace(design={"omega": omega}, sim={"t_end": t_end, "dt": dt})
-    simulate(p, with_metrics=False)  # warm-up (imports, first-call overheads)
+    simulate(p)  # warm-up (imports, first-call overheads)
     walls: list[float] = []
     res = None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        res = simulate(p, with_metrics=False)
+        res = simulate(p)
         walls.append(time.perf_counter() - t0)
         if not res.ok:
             raise SystemExit(f"run failed: {res.reason}")
     wall = statistics.median(walls)
-    speed = simulate(p).metrics["speed"]
+    speed = evaluate(p).metrics["speed"]
     return {"omega": omega, "wall": wall, "wall_min": min(walls), "wall_max": max(walls),
             "rtf": t_end / wall, "steps": res.steps, "newton": res.newton_iterations,
             "newton_per_step": res.newton_iterations / max(res.steps, 1), "speed": speed}

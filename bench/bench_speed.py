@@ -4,7 +4,7 @@
 geometry, y-up foot inertia, fixed head, event contact update; current figures: bench/RESULTS.md.)
 
 Prints ONE table (issue 6's evidence): per variant the median wall and CPU time over
-``--repeats`` runs of :func:`cbh_exu.simulation.simulate` (one process, build + solve + metrics,
+``--repeats`` runs of :func:`cbh_exu.simulation.run.simulate` (one process, build + solve + metrics,
 runs in sequence), the real-time factor, Newton iterations per step, steps taken (more than
 t_end/dt means adaptive step halving), the forward speed at ω = 20 rad/s and its error against
 the converged reference **of the same model** (rigid chain: ``bench/convergence_study.py``,

@@ -19,11 +19,11 @@ from pathlib import Path
 
 import yaml
 
+from cbh_exu.app.task_files import load_task
 from cbh_exu.params import HopperParams
 from cbh_exu.simulation import simulate
 from cbh_exu.studies.sweep import run_sweep
 from cbh_exu.studies.sweep_points import plan_points
-from cbh_exu.studies.task_files import load_task
 from cbh_exu.studies.task_points import eps_values
 
 ROOT = Path(__file__).resolve().parent.parent

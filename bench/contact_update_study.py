@@ -38,7 +38,7 @@ and 5e-5, tight Newton). Measured table and findings: bench/RESULTS.md, section 
 study: step (lag) vs event vs refine".
 
 The ``event`` variant is now the opt-in ``sim.contact_update = "event"`` of
-:class:`cbh_exu.simulation.Simulation` (``lag`` = the default ``"step"``), with one change: the
+:class:`cbh_exu.simulation.run.Simulation` (``lag`` = the default ``"step"``), with one change: the
 force-jump threshold is per foot corner (contact.points 2 and 4 decide alike); same speeds here.
 """
 
@@ -55,10 +55,15 @@ from pathlib import Path
 import exudyn as exu
 import numpy as np
 
-from cbh_exu.contact_update import EVENT_FORCE_TOL, ContactUpdate, EventUpdate, StepUpdate
-from cbh_exu.metrics import compute_metrics
+from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.params import HopperParams
 from cbh_exu.simulation import Simulation
+from cbh_exu.simulation.contact_update import (
+    EVENT_FORCE_TOL,
+    ContactUpdate,
+    EventUpdate,
+    StepUpdate,
+)
 
 HERE = Path(__file__).resolve().parent
 VARIANTS = ("lag", "event", "refine", "event+refine")

@@ -1,4 +1,4 @@
-"""Shared by the bench scripts: wall and CPU time of one :func:`cbh_exu.simulation.simulate`."""
+"""Shared by the bench scripts: wall and CPU time of one :func:`cbh_exu.simulation.run.simulate`."""
 
 from __future__ import annotations
 

@@ -5,7 +5,7 @@ take typed parameters from :mod:`cbh_exu.params`; configs are converted at the e
 """
 
 from .params import HopperParams, ParameterError
-from .simulation import Result, simulate
+from .simulation.run import Result, simulate
 
 __all__ = ["HopperParams", "ParameterError", "Result", "simulate"]
 __version__ = "0.1.0"

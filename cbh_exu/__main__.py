@@ -1,6 +1,6 @@
-"""``python -m cbh_exu``: see :mod:`cbh_exu.cli` (``python -m cbh_exu --help``)."""
+"""``python -m cbh_exu``: see :mod:`cbh_exu.app.cli` (``python -m cbh_exu --help``)."""
 
-from .cli import main
+from .app.cli import main
 
 if __name__ == "__main__":
     main()

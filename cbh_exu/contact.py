@@ -15,7 +15,7 @@ The discrete state (stance flag, stick/slide mode, anchor) is frozen during ever
 the force law :func:`force` is a smooth-in-time function of the kinematics and that frozen state,
 so Newton iterations see one consistent law. :func:`update_state` advances it once per accepted
 step, ``s_{n+1} = update_state(end of step, s_n)``; ``sim.contact_update`` decides which state
-the step itself is solved with (:mod:`cbh_exu.simulation`): ``"step"`` (default) solves step n+1
+the step itself is solved with (:mod:`cbh_exu.simulation.run`): ``"step"`` (default) solves step n+1
 with ``s_n`` (a switch acts from the next step on), ``"event"`` re-solves a step whose end state
 would switch the force law with ``update_state(end, s_n)`` until it is consistent (or a
 chattering guard accepts it). Decisions where the report is silent:
@@ -37,7 +37,7 @@ Forces are per foot corner; a contact point that carries ``n`` corners multiplie
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .params import Contact
 
@@ -56,6 +56,17 @@ class ContactState:
         """0 = air, 1 = stick, 2 = slide (for trajectories and FMU outputs)."""
         return 0 if not self.stance else (2 if self.sliding else 1)
 
+
+
+@dataclass
+class ContactPoint:
+    """A contact point of a robot's foot: where it sits on the plate's underside (local x [m]
+    from the plate's middle, forward), how many foot corners it carries, and its discrete state
+    (advanced once per step by the robot's contact update)."""
+
+    local_x: float
+    corners: int
+    state: ContactState = field(default_factory=ContactState)
 
 def in_stance(z: float, state: ContactState, p: Contact) -> bool:
     """The report's stance condition with the stickiness hysteresis."""

@@ -5,9 +5,9 @@
 
 What it shows, in order: typed parameters (:class:`cbh_exu.HopperParams`, validated once), the
 robot a beam model and formulation assemble (:func:`cbh_exu.robots.build_robot`, offering
-:class:`cbh_exu.robots.HopperModel`), and a :class:`cbh_exu.stepper.Stepper` advancing it one
-communication step at a time (what the FMU does), reading the foot's x [m] after every step and
-changing the commanded rotor speed ω_des [rad/s] half-way. A whole run in one call is
+:class:`cbh_exu.robots.HopperModel`), and a :class:`cbh_exu.simulation.stepper.Stepper` advancing
+it one communication step at a time (what the FMU does), reading the foot's x [m] after every step
+and changing the commanded rotor speed ω_des [rad/s] half-way. A whole run in one call is
 :func:`cbh_exu.simulate` instead.
 """
 
@@ -17,7 +17,7 @@ import argparse
 
 from cbh_exu import HopperParams
 from cbh_exu.robots import HopperModel, build_robot
-from cbh_exu.stepper import Stepper
+from cbh_exu.simulation.stepper import Stepper
 
 
 def step_by_hand(p: HopperParams, h: float, omega_late: float | None = None) -> float:

@@ -10,10 +10,10 @@ import numpy as np
 import yaml
 
 from cbh_exu import contact as cl
-from cbh_exu.contact_update import EVENT_FORCE_TOL, EventUpdate, StepUpdate
 from cbh_exu.params import HopperParams, validate
 from cbh_exu.simulation import Simulation
-from cbh_exu.stepper import Stepper
+from cbh_exu.simulation.contact_update import EVENT_FORCE_TOL, EventUpdate, StepUpdate
+from cbh_exu.simulation.stepper import Stepper
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -21,8 +21,9 @@ from pathlib import Path
 import pytest
 from checks import CheckedSimulation, assert_stepper_matches_run, preset
 
-from cbh_exu.metrics import compute_metrics
-from cbh_exu.params import HopperParams, validate
+from cbh_exu.analysis.metrics import compute_metrics
+from cbh_exu.checks import validate
+from cbh_exu.params import HopperParams
 from cbh_exu.simulation import Result, Simulation, simulate
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -96,13 +97,11 @@ def test_checker_sees_the_lag_of_the_step_update(step_run) -> None:
     assert sim.inconsistent > 100  # one lagged step per switch (measured 214)
 
 
-def test_event_at_2_5_ms_meets_the_one_percent_rule_and_step_does_not(event_run, step_run) -> None:
-    """ANCF 8, 10 s, dt 2.5 ms: the speed error against the stored converged reference."""
-    err_event = event_run[1].metrics["speed"] / V_REF8 - 1.0
-    err_step = step_run[1].metrics["speed"] / V_REF8 - 1.0
-    assert abs(err_event) < 0.01, f"event {100 * err_event:+.2f} %"  # measured +0.96 %
-    assert abs(err_step) > 0.015, f"step {100 * err_step:+.2f} %"  # measured −2.10 %
-    assert abs(err_step) > 1.5 * abs(err_event)  # measured 2.2x
+def test_event_at_2_5_ms_meets_the_one_percent_rule(event_run) -> None:
+    """ANCF 8, 10 s, dt 2.5 ms: the speed error against the stored converged reference (how
+    far the step update is off there is a measurement: bench/bench_ancf.py, bench/RESULTS.md)."""
+    err_event = compute_metrics(event_run[1])["speed"] / V_REF8 - 1.0
+    assert abs(err_event) < 0.01, f"event {100 * err_event:+.2f} %"
 
 
 def test_stepper_runs_ancf_event_mode_like_simulate() -> None:
@@ -117,7 +116,7 @@ def test_ancf16_sim_fast_ancf_meets_the_one_percent_rule() -> None:
     assert p.sim.dt == 2e-3 and p.contact_update_mode == "event"
     res = simulate(p)
     assert res.ok, res.reason
-    err = res.metrics["speed"] / V_REF16 - 1.0
+    err = compute_metrics(res)["speed"] / V_REF16 - 1.0
     assert abs(err) < 0.01, f"ANCF 16 sim=fast_ancf: {100 * err:+.2f} %"  # measured -0.54 %
 
 
@@ -129,5 +128,5 @@ def test_ancf_default_is_event_and_meets_the_one_percent_rule() -> None:
     assert p.contact_update_mode == "event"
     res = simulate(p)
     assert res.ok, res.reason
-    err = res.metrics["speed"] / V_REF8 - 1.0
+    err = compute_metrics(res)["speed"] / V_REF8 - 1.0
     assert abs(err) < 0.01, f"ANCF 8 default: {100 * err:+.2f} %"

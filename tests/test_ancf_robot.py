@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.params import HopperParams
 from cbh_exu.robots.ancf import AncfRobot
 from cbh_exu.robots.chain_tree import Robot
@@ -103,7 +104,7 @@ def test_short_run_agrees_with_hencky_chain() -> None:
     for kind in ("hencky_chain", "ancf"):
         p = HopperParams().replace(beam={"kind": kind, "n_elements": 16}, sim={"t_end": 1.0})
         res = simulate(p)
-        assert res.ok and res.metrics["success"], res.reason
+        assert res.ok and compute_metrics(res)["success"], res.reason
         k = res.robot.kinematics(res.trajectory.q, res.trajectory.qt)
         rows[kind] = (res.trajectory.t, k["head"], k["foot"])
     t_h, head_h, foot_h = rows["hencky_chain"]

@@ -1,12 +1,17 @@
-"""The package's module import graph has no cycle.
+"""The package's architecture: no import cycle, and layers that only import downwards.
 
 Every module of ``cbh_exu`` is parsed with :mod:`ast` (nothing is imported or run); an edge
 A -> B is any ``import``/``from ... import`` of B in A, at module level or inside a function (a
-lazy import closes a cycle all the same: the two modules still depend on each other), except the
-imports under ``if TYPE_CHECKING:`` (annotations only, never executed). ``from pkg import name``
-is an edge to ``pkg.name`` when that is a module, else to ``pkg``. Importing ``a.b.c`` runs
-``a/__init__`` and ``a/b/__init__`` too, but those implicit parent edges are not counted (they
-would make every package ``__init__`` that re-exports a submodule a "cycle").
+lazy import closes a cycle all the same: the two modules still depend on each other), and the
+imports under ``if TYPE_CHECKING:`` too (a type lives below its users: an annotation is a
+dependency). ``from pkg import name`` is an edge to ``pkg.name`` when that is a module, else to
+``pkg``. Importing ``a.b.c`` runs ``a/__init__`` and ``a/b/__init__`` too, but those implicit
+parent edges are not counted (they would make every package ``__init__`` that re-exports a
+submodule a "cycle").
+
+The *rooms* are the top-level modules and packages of ``cbh_exu``; :data:`LAYERS` orders them,
+and a room imports only rooms of lower layers (ARCHITECTURE.md draws it). The counts of issue 18
+(rooms, floors: the longest chain of room dependencies) are checked on the graph itself.
 """
 
 from __future__ import annotations
@@ -32,13 +37,15 @@ def _is_type_checking(test: ast.expr) -> bool:
             or (isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"))
 
 
-def _imports(tree: ast.AST, module: str, is_package: bool, modules: set[str]) -> set[str]:
-    """Modules of the package that ``tree`` (the source of ``module``) imports."""
+def _imports(tree: ast.AST, module: str, is_package: bool, modules: set[str],
+             type_checking: bool = True) -> set[str]:
+    """Modules of the package that ``tree`` (the source of ``module``) imports (with
+    ``type_checking`` also those under ``if TYPE_CHECKING:``)."""
     out: set[str] = set()
     package = module if is_package else module.rpartition(".")[0]
 
     def visit(node: ast.AST) -> None:
-        if isinstance(node, ast.If) and _is_type_checking(node.test):
+        if not type_checking and isinstance(node, ast.If) and _is_type_checking(node.test):
             for child in node.orelse:
                 visit(child)
             return
@@ -67,12 +74,12 @@ def _imports(tree: ast.AST, module: str, is_package: bool, modules: set[str]) ->
     return out
 
 
-def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
+def import_graph(root: Path = ROOT, type_checking: bool = True) -> dict[str, set[str]]:
     """{module: modules of the package it imports} for every ``.py`` file under ``root``."""
     files = {_module_name(f, root): f for f in sorted(root.rglob("*.py"))}
     modules = set(files)
     return {m: _imports(ast.parse(f.read_text(encoding="utf-8")), m, f.name == "__init__.py",
-                        modules) for m, f in files.items()}
+                        modules, type_checking) for m, f in files.items()}
 
 
 def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -103,8 +110,8 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 
 def test_cycle_finder_finds_a_planted_cycle(tmp_path):
-    """The checker can fail: a lazy import inside a function closes a cycle; TYPE_CHECKING
-    imports do not."""
+    """The checker can fail: a lazy import inside a function closes a cycle; so does a
+    TYPE_CHECKING import (a type in the wrong room)."""
     pkg = tmp_path / "pkg"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
@@ -114,39 +121,88 @@ def test_cycle_finder_finds_a_planted_cycle(tmp_path):
                               "def f():\n    from . import c\n")
     (pkg / "c.py").write_text("from typing import TYPE_CHECKING\n"
                               "if TYPE_CHECKING:\n    from .a import f\n")
-    graph = import_graph(pkg)
+    graph = import_graph(pkg, type_checking=False)
     assert graph["pkg.b"] == {"pkg.c"} and graph["pkg.c"] == set()
     assert find_cycle(graph) is None
+    assert find_cycle(import_graph(pkg)) == ["pkg.a", "pkg.b", "pkg.c", "pkg.a"]
     (pkg / "c.py").write_text("def g():\n    from .a import f\n")
     assert find_cycle(import_graph(pkg)) == ["pkg.a", "pkg.b", "pkg.c", "pkg.a"]
 
 
 def test_no_import_cycle_in_the_package():
     graph = import_graph()
-    assert len(graph) > 20 and "cbh_exu.simulation" in graph
+    assert len(graph) > 20 and "cbh_exu.simulation.run" in graph
     cycle = find_cycle(graph)
     if cycle:
         pytest.fail("import cycle: " + " -> ".join(cycle))
 
 
 # ------------------------------------------------------------------------------------------------
-# layers: the physics knows nothing of Hydra, the files or the studies
+# rooms and layers
 
-#: the physics core: parameters, geometry, beams, contact, robots, simulation, metrics, analyses
-PHYSICS = ("params", "geometry", "beams", "contact", "contact_symbolic", "robots", "robot",
-           "robot_ancf", "robot_bodies", "contact_update", "recording", "simulation", "stepper",
-           "metrics", "structure", "analysis")
-#: what the physics must not import: studies and outputs, the FMU, the Hydra edge
-ABOVE_PHYSICS = ("studies", "sweep", "tasks", "fidelity", "outputs", "console", "fmu",
-                 "fmu_build", "fmu_slave", "config", "cli", "task_registry", "hydra_collect",
-                 "exit_status", "__main__")
-#: third-party packages of the edge (configs, CLI)
+#: the rooms of the package from the bottom up; a room imports only rooms of lower layers
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("files", "signals", "geometry"),  # writing a file safely; the signal guard; centre curves
+    ("params",),  # typed parameters, their facts, design files
+    ("beams", "contact"),  # the beam models (one record per kind); the contact law and points
+    ("robots", "checks"),  # one hopper as one Exudyn system; is it a robot that can be?
+    ("simulation",),  # a run: whole or step by step, contact update, recording
+    ("analysis",),  # a run's metrics, stress, the clamped structure
+    ("evaluate",),  # the one evaluation of a design (one or K starts)
+    ("studies", "fmu"),  # many evaluations on the one pool; the co-simulation FMU
+    ("app",),  # the command line, Hydra configs, run folders, exit statuses
+    ("__main__",),
+)
+#: what no room below the app may import (the app edge's own libraries)
 EDGE_LIBRARIES = ("hydra", "omegaconf")
+#: issue 18's limits on the house
+MAX_ROOMS, MAX_FLOORS = 26, 10
 
 
-def _in(module: str, names: tuple[str, ...]) -> bool:
-    rest = module.removeprefix(f"{PACKAGE}.")
-    return rest.split(".")[0] in names
+def room(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else parts[0]
+
+
+def room_graph(root: Path = ROOT) -> dict[str, set[str]]:
+    """{room: the other rooms it imports} (type-only imports included)."""
+    out: dict[str, set[str]] = {}
+    for module, targets in import_graph(root).items():
+        if module == root.name:
+            continue
+        out.setdefault(room(module), set()).update(
+            room(t) for t in targets if t != root.name and room(t) != room(module))
+    return out
+
+
+def layer_of(name: str) -> int:
+    for i, names in enumerate(LAYERS):
+        if name in names:
+            return i
+    raise KeyError(name)
+
+
+def layer_violations(root: Path = ROOT) -> list[str]:
+    """'room -> room' for every import that does not go downwards, 'module -> hydra' for an
+    edge library below the app, and 'room: not in LAYERS' for a room nobody placed."""
+    found = []
+    graph = room_graph(root)
+    for r in sorted(graph):
+        try:
+            layer = layer_of(r)
+        except KeyError:
+            found.append(f"{r}: not in LAYERS (place the new room in tests/test_architecture.py"
+                         " and ARCHITECTURE.md)")
+            continue
+        found += [f"{r} -> {t}" for t in sorted(graph[r])
+                  if t in {n for names in LAYERS for n in names} and layer_of(t) >= layer]
+    app = layer_of("app")
+    for f in sorted(root.rglob("*.py")):
+        module = _module_name(f, root)
+        if module != root.name and room(module) in {n for names in LAYERS[:app] for n in names}:
+            libs = _external_imports(ast.parse(f.read_text(encoding="utf-8")))
+            found += [f"{module} -> {lib}" for lib in sorted(libs & set(EDGE_LIBRARIES))]
+    return found
 
 
 def _external_imports(tree: ast.AST) -> set[str]:
@@ -161,32 +217,47 @@ def _external_imports(tree: ast.AST) -> set[str]:
     return out
 
 
-def layer_violations(root: Path = ROOT) -> list[str]:
-    """'module -> imported' for every physics module importing above the physics or Hydra."""
-    found = []
-    for module, targets in import_graph(root).items():
-        if not _in(module, PHYSICS):
-            continue
-        found += [f"{module} -> {t}" for t in sorted(targets) if _in(t, ABOVE_PHYSICS)]
-    for f in sorted(root.rglob("*.py")):
-        module = _module_name(f, root)
-        if _in(module, PHYSICS):
-            libs = _external_imports(ast.parse(f.read_text(encoding="utf-8")))
-            found += [f"{module} -> {lib}" for lib in sorted(libs & set(EDGE_LIBRARIES))]
-    return found
+def floors(graph: dict[str, set[str]]) -> dict[str, int]:
+    """The floor of every room: 1 + the highest floor it imports (1: imports no room)."""
+    memo: dict[str, int] = {}
+
+    def floor(r: str) -> int:
+        if r not in memo:
+            memo[r] = 1 + max((floor(t) for t in graph.get(r, ())), default=0)
+        return memo[r]
+
+    return {r: floor(r) for r in graph}
 
 
-def test_layer_checker_finds_a_physics_module_reaching_up(tmp_path):
+def test_layer_checker_finds_rooms_reaching_up(tmp_path):
     pkg = tmp_path / PACKAGE
     (pkg / "studies").mkdir(parents=True)
-    for f in ("__init__.py", "studies/__init__.py", "studies/sweep.py", "config.py"):
+    (pkg / "app").mkdir()
+    for f in ("__init__.py", "studies/__init__.py", "studies/sweep.py", "app/__init__.py",
+              "app/config.py", "params.py"):
         (pkg / f).write_text("")
     (pkg / "simulation.py").write_text("def f():\n    from .studies import sweep\n")
-    (pkg / "metrics.py").write_text("from omegaconf import DictConfig\n")
-    (pkg / "geometry.py").write_text("import numpy\n")
-    assert layer_violations(pkg) == [f"{PACKAGE}.simulation -> {PACKAGE}.studies.sweep",
-                                     f"{PACKAGE}.metrics -> omegaconf"]
+    (pkg / "analysis.py").write_text("from omegaconf import DictConfig\n")
+    (pkg / "evaluate.py").write_text("from typing import TYPE_CHECKING\n"
+                                     "if TYPE_CHECKING:\n    from .app import config\n")
+    (pkg / "geometry.py").write_text("import numpy\nfrom . import params\n")
+    (pkg / "attic.py").write_text("")
+    assert layer_violations(pkg) == [
+        "attic: not in LAYERS (place the new room in tests/test_architecture.py and"
+        " ARCHITECTURE.md)",
+        "evaluate -> app", "geometry -> params", "simulation -> studies",
+        f"{PACKAGE}.analysis -> omegaconf"]
 
 
-def test_the_physics_imports_neither_hydra_nor_the_layers_above_it():
+def test_every_room_imports_only_downwards_and_no_hydra_below_the_app():
     assert not layer_violations(), "\n".join(layer_violations())
+
+
+def test_the_house_has_at_most_26_rooms_on_at_most_10_floors():
+    graph = room_graph()
+    rooms = {room(m) for m in import_graph()} - {PACKAGE}
+    assert set(graph) == rooms
+    assert len(rooms) <= MAX_ROOMS, sorted(rooms)
+    assert rooms == {n for names in LAYERS for n in names}, "LAYERS lists every room, no other"
+    top = max(floors(graph).values())
+    assert top <= MAX_FLOORS, floors(graph)

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_bvp
 
-from cbh_exu import structure
+from cbh_exu.analysis import structure
 from cbh_exu.params import HopperParams
 
 L = 0.3

@@ -1,7 +1,7 @@
 """A chain beam registered in ``beams/registry.py`` alone is a beam kind everywhere.
 
-ARCHITECTURE.md's "add a chain beam model" touches two files: the beam's module and
-:data:`cbh_exu.beams.registry.CHAIN_BEAMS`. Here a chain with every joint spring twice the report's
+ARCHITECTURE.md's "add a chain beam model" touches two files: the beam's module and its record
+in :data:`cbh_exu.beams.registry.BEAMS`. Here a chain with every joint spring twice the report's
 is registered at run time (monkeypatch) and then used by validation, both chain formulations, the
 structure analyses and the fidelity study without any other change. Closed forms: the clamped
 structure's linear stiffness is linear in the joint springs (gravity off, no contact), so it
@@ -16,11 +16,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cbh_exu import fidelity, structure
+from cbh_exu.analysis import structure
 from cbh_exu.beams import registry
 from cbh_exu.beams.chain import ChainBeam, rigid_chain
-from cbh_exu.params import HopperParams, problems
+from cbh_exu.checks import problems
+from cbh_exu.params import HopperParams
 from cbh_exu.robots.registry import build_robot, structure_class
+from cbh_exu.studies import fidelity
 
 
 def stiff_chain(p: HopperParams) -> ChainBeam:
@@ -31,7 +33,7 @@ def stiff_chain(p: HopperParams) -> ChainBeam:
 
 @pytest.fixture
 def registered(monkeypatch: pytest.MonkeyPatch) -> str:
-    monkeypatch.setitem(registry.CHAIN_BEAMS, "stiff_chain", stiff_chain)
+    monkeypatch.setitem(registry.BEAMS, "stiff_chain", registry.BeamKind(chain=stiff_chain))
     return "stiff_chain"
 
 
@@ -73,7 +75,7 @@ def test_structure_stiffness_doubles_and_frequencies_grow_by_sqrt2(registered: s
 
 def test_fidelity_study_includes_it(registered: str) -> None:
     assert fidelity.count_key(registered) == "stiff_n"
-    assert fidelity.default_counts(registered) == fidelity.CHAIN_COUNTS
+    assert fidelity.default_counts(registered) == registry.CHAIN_COUNTS
     models = fidelity.model_list((8,), (), (), stiff_n=(8,))
     assert models == [("rigid_chain", 8), ("stiff_chain", 8)]  # the registry's order
     with pytest.raises(ValueError, match="task.stiff_n: stiff_chain with N = 7"):
@@ -89,16 +91,18 @@ def test_fidelity_study_includes_it(registered: str) -> None:
 
 
 def test_two_kinds_with_one_fidelity_task_key_are_refused_by_name(monkeypatch) -> None:
-    monkeypatch.setitem(registry.CHAIN_BEAMS, "rigid_stiff", stiff_chain)  # rigid_n is taken
+    monkeypatch.setitem(registry.BEAMS, "rigid_stiff",
+                        registry.BeamKind(chain=stiff_chain))  # rigid_n is taken
     with pytest.raises(ValueError, match="rigid_chain and rigid_stiff share .*task.rigid_n"):
         fidelity.count_keys()
 
 
 def test_a_constrained_kind_is_named_in_the_registry_alone(monkeypatch) -> None:
     """Validation asks the registry which kinds carry index-3 constraints (ρ∞ = 1 refused)."""
-    monkeypatch.setattr(registry, "OTHER_BEAMS", (*registry.OTHER_BEAMS, "shell"))
+    shell = registry.BeamKind("shell", robot="cbh_exu.robots.ancf:AncfRobot")
+    monkeypatch.setitem(registry.BEAMS, "shell", shell)
     p = BASE.replace(beam={"kind": "shell"}, sim={"spectral_radius": 1.0})
     assert not [m for m in problems(p) if "spectral_radius" in m]
-    monkeypatch.setattr(registry, "CONSTRAINED_KINDS", registry.CONSTRAINED_KINDS | {"shell"})
+    monkeypatch.setitem(registry.BEAMS, "shell", replace(shell, constrained=True))
     (msg,) = [m for m in problems(p) if "spectral_radius" in m]
     assert "beam=shell" in msg and "beam=ancf" in msg

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 import yaml
 
-from cbh_exu import cli
-from cbh_exu.config import write_design
+from cbh_exu.app import cli
+from cbh_exu.app.config import write_design
+from cbh_exu.evaluate import evaluate
 from cbh_exu.params import HopperParams
-from cbh_exu.simulation import simulate
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -61,7 +61,7 @@ def test_metrics_json_is_strict_json_with_all_metrics(short_run):
         raise AssertionError(f"non-standard JSON constant {token}")
 
     metrics = json.loads((out / "metrics.json").read_text(), parse_constant=no_constants)
-    ref = simulate(HopperParams().replace(sim={"t_end": T_END})).metrics
+    ref = evaluate(HopperParams().replace(sim={"t_end": T_END})).metrics
     assert set(metrics) == set(ref)
     assert metrics["success"] is True and isinstance(metrics["speed"], float)
     assert metrics["speed"] == pytest.approx(ref["speed"], rel=1e-9)
@@ -123,13 +123,13 @@ def test_saved_design_runs_with_one_override(tmp_path):
 def test_write_run_of_a_failed_build(tmp_path):
     from omegaconf import OmegaConf
 
-    from cbh_exu.outputs import write_run
-    from cbh_exu.simulation import Result
+    from cbh_exu.app.outputs import write_run
+    from cbh_exu.evaluate import Evaluation
 
-    res = Result(HopperParams(), False, "build error: test", None, None, 0.0,
-                 metrics={"ok": False, "speed": float("nan"), "cost_of_transport": float("inf"),
-                          "success": np.bool_(False), "steps": np.int64(0)})
-    written = write_run(res, OmegaConf.create({"animate": True}), tmp_path)
+    ev = Evaluation(HopperParams(), {"ok": False, "speed": float("nan"),
+                                     "cost_of_transport": float("inf"),
+                                     "success": np.bool_(False), "steps": np.int64(0)})
+    written = write_run(ev, OmegaConf.create({"animate": True}), tmp_path)
     assert set(written) == {"config", "metrics"}
     text = (tmp_path / "metrics.json").read_text()
     assert json.loads(text) == {"ok": False, "speed": None, "cost_of_transport": "inf",
@@ -266,7 +266,7 @@ def test_unwritable_output_folder_is_one_line(tmp_path):
 @pytest.mark.slow
 def test_help_examples_do_not_mislead(tmp_path):
     """A value task's eps is the value itself: its example must lie in the task's range."""
-    from cbh_exu.studies.task_files import load_task
+    from cbh_exu.app.task_files import load_task
 
     text = run_cli("--help", cwd=tmp_path).stdout
     examples = [ln.split("#")[0].split() for ln in text.splitlines()
@@ -293,11 +293,15 @@ def test_value_sweep_far_outside_its_range_warns(tmp_path):
 
 
 def test_missing_task_module_is_reported(monkeypatch):
-    monkeypatch.setitem(cli.TASKS, "ghost", "cbh_exu._no_such_module:run_from_config")
-    with pytest.raises(cli.TaskUnavailableError,
+    from cbh_exu.app.tasks import TASKS, TaskKind
+
+    monkeypatch.setitem(TASKS, "ghost", TaskKind("cbh_exu._no_such_module:run_from_config", ""))
+    from cbh_exu.app.tasks import TaskUnavailableError
+
+    with pytest.raises(TaskUnavailableError,
                        match="task kind 'ghost' is not available in this installation"):
         cli.resolve_task("ghost")
-    monkeypatch.setitem(cli.TASKS, "ghost", "cbh_exu.params:no_such_runner")
+    monkeypatch.setitem(TASKS, "ghost", TaskKind("cbh_exu.params:no_such_runner", ""))
     with pytest.raises(ValueError, match="not available in this installation"):
         cli.resolve_task("ghost")
 
@@ -368,8 +372,9 @@ def test_job_log_has_the_progress_and_the_result_which_the_console_shows_once(tm
     assert res.returncode == 0, res.stderr
     log = (run / "cbh_exu.log").read_text()
     # progress and diagnostics: the package's loggers, with their names and levels
-    assert "[cbh_exu.cli][INFO] - simulating 0.1 s of ellipse (rigid_chain, 16 elements)" in log
-    assert "[cbh_exu.cli][WARNING] - n is used by sweep tasks" in log
+    assert ("[cbh_exu.app.runners][INFO] - simulating 0.1 s of ellipse (rigid_chain,"
+            " 16 elements)") in log
+    assert "[cbh_exu.app.runners][WARNING] - n is used by sweep tasks" in log
     # the final result: in the log file, and on the console exactly once
     assert f"[cbh_exu.result][INFO] - outputs: {run}" in log
     assert "speed" in log and "metrics:" in log
@@ -377,4 +382,4 @@ def test_job_log_has_the_progress_and_the_result_which_the_console_shows_once(tm
     assert res.stdout.count("metrics:") == 1
     # stdout is the result alone (`> out`); the log lines are on stderr
     assert "[INFO]" not in res.stdout and "[WARNING]" not in res.stdout
-    assert "[WARNING] cbh_exu.cli: n is used by sweep tasks" in res.stderr
+    assert "[WARNING] cbh_exu.app.runners: n is used by sweep tasks" in res.stderr

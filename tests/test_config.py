@@ -1,4 +1,4 @@
-"""Tests of cbh_exu.config: the conf/ tree composes, agrees with params.py and converts."""
+"""Tests of cbh_exu.app.config: the conf/ tree composes, agrees with params.py and converts."""
 
 from __future__ import annotations
 
@@ -12,8 +12,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
-from cbh_exu.cli import TASKS
-from cbh_exu.config import (
+from cbh_exu.app.config import (
     CONF_DIR,
     GROUPS,
     SCHEMAS,
@@ -23,6 +22,7 @@ from cbh_exu.config import (
     to_params,
     write_design,
 )
+from cbh_exu.app.tasks import TASKS
 from cbh_exu.params import Design, HopperParams, ParameterError
 
 #: group → default option (conf/config.yaml's defaults list)

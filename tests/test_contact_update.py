@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 from checks import CheckedSimulation, assert_stepper_matches_run, preset
 
-from cbh_exu.metrics import compute_metrics
-from cbh_exu.params import HopperParams, ParameterError, validate
+from cbh_exu.analysis.metrics import compute_metrics
+from cbh_exu.checks import validate
+from cbh_exu.params import HopperParams, ParameterError
 from cbh_exu.simulation import Simulation, simulate
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -54,7 +55,7 @@ def event_run():
 def test_event_mode_is_within_one_percent_at_dt_2_5e_3(event_run):
     _, res = event_run
     assert V_REF == pytest.approx(0.101673, abs=5e-6)  # tests/data/convergence_results.json
-    err = (res.metrics["speed"] - V_REF) / V_REF
+    err = (compute_metrics(res)["speed"] - V_REF) / V_REF
     assert abs(err) < 0.01, f"event: {100 * err:+.2f} %"  # measured -0.45 %
 
 
@@ -63,14 +64,14 @@ def test_sim_fast_preset_is_within_one_percent():
     assert p.sim.dt == 2.5e-3 and p.contact_update_mode == "event"
     res = simulate(p)
     assert res.ok, res.reason
-    err = (res.metrics["speed"] - V_REF) / V_REF
+    err = (compute_metrics(res)["speed"] - V_REF) / V_REF
     assert abs(err) < 0.01, f"sim=fast: {100 * err:+.2f} %"  # measured -0.45 %
 
 
 def test_step_mode_is_not_within_one_percent_at_dt_2_5e_3():
     res = simulate(hop("step"))
     assert res.ok, res.reason
-    err = (res.metrics["speed"] - V_REF) / V_REF
+    err = (compute_metrics(res)["speed"] - V_REF) / V_REF
     assert abs(err) > 0.01, f"step: {100 * err:+.2f} %"  # measured -6.4 %
 
 
@@ -89,7 +90,7 @@ def test_event_mode_is_deterministic(event_run):
     for name in ("t", "q", "qt", "contact_fx", "contact_fz", "contact_state"):
         assert np.array_equal(getattr(a.trajectory, name), getattr(b.trajectory, name)), name
     assert a.newton_iterations == b.newton_iterations and a.steps == b.steps
-    assert a.metrics["speed"] == b.metrics["speed"]
+    assert compute_metrics(a)["speed"] == compute_metrics(b)["speed"]
 
 
 def test_event_mode_two_points_equal_four_points():
@@ -115,15 +116,14 @@ def test_stepper_runs_event_mode_like_simulate():
 
 
 @pytest.mark.slow
-def test_default_is_event_and_within_one_percent_where_step_is_not():
-    """auto = event for every beam kind: on the report's (hopping) robot the step update misses
-    the 1 % rule at the default 1 ms (measured -2.2 %), the event update meets it (-0.08 %)."""
+def test_default_is_event_and_within_one_percent():
+    """auto = event for every beam kind: on the report's (hopping) robot the event update meets
+    the 1 % rule at the default 1 ms against the converged reference (what the step update
+    misses there is a measurement: bench/contact_update_study.py, bench/RESULTS.md)."""
     assert HopperParams().contact_update_mode == "event"
     ev = simulate(hop("auto", dt=1e-3))
-    st = simulate(hop("step", dt=1e-3))
-    assert ev.ok and st.ok
-    assert abs(ev.metrics["speed"] / V_REF - 1) < 0.01
-    assert abs(st.metrics["speed"] / V_REF - 1) > 0.01
+    assert ev.ok
+    assert abs(compute_metrics(ev)["speed"] / V_REF - 1) < 0.01
 
 
 def test_auto_is_event_for_every_beam_kind():
@@ -149,4 +149,4 @@ def test_symbolic_backend_event_mode_agrees(event_run):
     assert res.ok, res.reason
     v = compute_metrics(res)["speed"]
     assert sim.n_event_resolves == sim_py.n_event_resolves
-    assert v == pytest.approx(res_py.metrics["speed"], rel=1e-7)  # measured 2e-9
+    assert v == pytest.approx(compute_metrics(res_py)["speed"], rel=1e-7)  # measured 2e-9

@@ -93,7 +93,7 @@ def package_files() -> list[Path]:
 
 def test_the_package_and_its_configs_are_scanned() -> None:
     names = {p.relative_to(PACKAGE).as_posix() for p in package_files()}
-    assert {"simulation.py", "params/groups.py", "conf/config.yaml",
+    assert {"simulation/run.py", "evaluate.py", "params/groups.py", "conf/config.yaml",
             "conf/sim/fast.yaml"} <= names
 
 

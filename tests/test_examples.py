@@ -23,7 +23,7 @@ def test_step_by_hand_goes_as_far_as_the_whole_run():
                          timeout=600).stdout
     assert re.search(r"robot: \w+, \d+ coordinates, 2 contact points, mass 0\.\d+ kg", out)
     distance = float(re.search(r"forward distance after 0\.5 s: (\S+) m", out).group(1))
-    traj = simulate(HopperParams().replace(sim={"t_end": t_end}), with_metrics=False).trajectory
+    traj = simulate(HopperParams().replace(sim={"t_end": t_end})).trajectory
     assert traj.t[-1] == pytest.approx(t_end)
     assert distance == pytest.approx(traj.q[-1, 0] - traj.q[0, 0], abs=2e-9)
     assert distance != 0.0

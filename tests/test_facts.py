@@ -18,7 +18,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from cbh_exu.config import CONF_DIR, DESIGN_UNITS, GROUPS, SCHEMAS, group_to_yaml
+from cbh_exu.analysis.metrics import compute_metrics
+from cbh_exu.app.config import CONF_DIR, DESIGN_UNITS, GROUPS, SCHEMAS, group_to_yaml
+from cbh_exu.checks import problems
 from cbh_exu.params import (
     FACT_KEY,
     GROUP_CLASSES,
@@ -26,7 +28,6 @@ from cbh_exu.params import (
     HopperParams,
     fmi_unit,
     parameter_facts,
-    problems,
 )
 
 REPO = Path(__file__).resolve().parent.parent
@@ -323,19 +324,19 @@ def test_fmu_parameter_info_is_the_facts():
 
 
 def test_metric_table_covers_every_metric_and_feeds_the_units():
-    from cbh_exu.metrics import METRICS
-    from cbh_exu.outputs import METRIC_UNITS, format_metrics
+    from cbh_exu.analysis.metrics import METRICS
+    from cbh_exu.app.outputs import METRIC_UNITS, format_metrics
     from cbh_exu.simulation import simulate
 
     p = HopperParams().replace(sim={"t_end": 0.2}, beam={"n_elements": 4})
     res = simulate(p)
     assert res.ok
-    assert set(res.metrics) <= set(METRICS), set(res.metrics) - set(METRICS)
+    assert set(compute_metrics(res)) <= set(METRICS), set(compute_metrics(res)) - set(METRICS)
     failed = simulate(p.replace(sim={"newton_max_iter": 1, "dt": 0.05}))
-    assert set(failed.metrics) <= set(METRICS)
+    assert set(compute_metrics(failed)) <= set(METRICS)
     for key, (unit, meaning) in METRICS.items():
         assert meaning, key
         assert METRIC_UNITS.get(key, "") == unit
     assert METRIC_UNITS["speed"] == "m/s" and METRIC_UNITS["hop_frequency"] == "Hz"
-    table = format_metrics(res.metrics)
+    table = format_metrics(compute_metrics(res))
     assert re.search(r"speed\s+\S+ m/s", table) and re.search(r"wall_time\s+\S+ s", table)

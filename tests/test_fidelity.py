@@ -9,8 +9,9 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
-from cbh_exu.fidelity import FIELDS, compare, figures, run_from_config
+from cbh_exu.app.runners import run_fidelity as run_from_config
 from cbh_exu.params import HopperParams
+from cbh_exu.studies.fidelity import FIELDS, compare, figures
 
 
 def test_compare_rows_structure_only() -> None:
@@ -39,7 +40,7 @@ def test_run_from_config_writes_csv_and_plots(tmp_path: Path) -> None:
         rows = list(csv.DictReader(fh))
     assert [r["model"] for r in rows] == ["rigid_chain", "hencky_chain", "ancf"]
     for r in rows:
-        assert r["ok"] == "True" and math.isfinite(float(r["speed"]))
+        assert r["ok"] == "1" and math.isfinite(float(r["speed"]))
         assert float(r["wall_time"]) > 0
     for name in ("stiffness", "frequencies", "speed", "hop_height", "success", "wall_time"):
         assert (tmp_path / f"fidelity_{name}.png").stat().st_size > 1000
@@ -58,7 +59,7 @@ def test_run_from_config_writes_csv_and_plots(tmp_path: Path) -> None:
     ({"t_end": 1000.0}, ["task.rigid_n", "record_every"]),
 ])
 def test_bad_fidelity_settings_are_refused(kw, words) -> None:
-    from cbh_exu.fidelity import check_settings
+    from cbh_exu.studies.fidelity import check_settings
 
     args = {"rigid_n": [8], "hencky_n": [8], "ancf_n": [4], "t_end": None, **kw}
     with pytest.raises(ValueError) as info:
@@ -71,16 +72,16 @@ def test_bad_fidelity_settings_are_refused(kw, words) -> None:
 
 
 def test_fidelity_refuses_before_any_work(tmp_path, monkeypatch) -> None:
-    from cbh_exu import fidelity
+    from cbh_exu.studies import fidelity
 
     def boom(*a, **k):
         raise AssertionError("a model was evaluated")
 
-    monkeypatch.setattr(fidelity, "evaluate", boom)
+    monkeypatch.setattr(fidelity, "model_row", boom)
     cfg = OmegaConf.create({"task": {"name": "fidelity", "kind": "fidelity", "rigid_n": [7],
                                      "hencky_n": [8], "ancf_n": [4], "t_end": 0.1}})
     with pytest.raises(ValueError, match="task.rigid_n"):
-        fidelity.run_from_config(cfg, HopperParams(), tmp_path / "out")
+        run_from_config(cfg, HopperParams(), tmp_path / "out")
     assert not (tmp_path / "out").exists()
 
 

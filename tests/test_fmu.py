@@ -43,7 +43,7 @@ def tiny_fmu(tmp_path_factory) -> str:
 
 @pytest.fixture(scope="module")
 def direct():
-    res = simulate(P, with_metrics=False)
+    res = simulate(P)
     assert res.ok
     tr = res.trajectory
     tr.rotor_rel_omega = res.robot.kinematics(tr.q, tr.qt)["rotor_rel_omega"]

@@ -65,7 +65,7 @@ def test_deploy_recipe_in_a_fresh_venv(tmp_path: Path) -> None:
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout.strip().splitlines()[-1])
 
-    ref = simulate(P, with_metrics=False)
+    ref = simulate(P)
     assert ref.ok
     kin = build_robot(P).kinematics(ref.trajectory.q, ref.trajectory.qt)
     t = np.asarray(got["time"])

@@ -1,7 +1,7 @@
 """The CurvedBeamHopper FMU in any host: statuses a host acts on, several instances, bad input.
 
 Issue 12, "The FMU in any host". Every reference number comes from a direct
-:func:`cbh_exu.simulation.simulate` run or another host, never from the FMU under test.
+:func:`cbh_exu.simulation.run.simulate` run or another host, never from the FMU under test.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE  # noqa: E402
 from fmpy.simulation import apply_start_values  # noqa: E402
 
+from cbh_exu.checks import problems  # noqa: E402
 from cbh_exu.fmu.build import (  # noqa: E402
     LINUX_INNER,
     PARAMETER_BOUNDS,
@@ -37,7 +38,7 @@ from cbh_exu.fmu.build import (  # noqa: E402
     build_fmu,
     default_step_size,
 )
-from cbh_exu.params import HopperParams, problems  # noqa: E402
+from cbh_exu.params import HopperParams  # noqa: E402
 from cbh_exu.simulation import simulate  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -57,7 +58,7 @@ def fmu(tmp_path_factory) -> str:
 
 def direct(p: HopperParams, times) -> np.ndarray:
     """q of a direct run at the given times (t > 0)."""
-    res = simulate(p, with_metrics=False)
+    res = simulate(p)
     assert res.ok, res.reason
     tr = res.trajectory
     idx = [int(np.argmin(np.abs(tr.t - t))) for t in times]

@@ -1,4 +1,5 @@
-"""Every metric of :mod:`cbh_exu.metrics` on synthetic trajectories with closed-form answers.
+"""Every metric of :mod:`cbh_exu.analysis.metrics` on synthetic trajectories with closed-form
+answers.
 
 No simulation runs here: a :class:`Trajectory` is written from analytic motion (constant-velocity
 drift of the foot, parabolic free-flight arcs of a foot edge with apex g·τ²/8, a rotor speed
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from cbh_exu.metrics import (
+from cbh_exu.analysis.metrics import (
     HOP_1TO1_TOLERANCE,
     HOP_MIN_HEIGHT,
     compute_metrics,

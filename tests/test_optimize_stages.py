@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from cbh_exu.studies.optimize import parse_stages
+from cbh_exu.app.runners import optimize_stages as parse_stages
+from cbh_exu.app.task_files import compose_task, load_task
 from cbh_exu.studies.sweep import read_table
-from cbh_exu.studies.task_files import compose_task, load_task
 from cbh_exu.studies.task_spec import TaskError
 
 REPO = Path(__file__).resolve().parent.parent

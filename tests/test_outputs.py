@@ -7,7 +7,7 @@ import functools
 import numpy as np
 import pytest
 
-from cbh_exu.outputs import animation_figure, design_label, summary_figure
+from cbh_exu.app.outputs import animation_figure, design_label, summary_figure
 from cbh_exu.params import HopperParams
 from cbh_exu.simulation import Result, simulate
 

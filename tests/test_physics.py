@@ -16,7 +16,7 @@ import pytest
 
 from cbh_exu import HopperParams, simulate
 from cbh_exu import contact as contact_module
-from cbh_exu.metrics import compute_metrics
+from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.robots.parts import rotor_properties
 from cbh_exu.simulation import Result
 
@@ -30,9 +30,9 @@ def run(p: HopperParams, metrics: bool = True, physical: bool = True) -> Result:
 
     Free-flight runs skip the metrics: the head is below z = 0 at once, which metrics.py cannot
     handle yet (see test_early_fall_is_a_result_not_an_exception). They have no ground on
-    purpose (``physical=False``: params.physical_problems would refuse k_z = 0).
+    purpose (``physical=False``: checks.physical_problems would refuse k_z = 0).
     """
-    res = simulate(p, with_metrics=metrics, physical=physical)
+    res = simulate(p, physical=physical)
     assert res.ok, res.reason
     return res
 
@@ -212,8 +212,8 @@ def test_forward_speed_converges_in_dt() -> None:
     Measured: 0.10136 (1e-3), 0.10203 (5e-4), 0.10230 (2.5e-4) m/s: differences 0.66 % and
     0.26 %, i.e. ~first order (the contact state switches at step ends).
     """
-    coarse = run(hopping(1e-3)).metrics["speed"]
-    fine = run(hopping(5e-4)).metrics["speed"]
+    coarse = compute_metrics(run(hopping(1e-3)))["speed"]
+    fine = compute_metrics(run(hopping(5e-4)))["speed"]
     assert fine > 0.05  # it hops forward
     assert coarse == pytest.approx(fine, rel=0.02)
 
@@ -231,7 +231,7 @@ def test_rotor_tracks_its_commanded_speed() -> None:
     """
     p = hopping(1e-3)
     res = run(p)
-    met = res.metrics
+    met = compute_metrics(res)
     omega = p.design.omega
     m, c = h.M_ROT + h.M_LINK, h.rotor_com_radius()
     gravity_rms = m * G * c / h.K_CTRL / math.sqrt(2)
@@ -284,7 +284,7 @@ def test_same_parameters_give_bitwise_identical_runs() -> None:
     for name in ("t", "q", "qt", "contact_fx", "contact_fz", "contact_state"):
         assert np.array_equal(getattr(a.trajectory, name), getattr(b.trajectory, name)), name
     assert a.newton_iterations == b.newton_iterations and a.steps == b.steps
-    assert a.metrics["speed"] == b.metrics["speed"]
+    assert compute_metrics(a)["speed"] == compute_metrics(b)["speed"]
 
 
 # ================================================================== failure handling
@@ -309,7 +309,7 @@ def test_exception_inside_the_solver_is_a_failed_result_naming_it(monkeypatch) -
     assert res.reason.startswith("solver error")
     assert "contact exploded" in res.reason
     assert 0 < res.steps < 100
-    assert res.metrics["ok"] is False and res.metrics["success"] is False
+    assert compute_metrics(res)["ok"] is False and compute_metrics(res)["success"] is False
 
 
 def test_nan_contact_force_is_a_failed_result(monkeypatch) -> None:
@@ -323,7 +323,7 @@ def test_nan_contact_force_is_a_failed_result(monkeypatch) -> None:
     monkeypatch.setattr(contact_module, "force", nan_force)
     res = simulate(SHORT)
     assert res.ok is False and res.reason
-    assert res.metrics["success"] is False
+    assert compute_metrics(res)["success"] is False
 
 
 def test_exception_while_building_is_a_failed_result(monkeypatch) -> None:
@@ -338,14 +338,14 @@ def test_exception_while_building_is_a_failed_result(monkeypatch) -> None:
 
 def test_build_failure_carries_failed_metrics() -> None:
     res = simulate(HopperParams().replace(design={"thickness": -1.0}))
-    assert res.metrics["ok"] is False and res.metrics["success"] is False
-    assert math.isnan(res.metrics["speed"])
+    assert compute_metrics(res)["ok"] is False and compute_metrics(res)["success"] is False
+    assert math.isnan(compute_metrics(res)["speed"])
 
 
 def test_early_fall_is_a_result_not_an_exception() -> None:
     # a 0.3 mm beam collapses under the head within the first 2 s of a 10 s run
     res = simulate(HopperParams().replace(design={"thickness": 3e-4}, sim={"t_end": 3.0}))
-    assert res.metrics["fallen"] is True and res.metrics["success"] is False
+    assert compute_metrics(res)["fallen"] is True and compute_metrics(res)["success"] is False
 
 
 def test_newton_that_cannot_converge_is_a_failed_result() -> None:

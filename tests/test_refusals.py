@@ -12,14 +12,9 @@ import math
 import helpers as h
 import pytest
 
-from cbh_exu import simulation as sim_module
-from cbh_exu.params import (
-    MAX_SINKAGE_FRACTION,
-    HopperParams,
-    ParameterError,
-    problems,
-    validate,
-)
+from cbh_exu.checks import MAX_SINKAGE_FRACTION, problems, validate
+from cbh_exu.evaluate import evaluate
+from cbh_exu.params import HopperParams, ParameterError
 from cbh_exu.simulation import (
     MAX_RECORD_BYTES,
     Simulation,
@@ -28,6 +23,7 @@ from cbh_exu.simulation import (
     run_size_problems,
     simulate,
 )
+from cbh_exu.simulation import run as sim_module
 
 BASE = HopperParams()  # Table 4.1: semicircle R = 0.15 m, 16 rigid elements
 N = h.N_ELEM
@@ -213,31 +209,31 @@ def failing_after(monkeypatch, t_fail: float) -> None:
 
 def test_failed_run_has_nan_speed(monkeypatch) -> None:
     failing_after(monkeypatch, 1.5)  # inside the window [0.6, 3] s of a 3 s run
-    res = simulate(BASE.replace(design={"omega": 20.0}, sim={"t_end": 3.0}))
+    res = evaluate(BASE.replace(design={"omega": 20.0}, sim={"t_end": 3.0}), keep=True)
     m = res.metrics
     assert not res.ok and m["ok"] is False and m["success"] is False
     assert math.isnan(m["speed"]) and math.isnan(m["distance"])
-    assert res.trajectory.t[-1] > 1.0  # it did move for a while: the speed is not measured
+    assert res.result.trajectory.t[-1] > 1.0  # it did move for a while: the speed is not measured
 
 
 @pytest.mark.slow
 def test_fall_before_the_window_has_nan_speed() -> None:
     # a 0.3 mm beam collapses under the head within 0.3 s, before the window opens at 2 s
-    res = simulate(BASE.replace(design={"thickness": 3e-4}))
+    res = evaluate(BASE.replace(design={"thickness": 3e-4}))
     m = res.metrics
     assert m["fallen"] and m["t_fall"] < 2.0 and not m["success"]
     assert math.isnan(m["speed"])
 
 
 def test_sweep_rows_of_failed_points_have_nan_speed(tmp_path, monkeypatch) -> None:
+    from cbh_exu.app.task_files import load_task
     from cbh_exu.studies.plots import best_row
     from cbh_exu.studies.sweep import run_sweep
-    from cbh_exu.studies.task_files import load_task
 
     failing_after(monkeypatch, 0.5)
     res = run_sweep(load_task("frequency"), BASE.replace(sim={"t_end": 1.0}), [19.0, 20.0],
                     tmp_path, workers=1, progress=False, plot=False)
-    assert [r["success"] for r in res.rows] == ["-1", "-1"]
+    assert [r["success"] for r in res.rows] == [-1, -1]
     assert all(math.isnan(float(r["speed"])) for r in res.rows)
     assert best_row(res.rows) is None
 

@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 import yaml
 
+from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.beams.chain import ChainBeam, element_mass, element_stiffness
+from cbh_exu.evaluate import evaluate
 from cbh_exu.geometry import discretize, ellipse
 from cbh_exu.params import HopperParams
 from cbh_exu.robots.chain_bodies import BodyChainRobot
@@ -93,7 +95,7 @@ def test_reading_3_one_head_for_every_beam_model(kind: str, n: int) -> None:
 @pytest.mark.slow
 def test_table_4_1_hops_at_the_defaults() -> None:
     """`python -m cbh_exu` hops: one lift of the back edge per rotor turn, >= 1 cm, success."""
-    m = simulate(HopperParams()).metrics
+    m = evaluate(HopperParams()).metrics
     assert m["success"] and m["gait"] == "hop_1to1"
     assert m["lift_height_median"] >= 0.01 and m["hop_height_max"] >= 0.01
     assert m["lifts_per_turn"] == pytest.approx(1.0, abs=0.1)
@@ -104,7 +106,7 @@ def test_rounded_table_with_thin_plate_barely_moves() -> None:
     """The two readings matter: the printed 0.15/0.3 with the thin plate's inertia shuffles."""
     p = HopperParams().replace(design={"depth": 0.15, "height": 0.3},
                                foot={"pitch_inertia_model": "thin_plate"})
-    m = simulate(p).metrics
+    m = evaluate(p).metrics
     assert m["success"] and m["gait"] != "hop_1to1" and abs(m["speed"]) < 0.005
 
 
@@ -112,8 +114,8 @@ def _x_at_end(kind: str, n: int, omega: float = 21.0, t_end: float = 3.0) -> flo
     p = HopperParams().replace(design={"omega": omega}, beam={"kind": kind, "n_elements": n},
                                sim={"t_end": t_end})
     res = simulate(p)
-    assert res.ok and res.metrics["success"], res.reason
-    return float(res.metrics["distance"])
+    assert res.ok and compute_metrics(res)["success"], res.reason
+    return float(compute_metrics(res)["distance"])
 
 
 @pytest.mark.slow

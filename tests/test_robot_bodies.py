@@ -8,12 +8,14 @@ import exudyn as exu
 import numpy as np
 import pytest
 
-from cbh_exu.params import HopperParams, ParameterError, validate
+from cbh_exu.checks import validate
+from cbh_exu.evaluate import evaluate
+from cbh_exu.params import HopperParams, ParameterError
 from cbh_exu.robots.chain_bodies import BodyChainRobot
 from cbh_exu.robots.chain_tree import Robot
 from cbh_exu.robots.registry import build_robot
 from cbh_exu.simulation import Simulation, simulate, solver_settings
-from cbh_exu.stepper import Stepper
+from cbh_exu.simulation.stepper import Stepper
 
 TIGHT = {"newton_rel_tol": 1e-10, "newton_abs_tol": 1e-10}
 DESIGN = HopperParams().replace(design={"omega": 20.0})
@@ -64,8 +66,7 @@ def test_invalid_formulation_names_the_key():
     with pytest.raises(ParameterError, match=r"beam\.formulation 'minimal' is unknown"
                                              r" \(allowed: tree, bodies\)"):
         validate(HopperParams().replace(beam={"formulation": "minimal"}))
-    assert not simulate(HopperParams().replace(beam={"formulation": "x"}),
-                        with_metrics=False).ok
+    assert not simulate(HopperParams().replace(beam={"formulation": "x"})).ok
 
 
 def test_undamped_generalized_alpha_is_refused_for_constrained_models():
@@ -111,8 +112,8 @@ def test_fine_step_energies_agree(fine_pair):
 
 @pytest.mark.slow
 def test_ten_second_speed_agrees():
-    sa = simulate(tree(DESIGN)).metrics["speed"]
-    sb = simulate(bodies(DESIGN)).metrics["speed"]
+    sa = evaluate(tree(DESIGN)).metrics["speed"]
+    sb = evaluate(bodies(DESIGN)).metrics["speed"]
     assert sa > 0.05
     assert abs(sb - sa) < 5e-3 * abs(sa), (sa, sb)  # measured 0.10 %
 

@@ -1,12 +1,12 @@
-"""cbh_exu.robots: the registry builds every (beam.kind, formulation), each robot offers
-HopperModel, and the old module names still give the same objects."""
+"""cbh_exu.robots: the registry builds every (beam.kind, formulation) and each robot offers
+HopperModel."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from cbh_exu.beams.registry import BEAM_KINDS, CHAIN_BEAMS, chain_beam
+from cbh_exu.beams.registry import BEAMS, BeamKind, beam_kinds, chain_beam, chain_kinds
 from cbh_exu.params import HopperParams
 from cbh_exu.robots import ROBOTS, HopperModel, build_robot
 from cbh_exu.robots.ancf import AncfRobot
@@ -34,7 +34,7 @@ def test_registry_classes_and_kinds():
     assert ROBOTS[("rigid_chain", "tree")] is Robot
     assert ROBOTS[("hencky_chain", "bodies")] is BodyChainRobot
     assert ROBOTS[("ancf", "bodies")] is AncfRobot and ROBOTS[("ancf", "tree")] is AncfRobot
-    assert {k for k, _ in ROBOTS} == set(BEAM_KINDS) == {*CHAIN_BEAMS, "ancf"}
+    assert {k for k, _ in ROBOTS} == set(beam_kinds()) == {*chain_kinds(), "ancf"}
     hencky = build_robot(P.replace(beam={"kind": "hencky_chain", "formulation": "tree"}))
     assert hencky.beam.stiffness[0] == pytest.approx(2.0 * hencky.beam.stiffness[1])  # k_0 = 2EI/l
 
@@ -49,24 +49,23 @@ def test_unknown_kind_and_formulation_are_refused_by_name():
 
 
 def test_a_chain_beam_registered_in_one_place_runs_everywhere(monkeypatch):
-    """ARCHITECTURE.md's claim: a new chain beam model is its builder plus one CHAIN_BEAMS entry.
+    """ARCHITECTURE.md's claim: a new chain beam model is its builder plus one BEAMS record.
     A chain twice as stiff as the report's is accepted by validation, built in both formulations
     with exactly doubled springs, and simulated."""
     from cbh_exu import simulate
     from cbh_exu.beams import chain as chain_mod
-    from cbh_exu.beams.registry import CHAIN_BEAMS
 
     def stiff_chain(p):
         b = chain_mod.rigid_chain(p)
         return chain_mod.ChainBeam(b.lengths, b.masses, b.inertias, 2.0 * b.stiffness, b.damping,
                                    b.rest_angles, b.discretization)
 
-    monkeypatch.setitem(CHAIN_BEAMS, "stiff_chain", stiff_chain)
+    monkeypatch.setitem(BEAMS, "stiff_chain", BeamKind(chain=stiff_chain))
     ref = chain_mod.rigid_chain(P)
     for formulation in ("tree", "bodies"):
         p = P.replace(beam={"kind": "stiff_chain", "formulation": formulation},
                       sim={"t_end": 0.2})
         robot = build_robot(p)
         np.testing.assert_array_equal(robot.beam.stiffness, 2.0 * ref.stiffness)
-        res = simulate(p, with_metrics=False)
+        res = simulate(p)
         assert res.ok, res.reason

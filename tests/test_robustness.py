@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cbh_exu.metrics import gait_metrics
+from cbh_exu.analysis.metrics import gait_metrics
+from cbh_exu.evaluate import combine, evaluate, median_index, summarize
+from cbh_exu.evaluate import starts as phase_starts
 from cbh_exu.params import HopperParams
-from cbh_exu.simulation import simulate
-from cbh_exu.studies.robustness import evaluate_robust, median_index, phase_starts, summarize
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -76,15 +76,77 @@ def test_summary_of_known_starts() -> None:
     assert median_index(runs) == 3  # speeds sorted 0.01, 0.02 | 0.08, 0.09: the lower median
 
 
-def test_evaluate_robust_takes_the_median_start() -> None:
-    def fake(p: HopperParams) -> dict:
-        return {"ok": True, "success": True, "speed": math.cos(p.head.initial_angle),
-                "wall_time": 1.0}
+def test_the_rule_of_k_starts() -> None:
+    """The one rule of cbh_exu.evaluate: median speed, the worst start's stress, any fall or
+    yield and any failed start decide; the gait is the median start's."""
+    def start(speed: float, ratio: float, *, gait: str = "shuffle", ok: bool = True,
+              fallen: bool = False) -> dict:
+        return {"ok": ok, "success": ok and not fallen and ratio < 1, "speed": speed,
+                "distance": 8 * speed, "stress_ratio": ratio, "max_bending_stress": ratio * 2e8,
+                "t_max_stress": ratio, "max_stress_position": 0.5, "yielded": ratio >= 1,
+                "fallen": fallen, "gait": gait, "hop_1to1": gait == "hop_1to1",
+                "wall_time": 1.0, "reason": "" if ok else "solver did not converge"}
 
-    m = evaluate_robust(HopperParams(), 4, fake)
     # cos of 0, π/2, π, 3π/2 = 1, 0, -1, 0: median 0, min -1, max 1
+    runs = [start(1.0, 0.2, gait="hop_1to1"), start(0.0, 0.5), start(-1.0, 0.3),
+            start(0.0, 0.1, gait="hop_other")]
+    m = combine(runs)
     assert m["speed"] == pytest.approx(0.0, abs=1e-12) and m["speed_min"] == -1.0
-    assert m["speed_max"] == 1.0 and m["wall_time"] == 4.0
+    assert m["speed_max"] == 1.0 and m["wall_time"] == 4.0 and m["n_starts"] == 4
+    assert m["stress_ratio"] == 0.5 and m["max_bending_stress"] == 1e8  # the worst start's
+    assert m["success"] and m["success_fraction"] == 1.0 and m["hop_fraction"] == 0.25
+    assert m["gait"] == "shuffle"  # the (lower) median start: speeds -1, 0, 0, 1 -> index 1
+    yielding = combine([*runs[:3], start(0.0, 1.2)])
+    assert not yielding["success"] and yielding["yielded"] and yielding["stress_ratio"] == 1.2
+    falling = combine([*runs[:3], start(0.0, 0.1, fallen=True)])
+    assert not falling["success"] and falling["fallen"]
+    broken = combine([*runs[:3], start(float("nan"), float("nan"), ok=False)])
+    assert not broken["success"] and not broken["ok"] and broken["speed"] == 0.0
+    assert broken["reason"].startswith("start 3 of 4: solver did not converge")
+
+
+def stub_starts(monkeypatch) -> None:
+    """Every start's metrics from its rotor phase (no physics): speeds and stress ratios
+    differ per start, the third start's stress is the worst."""
+    import cbh_exu.evaluate as ev
+
+    def fake_simulate(p, **_kw):
+        return p
+
+    def fake_metrics(p, window=None):
+        j = round(p.head.initial_angle / (math.pi / 2)) % 4
+        ratio = (0.3, 0.5, 0.9, 0.4)[j]
+        return {"ok": True, "success": True, "speed": (0.05, 0.02, 0.08, 0.01)[j],
+                "distance": 0.4, "stress_ratio": ratio, "max_bending_stress": ratio * 241e6,
+                "t_max_stress": 5.0, "max_stress_position": 0.2, "yielded": False,
+                "fallen": False, "gait": "hop_1to1", "hop_1to1": True, "wall_time": 0.1,
+                "reason": "", "lift_height_median": 0.02, "slide_share": 0.5}
+
+    monkeypatch.setattr(ev, "simulate", fake_simulate)
+    monkeypatch.setattr(ev, "compute_metrics", fake_metrics)
+
+
+def test_a_sweep_and_a_search_with_robust_k_agree_on_a_design(monkeypatch, tmp_path) -> None:
+    """Issue 18: the same design is the same success and stress in a sweep and a search."""
+    from cbh_exu.app.task_files import load_task
+    from cbh_exu.studies.search import SearchSettings, run_search
+    from cbh_exu.studies.space import parse_space
+    from cbh_exu.studies.sweep import run_sweep
+
+    stub_starts(monkeypatch)
+    base = HopperParams()
+    sw = run_sweep(load_task("frequency"), base, [base.design.omega], tmp_path / "sweep",
+                   workers=1, progress=False, plot=False, robust=4)
+    row = sw.rows[0]
+    space = parse_space({"design.omega": {"rel": 0.01}}, base)
+    s = SearchSettings(space=space, n_trials=1, robust=4, plots=False)
+    se = run_search(base, s, tmp_path / "search", workers=1, progress=False,
+                    write_outputs=False)
+    trial = se.rows[0]
+    assert row["success"] == 1 and trial["success"] is True
+    for key in ("stress_ratio", "max_bending_stress", "speed", "speed_min", "speed_max"):
+        assert row[key] == trial[key], key
+    assert row["stress_ratio"] == 0.9  # the worst start decides, in both
 
 
 def run_cli(tmp: Path, *args: str) -> subprocess.CompletedProcess:
@@ -103,7 +165,7 @@ def test_task_robustness_writes_one_row_per_start(tmp_path: Path) -> None:
         assert key in m
     # independent: the two starts simulated directly
     p = HopperParams().replace(sim={"t_end": 1.0})
-    v = [simulate(p.replace(head={"initial_angle": a})).metrics["speed"] for a in (0, math.pi)]
+    v = [evaluate(p.replace(head={"initial_angle": a})).metrics["speed"] for a in (0, math.pi)]
     assert m["speed_min"] == pytest.approx(min(v), rel=1e-9)
     assert m["speed_max"] == pytest.approx(max(v), rel=1e-9)
     assert (tmp_path / "robustness.png").stat().st_size > 0
@@ -121,7 +183,7 @@ def test_continuation_both_branches(tmp_path: Path) -> None:
     for row, omega in ((rows[0], 18.5), (rows[2], 20.0)):
         p = HopperParams().replace(design={"omega": omega},
                                    sim={"t_end": 1.0, "speed_window": 0.5})
-        assert float(row["speed"]) == pytest.approx(simulate(p).metrics["speed"], rel=1e-6)
+        assert float(row["speed"]) == pytest.approx(evaluate(p).metrics["speed"], rel=1e-6)
     assert (tmp_path / "continuation.png").stat().st_size > 0
 
 
@@ -138,7 +200,7 @@ def test_sweep_robust_scores_by_the_median_over_phases(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     row = next(csv.DictReader((tmp_path / "results.csv").open()))
     p = HopperParams().replace(sim={"t_end": 1.0})
-    v = sorted(simulate(p.replace(head={"initial_angle": 2 * math.pi * j / 3})).metrics["speed"]
+    v = sorted(evaluate(p.replace(head={"initial_angle": 2 * math.pi * j / 3})).metrics["speed"]
                for j in range(3))
     assert float(row["speed"]) == pytest.approx(v[1], rel=1e-9)
     assert float(row["speed_min"]) == pytest.approx(v[0], rel=1e-9)

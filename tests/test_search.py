@@ -20,11 +20,13 @@ import yaml
 pytest.importorskip("optuna")
 pytest.importorskip("SALib")
 
-from cbh_exu.config import CONF_DIR  # noqa: E402
+from stubs import stub
+
+from cbh_exu.app.config import CONF_DIR  # noqa: E402
+from cbh_exu.evaluate import evaluate  # noqa: E402
+from cbh_exu.evaluate import starts as phase_starts  # noqa: E402
 from cbh_exu.params import HopperParams  # noqa: E402
 from cbh_exu.studies.constraints import PENALTY, Constraints, feasible, score, violation  # noqa: E402
-from cbh_exu.studies.evaluation import evaluate_design  # noqa: E402
-from cbh_exu.studies.robustness import phase_starts  # noqa: E402
 from cbh_exu.studies.search import run_search, settings_from_task  # noqa: E402
 from cbh_exu.studies.sensitivity import saltelli_samples, sobol_indices  # noqa: E402
 from cbh_exu.studies.space import Dimension, SpaceError, parse_space  # noqa: E402
@@ -126,9 +128,9 @@ def test_space_errors_are_one_line():
 def test_resume_continues_the_same_study(tmp_path):
     s = settings(sampler="cmaes", window=3)
     first = run_search(SHORT, replace(s, n_trials=4), tmp_path, workers=1, progress=False,
-                       evaluate_fn=fake_run)
+                       evaluate_fn=stub(fake_run))
     again = run_search(SHORT, replace(s, n_trials=7), tmp_path, workers=1, progress=False,
-                       evaluate_fn=fake_run)
+                       evaluate_fn=stub(fake_run))
     assert first.computed == 4 and again.computed == 3 and len(again.rows) == 7
     for a, b in zip(first.rows, again.rows[:4], strict=True):
         assert a["number"] == b["number"] and a["value"] == b["value"]
@@ -138,7 +140,7 @@ def test_resume_continues_the_same_study(tmp_path):
                zip(s.space.dims, s.space.values_of(SHORT).values(), strict=True))
     # the same again: nothing to compute
     assert run_search(SHORT, replace(s, n_trials=7), tmp_path, workers=1, progress=False,
-                      evaluate_fn=fake_run).computed == 0
+                      evaluate_fn=stub(fake_run)).computed == 0
     with pytest.raises(ValueError, match="another sampler"):
         run_search(SHORT, replace(s, sampler="tpe"), tmp_path, workers=1, progress=False)
 
@@ -155,7 +157,7 @@ def test_interrupted_and_stale_trials_are_evaluated_again(tmp_path):
         return fake_run(p)
 
     s = settings(sampler="random", window=2, n_trials=5)
-    res = run_search(SHORT, s, tmp_path, workers=1, progress=False, evaluate_fn=interrupting)
+    res = run_search(SHORT, s, tmp_path, workers=1, progress=False, evaluate_fn=stub(interrupting))
     assert res.interrupted and len(res.rows) == 2
     lost = calls[2].design
     # a trial left running by a process that died (a pid that no longer exists)
@@ -169,7 +171,7 @@ def test_interrupted_and_stale_trials_are_evaluated_again(tmp_path):
                    for d in s.space.dims})
     t.set_user_attr("worker", owner().rsplit(":", 1)[0] + ":" + dead)
     stale = dict(t.params)
-    res = run_search(SHORT, s, tmp_path, workers=1, progress=False, evaluate_fn=fake_run)
+    res = run_search(SHORT, s, tmp_path, workers=1, progress=False, evaluate_fn=stub(fake_run))
     assert not res.interrupted and len(res.rows) == 5
     done = [{k: r[k] for k in s.space.names} for r in res.rows]
     assert stale in done  # the dead process's trial, evaluated again
@@ -200,8 +202,8 @@ def test_parallel_equals_serial_and_outputs(tmp_path):
 
 
 def test_robust_objective_takes_the_worst_stress_of_all_starts():
-    m = evaluate_design(SHORT, robust=2)
-    singles = [evaluate_design(q) for q in phase_starts(SHORT, 2)]
+    m = evaluate(SHORT, robust=2).metrics
+    singles = [evaluate(q).metrics for q in phase_starts(SHORT, 2)]
     assert m["n_starts"] == 2
     assert m["speed"] == pytest.approx(float(np.median([r["speed"] for r in singles])))
     assert m["max_bending_stress"] == max(r["max_bending_stress"] for r in singles)

@@ -1,4 +1,5 @@
-"""The public simulation hooks: contact-update policies (cbh_exu.contact_update) and step callbacks.
+"""The public simulation hooks: contact-update policies (cbh_exu.simulation.contact_update) and
+step callbacks.
 
 A custom policy or hook plugs in through the public API only (``Simulation(p, update=...)``,
 ``Simulation.add_step_callback``) and leaves the physics bitwise unchanged; the Stepper, the
@@ -15,15 +16,15 @@ import numpy as np
 import pytest
 
 from cbh_exu import contact as cl
-from cbh_exu.contact_update import (
+from cbh_exu.params import CONTACT_UPDATES, HopperParams
+from cbh_exu.simulation import Simulation, simulate, solver_settings
+from cbh_exu.simulation.contact_update import (
     POLICIES,
     ContactUpdate,
     EventUpdate,
     StepUpdate,
     policy_for,
 )
-from cbh_exu.params import CONTACT_UPDATES, HopperParams
-from cbh_exu.simulation import Simulation, simulate, solver_settings
 
 ROOT = Path(__file__).resolve().parent.parent
 FIELDS = ("t", "q", "qt", "contact_fx", "contact_fz", "contact_state")
@@ -57,7 +58,7 @@ def test_step_callback_sees_every_accepted_step() -> None:
     assert t[-1] == pytest.approx(p.sim.t_end, abs=1e-9)
     assert np.array_equal(t, res.trajectory.t[1:])  # record_every = 1: the recorded steps
     assert np.array_equal(np.array([s[1] for s in seen]), res.trajectory.q[1:])
-    assert_same_run(res, simulate(p, with_metrics=False))  # watching changes nothing
+    assert_same_run(res, simulate(p))  # watching changes nothing
 
 
 def test_step_callback_returning_false_ends_the_run() -> None:
@@ -97,7 +98,7 @@ def test_recording_policy_subclass_gives_the_default_run_bitwise(mode, policy) -
     update = policy()
     sim = Simulation(p, update=update)
     res = sim.run()
-    ref = simulate(p, with_metrics=False)
+    ref = simulate(p)
     assert res.ok and ref.ok
     assert_same_run(res, ref)
     log = update.log
@@ -117,8 +118,8 @@ def test_the_policy_passed_wins_over_the_mode() -> None:
     forced = Simulation(hop("event"), update=StepUpdate())
     assert not forced.event
     a = forced.run()
-    assert_same_run(a, simulate(hop("step"), with_metrics=False))
-    b = simulate(hop("event"), with_metrics=False)
+    assert_same_run(a, simulate(hop("step")))
+    b = simulate(hop("event"))
     assert not np.array_equal(a.trajectory.q, b.trajectory.q)
     # the policy's settings: only the event update asks for discontinuous iterations
     p = hop("event")
@@ -141,8 +142,9 @@ def test_policies_cover_the_modes_and_serve_one_simulation() -> None:
 
 
 #: the simulation area: these use the simulation's public API only
-PUBLIC_ONLY = ("cbh_exu/simulation.py", "cbh_exu/stepper.py", "cbh_exu/contact_update.py",
-               "cbh_exu/recording.py", "tests/checks.py", "tests/test_simulation_hooks.py",
+PUBLIC_ONLY = ("cbh_exu/simulation/run.py", "cbh_exu/simulation/stepper.py",
+               "cbh_exu/simulation/contact_update.py", "cbh_exu/simulation/recording.py",
+               "cbh_exu/evaluate.py", "tests/checks.py", "tests/test_simulation_hooks.py",
                "bench/contact_update_study.py", "bench/profile_step.py", "examples")
 
 

@@ -1,4 +1,5 @@
-"""Step-by-step driving (cbh_exu.stepper) against a continuous cbh_exu.simulation.simulate run."""
+"""Step-by-step driving (cbh_exu.simulation.stepper) against a continuous
+cbh_exu.simulation.run.simulate run."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import pytest
 
 from cbh_exu.params import HopperParams
 from cbh_exu.simulation import Simulation, simulate
-from cbh_exu.stepper import OUTPUT_NAMES, Stepper, contact_output_names
+from cbh_exu.simulation.stepper import OUTPUT_NAMES, Stepper, contact_output_names
 
 # small model, short run: no step-size halving happens in it, so the runs must agree to round-off
 P = HopperParams().replace(sim={"t_end": 0.5}, beam={"n_elements": 4})
@@ -16,7 +17,7 @@ TOL = 1e-12  # measured: 7e-15 in q for h = 1e-3, 1e-2, 5e-2
 
 @pytest.fixture(scope="module")
 def reference():
-    res = simulate(P, with_metrics=False)
+    res = simulate(P)
     assert res.ok, res.reason
     tr = res.trajectory
     tr.rotor_rel_omega = res.robot.kinematics(tr.q, tr.qt)["rotor_rel_omega"]
@@ -68,7 +69,7 @@ def test_off_grid_steps_run_in_equal_sub_steps(h, sub):
     """A communication step that is not a multiple of sim.dt is integrated in ceil(h/dt) equal
     sub-steps: the run is the continuous run at sim.dt = h/ceil(h/dt)."""
     t_end = 0.3
-    ref = simulate(P.replace(sim={"dt": sub, "t_end": t_end}), with_metrics=False)
+    ref = simulate(P.replace(sim={"dt": sub, "t_end": t_end}))
     assert ref.ok, ref.reason
     st = Stepper(P).initialize()
     for k in range(round(t_end / h)):

@@ -7,7 +7,6 @@ The expected rows come from the sweep's ε values (written here) and from an old
 from __future__ import annotations
 
 import csv
-import logging
 import math
 import os
 import re
@@ -22,11 +21,12 @@ import yaml
 from omegaconf import OmegaConf
 from processes import reap, start
 
-from cbh_exu.hydra_collect import collect
+from cbh_exu.app.collect import collect
+from cbh_exu.app.runners import run_sweep as run_from_config
+from cbh_exu.app.task_files import load_task
 from cbh_exu.params import HopperParams
 from cbh_exu.studies.store import DB_NAME, ResultsStore, StoreError
-from cbh_exu.studies.sweep import read_table, run_from_config, run_sweep
-from cbh_exu.studies.task_files import load_task
+from cbh_exu.studies.sweep import read_table, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK = {"sim": {"t_end": 0.3}, "beam": {"n_elements": 8}}
@@ -135,82 +135,24 @@ def test_cli_refuses_to_resume_a_folder_of_another_config(tmp_path):
 
 
 # ------------------------------------------------------------------------------------------------
-# a results.csv from before the store, damaged by hand
+# a folder of an older store
 
 
-@pytest.fixture(scope="module")
-def old_csv(tmp_path_factory) -> bytes:
-    """A results.csv as the sweep wrote it before the store (same columns and format)."""
-    d = tmp_path_factory.mktemp("old")
-    run_sweep(load_task("size"), BASE, EPS, d, workers=1, progress=False, plot=False)
-    return (d / "results.csv").read_bytes()
+def test_a_store_of_an_older_schema_is_refused_with_its_csv_kept(tmp_path):
+    import json
+    import sqlite3
 
-
-def legacy_folder(tmp_path: Path, data: bytes) -> Path:
-    folder = tmp_path / "legacy"
-    folder.mkdir()
-    (folder / "results.csv").write_bytes(data)
-    return folder
-
-
-def resume(folder: Path):
-    return run_sweep(load_task("size"), BASE, EPS, folder, workers=1, progress=False, plot=False)
-
-
-def damaged_warnings(caplog) -> list[str]:
-    return [r.getMessage() for r in caplog.records
-            if r.name == "cbh_exu.studies.store" and r.levelno >= logging.WARNING]
-
-
-def test_an_intact_old_results_csv_is_imported(tmp_path, old_csv):
-    folder = legacy_folder(tmp_path, old_csv)
-    res = resume(folder)
-    assert res.computed == 0 and len(res.rows) == 3
-    assert (folder / DB_NAME).exists()
-
-
-@pytest.mark.parametrize("cut", ["at the end", "then a new line"])
-def test_a_row_cut_inside_its_key_is_left_out_with_a_warning(tmp_path, old_csv, cut, caplog):
-    data = old_csv.rstrip(b"\r\n")[:-8] + (b"\r\n" if cut == "then a new line" else b"")
-    folder = legacy_folder(tmp_path, data)
-    res = resume(folder)
-    assert res.computed == 1  # that point again, not a fourth row
-    rows = read_table(folder / "results.csv")
-    assert len(rows) == 3 and len({r["key"] for r in rows}) == 3
-    warned = damaged_warnings(caplog)
-    assert any("results.csv line 4" in w and "computed again" in w for w in warned), warned
-    assert (folder / "results.csv.damaged").read_bytes() == data
-
-
-def test_a_lost_header_is_restored_and_no_row_is_dropped(tmp_path, old_csv, caplog):
-    folder = legacy_folder(tmp_path, old_csv.split(b"\n", 1)[1])
-    res = resume(folder)
-    assert res.computed == 0 and len(res.rows) == 3
-    assert any("header line is lost" in w for w in damaged_warnings(caplog))
-
-
-def test_invalid_utf8_names_the_file_and_line(tmp_path, old_csv, caplog):
-    lines = old_csv.split(b"\n")
-    lines[2] = lines[2].replace(b",", b"\xff,", 1)
-    folder = legacy_folder(tmp_path, b"\n".join(lines))
-    res = resume(folder)
-    assert res.computed == 1
-    warned = damaged_warnings(caplog)
-    assert any(str(folder / "results.csv") in w and "line 3" in w and "UTF-8" in w
-               for w in warned), warned
-
-
-def test_an_old_row_of_another_config_is_refused(tmp_path, old_csv):
-    other = tmp_path / "other"
-    run_sweep(load_task("size"), BASE.replace(sim={"t_end": 0.4}), [0.95], other, workers=1,
-              progress=False, plot=False)
-    extra = (other / "results.csv").read_bytes().split(b"\n")[1]
-    folder = legacy_folder(tmp_path, old_csv + extra + b"\n")
-    with pytest.raises(StoreError, match=r"results\.csv line 5: the row for eps=0\.95 was"
-                                         " computed with another config"):
-        resume(folder)
-    (folder / "results.csv").write_bytes(old_csv)  # the way out: that line removed
-    assert resume(folder).computed == 0
+    with ResultsStore(tmp_path, {"kind": "test"}, ["key"]) as st:
+        st.add({"key": "a", "success": 1, "speed": 0.1}, "h")
+        st.export_csv()
+    con = sqlite3.connect(tmp_path / DB_NAME)
+    con.execute("UPDATE study SET schema = 1")
+    con.commit()
+    con.close()
+    with pytest.raises(StoreError, match="older cbh_exu.*schema 1.*results.csv stays readable"):
+        ResultsStore(tmp_path, {"kind": "test"}, ["key"])
+    assert read_table(tmp_path / "results.csv")[0]["speed"] == "0.1"
+    assert json.loads(json.dumps(read_table(tmp_path / "results.csv")))  # still a plain table
 
 
 # ------------------------------------------------------------------------------------------------
@@ -252,7 +194,7 @@ def test_collect_keeps_jobs_of_different_configs_apart(tmp_path, capsys, caplog)
     rows = read_table(files["results"])
     assert sorted((r["eps"], r["sim.t_end"], r["job"]) for r in rows) == [
         ("0.9", "0.3", "0"), ("0.9", "0.4", "1")]
-    assert "differ in sim.t_end" in caplog.text  # a warning of cbh_exu.hydra_collect
+    assert "differ in sim.t_end" in caplog.text  # a warning of cbh_exu.app.collect
     assert (tmp_path / "speed_vs_eps.png").exists()
 
 
@@ -265,23 +207,30 @@ def test_collect_reads_old_job_folders_without_a_store(tmp_path):
     assert "sim.t_end" not in rows[0]
 
 
-def phase_dependent_run(p):
-    """A stand-in run whose speed is depth ± 1 m/s for rotor phases 0 and π."""
-    return {"ok": True, "success": True, "wall_time": 0.0,
-            "speed": p.design.depth + math.cos(p.head.initial_angle)}
+def phase_dependent(monkeypatch) -> None:
+    """Every start's metrics without physics: speed = depth + cos(rotor phase)."""
+    import cbh_exu.evaluate as ev
+
+    def metrics(p, window=None):
+        return {"ok": True, "success": True, "wall_time": 0.0, "stress_ratio": 0.1,
+                "speed": p.design.depth + math.cos(p.head.initial_angle)}
+
+    monkeypatch.setattr(ev, "simulate", lambda p, **_kw: p)
+    monkeypatch.setattr(ev, "compute_metrics", metrics)
 
 
-def test_a_robust_sweep_scores_its_own_evaluation_and_resumes_from_an_old_csv(tmp_path):
+def test_a_robust_sweep_scores_its_own_evaluation_and_resumes(tmp_path, monkeypatch):
+    phase_dependent(monkeypatch)
     task = load_task("size")
     first = run_sweep(task, BASE, EPS, tmp_path / "a", workers=1, progress=False, plot=False,
-                      evaluate_fn=phase_dependent_run, robust=2)
+                      robust=2)
     # the median of depth + 1 and depth - 1 is the depth of each point
     assert [float(r["speed"]) for r in first.rows] == pytest.approx(
         [BASE.design.depth * e for e in EPS], abs=1e-12)
-    folder = legacy_folder(tmp_path, (tmp_path / "a" / "results.csv").read_bytes())
-    again = run_sweep(task, BASE, EPS, folder, workers=1, progress=False, plot=False,
-                      evaluate_fn=phase_dependent_run, robust=2)
+    assert [r["n_starts"] for r in first.rows] == [2, 2, 2]
+    again = run_sweep(task, BASE, EPS, tmp_path / "a", workers=1, progress=False, plot=False,
+                      robust=2)
     assert again.computed == 0 and len(again.rows) == 3
     with pytest.raises(StoreError, match="robust"):
-        run_sweep(task, BASE, EPS, folder, workers=1, progress=False, plot=False,
-                  evaluate_fn=phase_dependent_run, robust=3)
+        run_sweep(task, BASE, EPS, tmp_path / "a", workers=1, progress=False, plot=False,
+                  robust=3)

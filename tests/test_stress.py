@@ -12,10 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from cbh_exu.analysis.stress import ancf_stress, chain_joint_deviations, chain_stress
 from cbh_exu.beams.chain import rigid_chain
-from cbh_exu.params import HopperParams, ParameterError, validate
-from cbh_exu.simulation import simulate
+from cbh_exu.beams.stress import ancf_stress, chain_joint_deviations, chain_stress
+from cbh_exu.checks import validate
+from cbh_exu.evaluate import evaluate
+from cbh_exu.params import HopperParams, ParameterError
 
 E, T, W = 69e9, 1.1e-3, 0.03
 
@@ -81,7 +82,7 @@ def test_hencky_chain_and_ancf_agree_on_the_peak_stress():
     peaks = {}
     for kind, n in (("hencky_chain", 16), ("ancf", 8)):
         p = HopperParams().replace(sim={"t_end": 1.0}, beam={"kind": kind, "n_elements": n})
-        m = simulate(p).metrics
+        m = evaluate(p).metrics
         assert m["ok"], m["reason"]
         peaks[kind] = m["max_bending_stress"]
         assert 0 <= m["max_stress_position"] <= 1 and 0 <= m["t_max_stress"] <= 1.0
@@ -91,10 +92,10 @@ def test_hencky_chain_and_ancf_agree_on_the_peak_stress():
 
 def test_a_yielding_beam_is_not_a_success():
     p = HopperParams().replace(sim={"t_end": 0.5})
-    good = simulate(p).metrics
+    good = evaluate(p).metrics
     assert good["ok"] and not good["fallen"] and good["success"] and not good["yielded"]
     assert good["stress_ratio"] == pytest.approx(good["max_bending_stress"] / 241e6, rel=1e-12)
-    weak = simulate(p.replace(design={"yield_strength": 0.5 * good["max_bending_stress"]})).metrics
+    weak = evaluate(p.replace(design={"yield_strength": 0.5 * good["max_bending_stress"]})).metrics
     assert weak["ok"] and not weak["fallen"]
     assert weak["yielded"] and not weak["success"] and weak["stress_ratio"] == pytest.approx(2.0)
 

@@ -12,14 +12,17 @@ import numpy as np
 import pytest
 import yaml
 from omegaconf import OmegaConf
+from stubs import stub
 
+import cbh_exu.evaluate as sweep_impl  # where a sweep's evaluation looks up simulate
 import cbh_exu.studies.plots as plots
-import cbh_exu.studies.sweep as sweep_impl  # where the sweep looks up simulate
+from cbh_exu.app.runners import run_optimize as run_optimize_from_config
+from cbh_exu.app.runners import run_sweep as run_from_config
+from cbh_exu.app.task_files import load_task
 from cbh_exu.params import HopperParams
-from cbh_exu.studies.optimize import parse_stages, run_optimize, run_optimize_from_config
-from cbh_exu.studies.sweep import read_table, run_from_config, run_sweep
+from cbh_exu.studies.optimize import parse_stages, run_optimize
+from cbh_exu.studies.sweep import read_table, run_sweep, summary_line
 from cbh_exu.studies.sweep_points import TIMING_COLUMNS
-from cbh_exu.studies.task_files import load_task
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK = {"sim": {"t_end": 0.3}, "beam": {"n_elements": 8}}
@@ -132,8 +135,8 @@ def test_unknown_task_name():
 
 
 def test_optimize_chains_the_stages(tmp_path):
-    stages, _, _ = parse_stages({"stages": ["frequency", {"task": "size", "eps_range": [0.9,
-                                                                                     1.1]}]})
+    stages, _, _ = parse_stages({"stages": ["frequency", {"task": "size",
+                                                          "eps_range": [0.9, 1.1]}]}, load_task)
     res = run_optimize(BASE, stages, tmp_path, n=2, workers=1, progress=False)
     assert [s["task"] for s in res.stages] == ["initial", "frequency", "size"]
     assert res.final_speed >= res.initial_speed
@@ -158,7 +161,7 @@ def test_optimize_from_config_rejects_eps(tmp_path):
 
 
 def test_collect_merges_job_folders(tmp_path):
-    from cbh_exu.hydra_collect import collect
+    from cbh_exu.app.collect import collect
 
     for job, e in enumerate([0.9, 1.1]):
         assert run_from_config(make_cfg("size", eps=e), BASE, tmp_path / str(job)) == 0
@@ -169,12 +172,7 @@ def test_collect_merges_job_folders(tmp_path):
     assert (tmp_path / "speed_vs_eps.png").exists() and (tmp_path / "best_design.yaml").exists()
 
 
-def _cli_available() -> bool:
-    return (ROOT / "cbh_exu" / "__main__.py").exists() and (ROOT / "cbh_exu" / "cli.py").exists()
-
-
 @pytest.mark.slow
-@pytest.mark.skipif(not _cli_available(), reason="the CLI (cbh_exu/cli.py) has not landed")
 @pytest.mark.parametrize("args", [["task=size", "eps=abc"], ["task=size", "eps=1.2,0.8"],
                                   ["task=size", "n=0"], ["task=nope"]])
 def test_cli_bad_sweeps_exit_nonzero_without_traceback(tmp_path, args):
@@ -187,7 +185,6 @@ def test_cli_bad_sweeps_exit_nonzero_without_traceback(tmp_path, args):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not _cli_available(), reason="the CLI (cbh_exu/cli.py) has not landed")
 def test_cli_sweep_and_best_design_round_trip(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "CBH_PROGRESS": "0"}
     run = tmp_path / "run"
@@ -227,25 +224,25 @@ def legend_texts(ax) -> list[str]:
 
 
 def test_a_best_point_at_the_edge_of_the_range_is_flagged(tmp_path):
-    from cbh_exu.outputs import figure
+    from cbh_exu.app.outputs import figure
 
     task = load_task("size")
     edge = run_sweep(task, BASE, [0.9, 1.0, 1.1], tmp_path / "edge", workers=1, progress=False,
-                     evaluate_fn=speed_is_depth)
+                     evaluate_fn=stub(speed_is_depth))
     assert float(edge.best["eps"]) == 1.1 and edge.edge == "upper"
-    assert "at the upper edge of the range" in sweep_impl.summary_line(edge)
+    assert "at the upper edge of the range" in summary_line(edge)
     ax = figure().subplots()
     plots.plot_on(ax, task, edge.rows)
     assert any("upper edge" in t for t in legend_texts(ax)), legend_texts(ax)
     assert "best at the upper edge of the range" in ax.get_title()
     inside = run_sweep(task, BASE, [0.9, 1.0, 1.1], tmp_path / "inside", workers=1,
-                       progress=False, plot=False, evaluate_fn=speed_peaks_at_base)
+                       progress=False, plot=False, evaluate_fn=stub(speed_peaks_at_base))
     assert float(inside.best["eps"]) == 1.0 and inside.edge == ""
-    assert "edge of the range" not in sweep_impl.summary_line(inside)
+    assert "edge of the range" not in summary_line(inside)
 
 
 def test_plot_labels_name_the_swept_value_with_its_unit_and_what_eps_1_is():
-    from cbh_exu.outputs import figure
+    from cbh_exu.app.outputs import figure
 
     rows = [{"task": "frequency", "eps": e, "speed": s, "success": "1", "key": str(e)}
             for e, s in [(18.5, 0.01), (19.0, 0.03), (20.0, 0.02)]]
@@ -263,7 +260,7 @@ def test_plot_labels_name_the_swept_value_with_its_unit_and_what_eps_1_is():
 
 def test_failed_points_are_gaps_marked_at_the_axis_not_drawn_at_zero():
     """A failed point (speed NaN) breaks the success line and is marked at the axis bottom."""
-    from cbh_exu.outputs import figure
+    from cbh_exu.app.outputs import figure
 
     rows = [{"task": "size", "eps": e, "speed": s, "success": c, "key": str(e)}
             for e, s, c in [(0.8, "0.5", "1"), (0.9, "nan", "-1"), (1.0, "0.6", "1"),
@@ -295,7 +292,7 @@ def test_failed_points_are_gaps_marked_at_the_axis_not_drawn_at_zero():
 def test_optimize_logs_a_line_per_stage_and_labels_its_panels(tmp_path, caplog):
     from cbh_exu.studies.plots import optimize_figure
 
-    stages, _, _ = parse_stages({"stages": ["frequency", "size"]})
+    stages, _, _ = parse_stages({"stages": ["frequency", "size"]}, load_task)
     with caplog.at_level("INFO", logger="cbh_exu.studies.optimize"):
         res = run_optimize(BASE, stages, tmp_path, n=3, workers=1, progress=False)
     lines = [r.getMessage() for r in caplog.records if r.name == "cbh_exu.studies.optimize"]
@@ -312,7 +309,7 @@ def test_optimize_logs_a_line_per_stage_and_labels_its_panels(tmp_path, caplog):
 
 
 def test_an_optimize_folder_of_another_config_is_refused(tmp_path):
-    stages, _, _ = parse_stages({"stages": ["frequency"]})
+    stages, _, _ = parse_stages({"stages": ["frequency"]}, load_task)
     run_optimize(BASE, stages, tmp_path, n=2, workers=1, progress=False)
     with pytest.raises(ValueError, match="another config"):
         run_optimize(BASE, stages, tmp_path, n=3, workers=1, progress=False)

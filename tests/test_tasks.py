@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from cbh_exu.app.task_files import load_task
 from cbh_exu.beams.chain import rigid_chain
 from cbh_exu.params import HopperParams
-from cbh_exu.studies.task_files import load_task
 from cbh_exu.studies.task_points import coupled_point, eps_values
 from cbh_exu.studies.task_spec import TaskError, task_from_dict
 
@@ -155,7 +155,7 @@ def test_shape_task_rejects_a_circle_design():
 def test_every_shipped_task_file_loads():
     import yaml
 
-    from cbh_exu.config import CONF_DIR
+    from cbh_exu.app.config import CONF_DIR
     from cbh_exu.studies.optimize import parse_stages
 
     sweeps = 0
@@ -165,7 +165,7 @@ def test_every_shipped_task_file_loads():
         assert load_task(path.stem).n_points == 11
         sweeps += 1
     assert sweeps == 6  # frequency, stiffness, size, shape, offset_angle, leg_weight
-    stages, rounds, accept = parse_stages(load_task_dict("optimize"))
+    stages, rounds, accept = parse_stages(load_task_dict("optimize"), load_task)
     assert [s.task.name for s in stages] == ["frequency", "stiffness", "size", "shape"]
     assert rounds == 1 and accept == "improve"
 
@@ -173,7 +173,7 @@ def test_every_shipped_task_file_loads():
 def load_task_dict(name):
     import yaml
 
-    from cbh_exu.config import CONF_DIR
+    from cbh_exu.app.config import CONF_DIR
 
     return yaml.safe_load((CONF_DIR / "task" / f"{name}.yaml").read_text())
 

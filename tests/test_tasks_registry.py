@@ -8,27 +8,28 @@ from pathlib import Path
 
 import pytest
 
-from cbh_exu import cli, task_registry
-from cbh_exu.task_registry import TASKS, TaskUnavailableError, resolve_task, runner_path
+from cbh_exu.app import tasks as task_registry
+from cbh_exu.app.tasks import TASKS, TaskUnavailableError, resolve_task, runner_path
 
 
-def test_built_in_kinds_come_from_the_table_and_cli_sees_the_same_table():
-    assert cli.TASKS is TASKS
-    assert runner_path("simulate") == "cbh_exu.cli:run_simulate"
-    assert runner_path("optimize") == "cbh_exu.studies.optimize:run_optimize_from_config"
-    from cbh_exu.studies import optimize, sweep
+def test_built_in_kinds_come_from_the_one_table():
+    from cbh_exu.app import runners
 
-    assert resolve_task("sweep") is sweep.run_from_config
-    assert resolve_task("optimize") is optimize.run_optimize_from_config
+    assert runner_path("simulate") == "cbh_exu.app.runners:run_simulate"
+    assert resolve_task("sweep") is runners.run_sweep
+    assert resolve_task("optimize") is runners.run_optimize
+    # the lists the CLI reads are views of the table
+    assert set(task_registry.RESUMABLE) == {k for k, t in TASKS.items() if t.resumable}
+    assert "robustness" in task_registry.RECORDING_KINDS and "search" not in \
+        task_registry.RECORDING_KINDS
+    text = task_registry.help_text()
+    for kind in TASKS:  # --help lists every kind (robustness too)
+        assert f"  {kind} " in text, kind
 
 
 def test_other_kinds_are_found_by_their_module_name_under_studies():
     # not in the table: cbh_exu.studies.<kind>:run_from_config
-    assert "continuation" not in TASKS
-    assert runner_path("continuation") == "cbh_exu.studies.continuation:run_from_config"
-    from cbh_exu.studies import continuation
-
-    assert resolve_task("continuation") is continuation.run_from_config
+    assert "pool" not in TASKS
     with pytest.raises(TaskUnavailableError, match=r"cbh_exu.studies.pool has no run_from_config"):
         resolve_task("pool")  # a module without a runner is not a task kind
     for bad in ("no_such_kind", "../pool", "Pool", "", None, 3):
@@ -65,6 +66,8 @@ def test_a_new_kind_is_a_runner_module_and_a_task_file(tmp_path, monkeypatch):
     monkeypatch.setattr(sys, "argv", ["cbh_exu", "-cd", str(tmp_path / "conf"), "task=hi",
                                       "design.omega=20.5", f"hydra.run.dir={run}"])
     with pytest.raises(SystemExit) as info:
+        from cbh_exu.app import cli
+
         cli.main()
     assert info.value.code == 0
     import my_studies.hello as hello

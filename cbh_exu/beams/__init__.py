@@ -6,7 +6,7 @@
 - :mod:`.hencky` -- the convergent Hencky chain;
 - :mod:`.ancf` -- ANCF cable elements (the continuum beam; its robot is
   :mod:`cbh_exu.robots.ancf`);
-- :mod:`.registry` -- the beam kinds (``CHAIN_BEAMS``, ``OTHER_BEAMS``, ``beam_kinds()``).
+- :mod:`.registry` -- the beam kinds: one :class:`~.registry.BeamKind` record each (``BEAMS``).
 """
 
 from .chain import ChainBeam, rigid_chain

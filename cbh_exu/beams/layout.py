@@ -20,6 +20,7 @@ beam *model* is refined. So the head is fixed by the design, for every ``beam.ki
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -29,7 +30,7 @@ import numpy as np
 from ..geometry import CenterCurve, discretize, make_curve
 
 if TYPE_CHECKING:
-    from ..params import HopperParams
+    from ..params import Design, HopperParams
 
 
 @dataclass(frozen=True)
@@ -67,8 +68,18 @@ def _rotation(angle: float) -> np.ndarray:
 
 
 def design_layout(p: HopperParams) -> BeamLayout:
-    """The head chord and the elastic curve of the design ``p`` (see the module docstring)."""
-    d = p.design
+    """The head chord and the elastic curve of the design ``p`` (see the module docstring).
+
+    Computed once per design (the checks, the beam builders and the robot's mass all ask; the
+    layout is a frozen value: do not change its arrays)."""
+    try:
+        return _layout(p.design)
+    except TypeError:  # an unhashable field (a list where a tuple belongs): not cached
+        return _layout.__wrapped__(p.design)
+
+
+@functools.lru_cache(maxsize=256)
+def _layout(d: Design) -> BeamLayout:
     curve = make_curve(d.shape, **d.curve_params())
     n_h = int(d.head_n_chords)
     disc = discretize(curve, n_h, d.offset_angle)
@@ -76,12 +87,17 @@ def design_layout(p: HopperParams) -> BeamLayout:
     rot = _rotation(d.offset_angle)
     return BeamLayout(
         curve=curve, elastic=curve.head_part(s_base),
-        head_base=np.array(disc.nodes[-2], dtype=float),
-        head_end=np.array(disc.nodes[-1], dtype=float),
+        head_base=_frozen(disc.nodes[-2]), head_end=_frozen(disc.nodes[-1]),
         head_length=float(disc.element_length),
         head_angle=float(disc.element_angles[-1]),
         base_tangent_angle=float(math.atan2(*(rot @ _unit(curve, s_base))[::-1])),
         offset_angle=float(d.offset_angle), head_n_chords=n_h)
+
+
+def _frozen(x: np.ndarray) -> np.ndarray:
+    a = np.array(x, dtype=float)
+    a.flags.writeable = False  # a cached layout is shared: nobody may change it
+    return a
 
 
 def _unit(curve: CenterCurve, s: float) -> np.ndarray:
@@ -100,3 +116,12 @@ def head_mass(p: HopperParams, layout: BeamLayout) -> tuple[float, float]:
 def wrap(angle: float) -> float:
     """Angle wrapped to [-π, π) [rad]."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def robot_mass(p: HopperParams, layout: BeamLayout, elastic_length: float) -> float:
+    """The robot's mass [kg], the one formula of it: foot M_foot + elastic beam ρ·w·t·(its length
+    [m] in the beam model: the chords of a chain, the arc of ANCF) + head (M_top + its chord's
+    beam mass, :func:`head_mass`) + rotor and link (M_rot + M_link)."""
+    d, h = p.design, p.head
+    return float(p.foot.mass_M + d.rho * d.width * d.thickness * elastic_length
+                 + head_mass(p, layout)[0] + h.rotor_mass_m + h.link_mass_m)

@@ -1,13 +1,24 @@
-"""The chain beam builders by ``beam.kind``: the one place a new chain beam model is registered.
+"""The beam kinds: one record per ``beam.kind``, the one place a beam model is registered.
 
-A chain beam model is a function ``HopperParams -> ChainBeam`` (its own module under
-:mod:`cbh_exu.beams`); adding it to :data:`CHAIN_BEAMS` makes it a ``beam.kind`` every chain
-formulation (tree, bodies) and :mod:`cbh_exu.robots.registry` accept.
+A :class:`BeamKind` says everything the package needs to know about a beam model: its label in
+plots and tables; for a **chain** (rigid bodies joined by torsional springs) the builder
+``HopperParams -> ChainBeam`` (its own module under :mod:`cbh_exu.beams`; both chain
+formulations, tree and bodies, assemble it); for a beam that is not a chain, the robot class
+that assembles it (``"module:Class"``, a :class:`~cbh_exu.robots.protocol.HopperModel` with the
+:class:`~cbh_exu.robots.protocol.ClampedModel` hooks, like ANCF's); whether its robot carries
+index-3 joint constraints whatever ``beam.formulation`` says (generalized-α needs ρ∞ < 1
+then); and the element counts ``task=fidelity`` compares by default.
+
+Adding :data:`BEAMS` ``[name] = BeamKind(...)`` (at import, or at run time with
+:func:`register`: a study's workers get it from their parent) makes ``beam.kind=name`` valid
+everywhere: validation, both chain formulations, the structure analyses, sweeps and searches,
+the fidelity comparison, ``--help`` and the FMU's description.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from .chain import ChainBeam, rigid_chain
@@ -16,52 +27,93 @@ from .hencky import hencky_chain
 if TYPE_CHECKING:
     from ..params import HopperParams
 
-CHAIN_BEAMS: dict[str, Callable[[HopperParams], ChainBeam]] = {
-    "rigid_chain": rigid_chain,  # the report's chain
-    "hencky_chain": hencky_chain,  # the convergent (trapezoidal) chain
+__all__ = ["BEAMS", "BUILT_IN", "BeamKind", "beam_kinds", "beam_kinds_text", "beam_label",
+           "chain_beam", "chain_kinds", "constrained_kinds", "fidelity_counts",
+           "has_joint_constraints", "register", "robot_path"]
+
+#: element counts task=fidelity compares by default (chains: first order O(1/N) or O(1/N²))
+CHAIN_COUNTS = (8, 16, 32)
+
+
+@dataclass(frozen=True)
+class BeamKind:
+    """One ``beam.kind`` (module docstring)."""
+
+    label: str = ""  # what plots and tables call it ("": its name)
+    chain: Callable[[HopperParams], ChainBeam] | None = None  # a chain model's builder
+    robot: str = ""  # a model that is not a chain: "module:Class" of its robot
+    constrained: bool = False  # index-3 joint constraints whatever beam.formulation says
+    fidelity_counts: tuple[int, ...] = CHAIN_COUNTS  # task=fidelity's default element counts
+
+    def __post_init__(self) -> None:
+        if (self.chain is None) == (not self.robot):
+            raise ValueError(f"beam kind {self.label!r}: give either a chain builder or a robot"
+                             " class ('module:Class'), one of the two")
+
+
+BEAMS: dict[str, BeamKind] = {
+    "rigid_chain": BeamKind("rigid chain (the report's)", chain=rigid_chain),
+    "hencky_chain": BeamKind("Hencky chain", chain=hencky_chain),  # convergent (trapezoidal)
+    # ANCF cable elements clamped to foot and head: its own robot; the clamps are joints
+    "ancf": BeamKind("ANCF cable", robot="cbh_exu.robots.ancf:AncfRobot", constrained=True,
+                     fidelity_counts=(4, 8, 16)),
 }
-
-#: beam kinds that are not chains: their own robot (``ancf``: :mod:`cbh_exu.robots.ancf`)
-OTHER_BEAMS: tuple[str, ...] = ("ancf",)
-#: beam kinds whose robot carries algebraic (index-3) constraints whatever ``beam.formulation``
-#: says (a chain has them in the ``bodies`` formulation): generalized-α needs ρ∞ < 1 there
-CONSTRAINED_KINDS: frozenset[str] = frozenset({"ancf"})
+#: the package's own kinds (a study's workers get any other from their parent)
+BUILT_IN: dict[str, BeamKind] = dict(BEAMS)
 
 
-def has_joint_constraints(kind: str, formulation: str) -> bool:
-    """Whether the robot of ``(beam.kind, beam.formulation)`` has index-3 constraints."""
-    return kind in CONSTRAINED_KINDS or (kind in CHAIN_BEAMS and formulation == "bodies")
-
-
-#: what plots and tables call a beam kind (a kind not listed is called by its name)
-BEAM_LABELS: dict[str, str] = {
-    "rigid_chain": "rigid chain (the report's)",
-    "hencky_chain": "Hencky chain",
-    "ancf": "ANCF cable",
-}
+def register(name: str, kind: BeamKind) -> None:
+    """Make ``beam.kind=name`` a beam model (module docstring)."""
+    BEAMS[name] = kind
 
 
 def beam_kinds() -> tuple[str, ...]:
     """Every ``beam.kind`` the package accepts (the chains first), read when asked, so that a
-    chain registered in :data:`CHAIN_BEAMS` at run time is accepted too."""
-    return (*CHAIN_BEAMS, *OTHER_BEAMS)
+    kind registered at run time is accepted too."""
+    return (*chain_kinds(), *(k for k, b in BEAMS.items() if b.chain is None))
 
 
-BEAM_KINDS = beam_kinds()  # as registered at import
+def chain_kinds() -> tuple[str, ...]:
+    """The kinds that are chains (assembled by both chain formulations)."""
+    return tuple(k for k, b in BEAMS.items() if b.chain is not None)
+
+
+def constrained_kinds() -> tuple[str, ...]:
+    """The kinds whose robot carries index-3 constraints whatever ``beam.formulation`` says."""
+    return tuple(k for k, b in BEAMS.items() if b.constrained)
+
+
+def has_joint_constraints(kind: str, formulation: str) -> bool:
+    """Whether the robot of ``(beam.kind, beam.formulation)`` has index-3 constraints (a chain
+    has them in the ``bodies`` formulation)."""
+    b = BEAMS.get(kind)
+    return b is not None and (b.constrained or (b.chain is not None and formulation == "bodies"))
 
 
 def chain_beam(p: HopperParams) -> ChainBeam:
     """The chain of ``beam.kind`` (rigid_chain: the report's; hencky_chain: the convergent one)."""
-    builder = CHAIN_BEAMS.get(p.beam.kind)
-    if builder is None:
+    b = BEAMS.get(p.beam.kind)
+    if b is None or b.chain is None:
         raise ValueError(f"beam.kind '{p.beam.kind}' is not a chain (allowed:"
-                         f" {', '.join(CHAIN_BEAMS)})")
-    return builder(p)
+                         f" {', '.join(chain_kinds())})")
+    return b.chain(p)
+
+
+def robot_path(kind: str) -> str:
+    """``"module:Class"`` of the robot of a kind that is not a chain ('' for a chain)."""
+    return BEAMS[kind].robot
 
 
 def beam_label(kind: str) -> str:
-    """The name plots and tables give ``kind`` (:data:`BEAM_LABELS`, else the kind itself)."""
-    return BEAM_LABELS.get(kind, kind)
+    """The name plots and tables give ``kind`` (its record's label, else the kind itself)."""
+    b = BEAMS.get(kind)
+    return b.label if b is not None and b.label else kind
+
+
+def fidelity_counts(kind: str) -> tuple[int, ...]:
+    """The element counts ``task=fidelity`` compares for ``kind`` by default."""
+    b = BEAMS.get(kind)
+    return b.fidelity_counts if b is not None else ()
 
 
 def beam_kinds_text(sep: str = ", ", last: str = " or ") -> str:

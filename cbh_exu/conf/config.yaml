@@ -11,7 +11,7 @@ defaults:
   - foot: report        # Table 2.2
   - head: report        # Table 2.4
   - task: simulate      # what to do: simulate | frequency | stiffness | ... (conf/task/)
-  - override hydra/callbacks: collect  # a multirun's jobs → one results table (hydra_collect.py)
+  - override hydra/callbacks: collect  # a multirun's jobs → one results table (cbh_exu/app/collect.py)
   - override hydra/job_logging: cbh_exu  # RUN_DIR/cbh_exu.log: progress, diagnostics, the result
   - _self_
 

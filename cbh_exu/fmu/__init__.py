@@ -5,7 +5,7 @@
 - :mod:`cbh_exu.fmu.build`: builds ``CurvedBeamHopper.fmu`` (variables with units and bounds from
   the parameters' facts; the status shim) — the runner of ``task=fmu``;
 - :mod:`cbh_exu.fmu.slave`: the model behind the FMI calls (:class:`cbh_exu.fmu.slave.SlaveModel`,
-  a :class:`cbh_exu.stepper.Stepper` with FMU variables);
+  a :class:`cbh_exu.simulation.stepper.Stepper` with FMU variables);
 - ``CurvedBeamHopper.py``: the pythonfmu entry point that the FMU ships (it loads the slave of
   the FMU's own copy of the package);
 - ``requirements.txt``: what the FMU needs at run time (``pythonfmu deploy``);

@@ -33,9 +33,8 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from ..console import say
 from ..params import GROUP_CLASSES
-from ..recording import SIGNALS
+from ..simulation.recording import SIGNALS
 from . import SOURCES
 
 #: the parameter groups, in HopperParams' order (the FMU's variable order)
@@ -104,7 +103,7 @@ PARAMETER_INFO: dict[str, tuple[str, str]] = _parameter_info()
 PARAMETER_BOUNDS, STRICT_MIN = _parameter_bounds()
 
 #: output name (without the ``contact{j}_`` prefix) → (unit, description)
-#: (from the signal table :data:`cbh_exu.recording.SIGNALS`; the contact outputs'
+#: (from the signal table :data:`cbh_exu.simulation.recording.SIGNALS`; the contact outputs'
 #: short names fn/ft/state are the trajectory's contact_fz/fx/state)
 OUTPUT_UNITS: dict[str, tuple[str, str]] = {
     name: SIGNALS[signal] for name, signal in {
@@ -145,7 +144,7 @@ def default_step_size(dt: float) -> float:
 
 def variable_units() -> dict[str, str]:
     """FMU variable name → unit, for every Real variable that has one."""
-    from ..stepper import OUTPUT_NAMES
+    from ..simulation.stepper import OUTPUT_NAMES
 
     units = {k: u for k, (u, _) in PARAMETER_INFO.items() if u}
     units["omega_command"] = "rad/s"
@@ -269,7 +268,8 @@ def build_fmu(params: Any = None, dest: str | Path = ".", *,
     """
     from pythonfmu.builder import FmuBuilder
 
-    from ..params import HopperParams, validate
+    from ..checks import validate
+    from ..params import HopperParams
 
     p = validate(params if params is not None else HopperParams())
     dest = Path(dest)
@@ -304,22 +304,3 @@ def build_fmu(params: Any = None, dest: str | Path = ".", *,
         _finish_fmu(Path(out), shim)
         shutil.move(str(out), target)
     return target
-
-
-def run_from_config(cfg: Any, params: Any, outdir: Path) -> int:
-    """Task ``fmu``: build ``CurvedBeamHopper.fmu`` into ``outdir`` (or ``task.dest``)."""
-    task = cfg.get("task", {}) if hasattr(cfg, "get") else {}
-    dest = task.get("dest") or outdir
-    state = bool(task.get("can_get_and_set_state", True))
-    path = build_fmu(params, dest, can_get_and_set_state=state)
-    say(f"FMU: {path}")
-    if task.get("validate", True):
-        from fmpy.validation import validate_fmu
-
-        found = validate_fmu(str(path))
-        for msg in found:
-            say(f"fmpy validate: {msg}")
-        if found:
-            return 1
-        say("fmpy validate: no problems")
-    return 0

@@ -35,8 +35,9 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from pythonfmu.logmsg import LogMsg
 
-from ..params import HopperParams, problems
-from ..stepper import OUTPUT_NAMES, Stepper, contact_output_names
+from ..checks import problems
+from ..params import HopperParams
+from ..simulation.stepper import OUTPUT_NAMES, Stepper, contact_output_names
 from .build import (
     GROUPS,
     OPTIONAL_FLOATS,

@@ -9,8 +9,9 @@ notebooks) are turned into these objects at the edge; the physics modules only e
 - :mod:`.groups`: the frozen dataclasses ``Design``, ``Foot``, ``Head``, ``Contact``,
   ``BeamModel``, ``Sim`` and ``HopperParams`` (defaults and facts);
 - :mod:`.validation`: :func:`problems` (fmpy's style: a list of human-readable problems, empty when
-  the parameters are fine), :func:`physical_problems` and :func:`validate` (raises
-  :class:`ParameterError` with all of them);
+  the parameters are fine; key by key, from the facts) and :func:`validate` (raises
+  :class:`ParameterError` with all of them); the whole check of a robot (beam kinds, a robot
+  that cannot be) is :mod:`cbh_exu.checks`;
 - :mod:`.facts`: :class:`Fact`, :func:`param` and the views of the facts (``facts()``,
   ``help_table``).
 
@@ -54,19 +55,12 @@ from .groups import (
     Sim,
     parameter_facts,
 )
-from .validation import (
-    FOOT_CORNERS,
-    GROUND_TOL,
-    MAX_SINKAGE_FRACTION,
-    physical_problems,
-    problems,
-    validate,
-)
+from .validation import problems, validate
 
 __all__ = [
-    "CONTACT_BACKENDS", "CONTACT_UPDATES", "FACT_KEY", "FOOT_CORNERS", "FOOT_INERTIA_MODELS",
-    "FORMULATIONS", "GROUND_TOL", "GROUP_CLASSES", "MATERIALS", "MAX_SINKAGE_FRACTION", "SHAPES",
+    "CONTACT_BACKENDS", "CONTACT_UPDATES", "FACT_KEY", "FOOT_INERTIA_MODELS",
+    "FORMULATIONS", "GROUP_CLASSES", "MATERIALS", "SHAPES",
     "BeamModel", "Contact", "Design", "Fact", "Foot", "Head", "HopperParams", "Material",
     "ParameterError", "Sim", "fact", "fact_of", "field_facts", "fmi_unit", "param",
-    "parameter_facts", "physical_problems", "problems", "validate",
+    "parameter_facts", "problems", "validate",
 ]

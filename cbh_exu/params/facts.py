@@ -5,7 +5,8 @@ which keeps its default and puts a :class:`Fact` into the dataclass field's ``me
 that shows or checks a parameter reads it from there:
 
 - the validation (:func:`cbh_exu.params.problems`: the ranges and their units in the messages),
-- the Hydra schema (:func:`cbh_exu.config.schema_for`: the schema fields carry the same metadata),
+- the Hydra schema (:func:`cbh_exu.app.config.schema_for`: the schema fields carry the same
+metadata),
 - ``python -m cbh_exu --help`` (its parameter table, :func:`help_table`),
 - the comments of a written design file and the sweeps' axis labels (``config.DESIGN_UNITS``),
 - the FMU's variables (``fmu.build.PARAMETER_INFO``: unit and description; min/max from the
@@ -127,7 +128,7 @@ def range_problem(key: str, value: Any, f: Fact, *, integer: bool = False, lo_ok
 
     Numbers must be finite (and within ``f.bounds``); ``integer`` demands an ``int`` (not a
     bool). ``lo_ok`` accepts the lower bound itself although ``f.above`` excludes it (for a bound
-    that :func:`cbh_exu.params.physical_problems` refuses with its reason). ``why`` is appended
+    that :func:`cbh_exu.checks.physical_problems` refuses with its reason). ``why`` is appended
     to the message (after a colon).
     """
     lo, hi = f.bounds or (None, None)

@@ -41,9 +41,9 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from ..analysis.stress import BeamStress, ancf_stress
 from ..beams.ancf import AncfBeam, add_ancf_beam, ancf_geometry, hermite_points, section
-from ..beams.layout import design_layout, head_mass
+from ..beams.layout import design_layout, head_mass, robot_mass
+from ..beams.stress import BeamStress, ancf_stress
 from .foot import FootContact, foot_contact_points
 from .parts import rotor_properties
 
@@ -166,7 +166,8 @@ class AncfRobot(FootContact):
         assert len(self.q_ref) == self.n
         self._init_contact(3)
 
-    # -- the clamped structure (:func:`cbh_exu.structure.clamped`) ----------------------------
+    # -- the clamped structure (:func:`cbh_exu.analysis.structure.clamped`)
+    # ----------------------------
     @classmethod
     def clamped_model(cls, p: HopperParams, *, head: bool = True) -> AncfRobot:
         """The robot of ``p`` for the structure analyses, with or without head and rotor."""
@@ -263,11 +264,11 @@ class AncfRobot(FootContact):
         return out
 
     def total_mass(self) -> float:
-        """Mass of the whole robot [kg]."""
-        m = self.p.foot.mass_M + self.section.rhoA * self.geometry.arc_length
+        """Mass of the whole robot [kg] (:func:`cbh_exu.beams.layout.robot_mass`: the elastic
+        beam's length is its arc; without the head: foot and beam only)."""
         if self.with_head:
-            m += self.head_mass + rotor_properties(self.p)[0]
-        return float(m)
+            return robot_mass(self.p, self.layout, self.geometry.arc_length)
+        return float(self.p.foot.mass_M + self.section.rhoA * self.geometry.arc_length)
 
     def mass_matrix(self) -> np.ndarray:
         """The constant ODE2 mass matrix (ANCF cables and 2D rigid bodies have one)."""

@@ -12,11 +12,12 @@ from typing import TYPE_CHECKING
 import exudyn as exu
 import numpy as np
 
-from ..analysis.stress import BeamStress, chain_joint_deviations, chain_stress
 from ..beams.chain import ChainBeam, rigid_chain
+from ..beams.layout import design_layout, robot_mass
 from ..beams.registry import chain_beam
+from ..beams.stress import BeamStress, chain_joint_deviations, chain_stress
 from .foot import FootContact, foot_contact_points
-from .parts import chain_energy, rotor_properties
+from .parts import chain_energy
 
 if TYPE_CHECKING:
     from ..params import HopperParams
@@ -42,9 +43,9 @@ class FootContactRobot(FootContact):
         return cls(p, chain_beam(p))
 
     def total_mass(self) -> float:
-        """Mass of the whole robot [kg]."""
-        m_rot, _, _ = rotor_properties(self.p)
-        return float(self.p.foot.mass_M + self.beam.masses.sum() + self.p.head.mass_top_M + m_rot)
+        """Mass of the whole robot [kg] (:func:`cbh_exu.beams.layout.robot_mass`: the elastic
+        beam's length is that of its chords)."""
+        return robot_mass(self.p, design_layout(self.p), float(np.sum(self.beam.lengths[:-1])))
 
     def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
         """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n)."""
@@ -64,5 +65,5 @@ class FootContactRobot(FootContact):
         return BeamStress(sigma, pos)
 
     def adjust_settings(self, ss: exu.SimulationSettings) -> None:  # noqa: B027 -- optional hook
-        """Settings this formulation needs on top of :func:`cbh_exu.simulation.solver_settings`
+        """Settings this formulation needs on top of :func:`cbh_exu.simulation.run.solver_settings`
         (none by default)."""

@@ -13,7 +13,7 @@ Frames and coordinates (decided here, used everywhere):
   tree's joint P/D terms (evaluated in C++); the ground contact is the tree's Python force user
   function (a generalized load), evaluated from q and q̇ directly, for the report's law in
   :mod:`cbh_exu.contact`. Its discrete state advances in a post-step function (see
-  ``sim.contact_update`` in :mod:`cbh_exu.simulation` for the event-consistent option).
+  ``sim.contact_update`` in :mod:`cbh_exu.simulation.run` for the event-consistent option).
 - This is ``beam.formulation = "tree"``; :mod:`cbh_exu.robots.chain_bodies` assembles the same
   chain from rigid bodies and joints in redundant coordinates ("bodies"). Both share the contact
   (:class:`FootContact`, also used by the ANCF robot), the rotor properties and the energy
@@ -109,7 +109,8 @@ class Robot(FootContactRobot):
             visualization=eii.VObjectKinematicTree(show=False)))
         self._init_contact(self.n)
 
-    # -- the clamped structure (:func:`cbh_exu.structure.clamped`) ----------------------------
+    # -- the clamped structure (:func:`cbh_exu.analysis.structure.clamped`)
+    # ----------------------------
     @classmethod
     def clamped_model(cls, p: HopperParams, *, head: bool = True) -> Robot:
         """The robot of ``p`` for the structure analyses: always the kinematic tree (the same

@@ -11,7 +11,6 @@ state update and the contact forces [N].
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import exudyn as exu
@@ -19,19 +18,11 @@ import exudyn.itemInterface as eii
 import numpy as np
 
 from .. import contact as cl
+from ..contact import ContactPoint
 from .contact_symbolic import SymbolicContact
 
 if TYPE_CHECKING:
     from ..params import HopperParams
-
-
-@dataclass
-class ContactPoint:
-    """A contact point on the foot plate's underside: local x [m] and the corners it carries."""
-
-    local_x: float
-    corners: int
-    state: cl.ContactState = field(default_factory=cl.ContactState)
 
 
 def foot_contact_points(p: HopperParams) -> list[ContactPoint]:

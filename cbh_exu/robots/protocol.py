@@ -15,9 +15,9 @@ if TYPE_CHECKING:
     import exudyn as exu
     import numpy as np
 
-    from ..analysis.stress import BeamStress
+    from ..beams.stress import BeamStress
+    from ..contact import ContactPoint
     from ..params import HopperParams
-    from .foot import ContactPoint
 
 
 @runtime_checkable
@@ -80,7 +80,7 @@ class HopperModel(Protocol):
 
 @runtime_checkable
 class ClampedModel(HopperModel, Protocol):
-    """What :mod:`cbh_exu.structure` asks of the robot class of a beam kind
+    """What :mod:`cbh_exu.analysis.structure` asks of the robot class of a beam kind
     (:func:`cbh_exu.robots.registry.structure_class`): its statics and modes with the foot
     clamped, whatever the beam model."""
 
@@ -101,5 +101,5 @@ class ClampedModel(HopperModel, Protocol):
 
     def load_marker(self, at: str) -> int:
         """A position marker at the beam's end (``at="beam_end"``) or the head centre
-        (``"head"``), where :func:`cbh_exu.structure.static_response` applies its force."""
+        (``"head"``), where :func:`cbh_exu.analysis.structure.static_response` applies its force."""
         ...

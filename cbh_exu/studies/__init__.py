@@ -1,13 +1,13 @@
 """Studies: many simulations of one or more designs (sweeps, optimization, robustness, search).
 
-Physics lives below (``cbh_exu.simulation``, ``cbh_exu.metrics``); a study turns typed parameters
-into many runs and their results. The studies' own functions take typed parameters and plain
-values; only their CLI adapters (``run_from_config``) read a DictConfig, and only
-:mod:`~cbh_exu.studies.task_files` calls Hydra (to compose a task by its name).
+Physics lives below (``cbh_exu.simulation.run``, ``cbh_exu.analysis.metrics``); a study turns typed
+parameters into many runs and their results. The studies' own functions take typed parameters and
+plain values; only their CLI adapters (``run_from_config``) read a DictConfig, and only
+:mod:`~cbh_exu.app.task_files` calls Hydra (to compose a task by its name).
 
 - :mod:`cbh_exu.studies.task_spec`, :mod:`~cbh_exu.studies.task_points` -- a task file's schema
   and validation; the sweep points from the command line and the ε → design map;
-- :mod:`cbh_exu.studies.task_files` -- a task by its name, composed by Hydra (the running app's
+- :mod:`cbh_exu.app.task_files` -- a task by its name, composed by Hydra (the running app's
   search path and overrides; the one place that reads ``conf/task/``);
 - :mod:`cbh_exu.studies.sweep` (with :mod:`~cbh_exu.studies.sweep_points`: points, keys, rows)
   -- run a sweep, resumable, on the pool; its best design; ``kind: sweep``;
@@ -29,6 +29,6 @@ values; only their CLI adapters (``run_from_config``) read a DictConfig, and onl
 - ``task=compare_methods``: :mod:`~cbh_exu.studies.compare`; ``task=sensitivity`` and
   ``task=gait_map`` (SALib): :mod:`~cbh_exu.studies.sensitivity`.
 
-A task kind ``K`` not in :data:`cbh_exu.task_registry.TASKS` runs
+A task kind ``K`` not in :data:`cbh_exu.app.tasks.TASKS` runs
 ``cbh_exu.studies.K:run_from_config`` (so a new kind is that module and its task file).
 """

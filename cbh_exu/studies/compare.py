@@ -33,36 +33,19 @@ from typing import Any
 
 import numpy as np
 
-from ..console import say
+from ..files import atomic_write
 from ..params import HopperParams
-from .common import (
-    StudyConfigError,
-    config_text,
-    progress_enabled,
-    refuse_sweep_keys,
-    task_dict,
-    workers_of,
-    write_csv,
-)
 from .constraints import Constraints, violation
+from .optimize import Stage, run_optimize
 from .search import SearchSettings, run_search, settings_from_task
+from .store import write_csv
+from .sweep_points import row_metrics
 
 log = logging.getLogger(__name__)
 
 TASK_KEYS = ("name", "kind", "samplers", "seeds", "budgets", "search", "search_overrides",
              "optimize", "n_points")
 REPORT = "report procedure"
-
-
-def task_file(name: str) -> dict[str, Any]:
-    """The task file ``name`` as Hydra composes it (:func:`cbh_exu.studies.task_files.compose_task`:
-    the running app's search path, ``--config-dir`` among it)."""
-    from .task_files import compose_task
-
-    try:
-        return compose_task(name)
-    except ValueError as exc:
-        raise StudyConfigError(f"no task file task/{name}.yaml: {exc}") from None
 
 
 def best_so_far(speeds: Sequence[float], feasible: Sequence[bool]) -> np.ndarray:
@@ -82,35 +65,21 @@ def at_budget(curve: np.ndarray, budget: int) -> float:
     return float(curve[min(budget, len(curve)) - 1])
 
 
-def _row_metrics(row: Mapping[str, str]) -> dict[str, Any]:
-    """A results.csv row of a sweep as metrics (strings → values) for :func:`violation`."""
-    def f(k: str) -> float:
-        try:
-            return float(row.get(k, "nan") or "nan")
-        except ValueError:
-            return math.nan
+def report_curve(base: HopperParams, outdir: Path, stages: Sequence[Stage], rounds: int,
+                 accept: str, n_points: int | None, constraints: Constraints,
+                 workers: int | None, progress: bool) -> np.ndarray:
+    """Run (or resume) the report's procedure; best feasible speed after each of its runs
+    (feasible by the same rule as the samplers' trials, on the same metrics)."""
+    from .sweep import read_store_rows
 
-    code = row.get("success", "")
-    m = {k: f(k) for k in ("speed", "stress_ratio", "lift_height_median", "slide_share")}
-    m.update(ok=code in ("1", "0") and row.get("ok", "1") != "0", success=code == "1",
-             fallen=row.get("fallen") == "1", yielded=row.get("yielded") == "1")
-    return m
-
-
-def report_curve(base: HopperParams, outdir: Path, optimize_task: str, n_points: int | None,
-                 constraints: Constraints, workers: int | None, progress: bool) -> np.ndarray:
-    """Run (or resume) the report's procedure; best feasible speed after each of its runs."""
-    from .optimize import parse_stages, run_optimize
-    from .sweep import read_table
-
-    stages, rounds, accept = parse_stages(task_file(optimize_task))
     res = run_optimize(base, stages, outdir, rounds=rounds, accept=accept, n=n_points,
                        workers=workers, progress=progress)
-    rows = read_table(outdir / "00_initial" / "results.csv")
+    rows = read_store_rows(outdir / "00_initial")
     for sw in res.sweeps:
         rows += sw.rows
-    ms = [_row_metrics(r) for r in rows]
-    return best_so_far([m["speed"] for m in ms], [violation(m, constraints) == 0 for m in ms])
+    ms = [row_metrics(r) for r in rows]
+    return best_so_far([float(m["speed"]) for m in ms],
+                       [violation(m, constraints) == 0 for m in ms])
 
 
 def sampler_curve(base: HopperParams, s: SearchSettings, outdir: Path, workers: int | None,
@@ -118,29 +87,32 @@ def sampler_curve(base: HopperParams, s: SearchSettings, outdir: Path, workers: 
     """Run (or resume) one study; best feasible speed after each trial (by trial number)."""
     res = run_search(base, s, outdir, workers=workers, progress=progress, write_outputs=False)
     if res.interrupted:  # end the comparison as the study ended (the CLI reports it)
-        from .pool import Terminated
+        from .pool import Interrupted
 
-        raise Terminated() if res.interrupted == Terminated.signum else KeyboardInterrupt()
+        raise Interrupted(res.interrupted)
     rows = sorted(res.rows, key=lambda r: r["number"])
     return best_so_far([float(r.get("speed", math.nan)) for r in rows],
                        [bool(r.get("feasible")) for r in rows])
 
 
-def run_compare(base: HopperParams, outdir: str | Path, *,
+def run_compare(base: HopperParams, outdir: str | Path, *, search: Mapping[str, Any],
+                stages: Sequence[Stage], rounds: int = 1, accept: str = "improve",
                 samplers: Sequence[str] = ("cmaes", "tpe", "random"),
                 seeds: Sequence[int] = (0, 1, 2), budgets: Sequence[int] = (45, 100, 200),
-                search: Mapping[str, Any] | None = None, optimize_task: str = "optimize",
                 n_points: int | None = None, workers: int | None = None,
                 progress: bool = True) -> dict[str, Any]:
-    """The comparison of the module docstring; returns its summary (also written)."""
+    """The comparison of the module docstring; returns its summary (also written).
+
+    ``search``: the search task's keys (box, constraints); ``stages``/``rounds``/``accept``: the
+    report's procedure (:func:`cbh_exu.studies.optimize.parse_stages`).
+    """
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    spec = dict(search if search is not None else task_file("search"))
     n_max = int(max(budgets))
-    base_settings = replace(settings_from_task(spec, base), n_trials=n_max, plots=False,
+    base_settings = replace(settings_from_task(dict(search), base), n_trials=n_max, plots=False,
                             worker=0, storage=None)
     curves: dict[str, list[np.ndarray]] = {}
-    curves[REPORT] = [report_curve(base, outdir / "report", optimize_task, n_points,
+    curves[REPORT] = [report_curve(base, outdir / "report", stages, rounds, accept, n_points,
                                    base_settings.constraints, workers, progress)]
     for name in samplers:
         for seed in seeds:
@@ -176,11 +148,11 @@ def write_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[
     write_csv(outdir / "compare_table.csv", table, ["method", "budget", "runs", "median", "min",
                                                      "max", "seeds"])
     md = markdown_table(table, budgets, n_report)
-    (outdir / "compare_table.md").write_text(md)
+    atomic_write(outdir / "compare_table.md", md)
     plot_compare(curves, budgets, outdir / "compare.png")
     summary = {"budgets": list(budgets), "seeds": list(seeds), "report_runs": n_report,
                "table": table}
-    (outdir / "compare_summary.json").write_text(json.dumps(summary, indent=2))
+    atomic_write(outdir / "compare_summary.json", json.dumps(summary, indent=2))
     summary["markdown"] = md
     return summary
 
@@ -206,7 +178,7 @@ def markdown_table(table: Sequence[Mapping[str, Any]], budgets: Sequence[int],
 
 def plot_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[int],
                  path: Path) -> Path:
-    from ..outputs import figure
+    from .plots import figure
 
     fig = figure(figsize=(7.0, 4.4))
     ax = fig.subplots()
@@ -233,50 +205,3 @@ def plot_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[i
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     return path
-
-
-def _ints(task: Mapping[str, Any], key: str, default: Sequence[int], low: int) -> list[int]:
-    v = task.get(key, list(default))
-    if not isinstance(v, (list, tuple)) or not v or not all(
-            isinstance(x, int) and not isinstance(x, bool) and x >= low for x in v):
-        raise StudyConfigError(f"task.{key} must be a non-empty list of integers >= {low}"
-                               f" (got {v!r})")
-    return list(v)
-
-
-def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
-    """``task.kind == compare_methods``: the comparison of ``cfg.task`` from ``params``."""
-    refuse_sweep_keys(cfg, "compare_methods")
-    task = task_dict(cfg)
-    unknown = sorted(set(task) - set(TASK_KEYS))
-    if unknown:
-        raise StudyConfigError(f"task {task.get('name')!r}: unknown key(s) {', '.join(unknown)}"
-                               f" (allowed: {', '.join(TASK_KEYS)})")
-    samplers = task.get("samplers", ["cmaes", "tpe", "random"])
-    from .study import SAMPLERS
-
-    if not isinstance(samplers, list) or not samplers or any(x not in SAMPLERS
-                                                              for x in samplers):
-        raise StudyConfigError(f"task.samplers must be a list of {', '.join(SAMPLERS)}"
-                               f" (got {samplers!r})")
-    n_points = task.get("n_points")
-    if n_points is not None and (isinstance(n_points, bool) or not isinstance(n_points, int)
-                                 or n_points < 2):
-        raise StudyConfigError(f"task.n_points must be an integer >= 2 or null (got"
-                               f" {n_points!r})")
-    overrides = task.get("search_overrides") or {}
-    if not isinstance(overrides, Mapping):
-        raise StudyConfigError(f"task.search_overrides must be a mapping (got {overrides!r})")
-    search = {**task_file(str(task.get("search", "search"))), **overrides}
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    text = config_text(cfg)
-    if text:
-        (outdir / "config.yaml").write_text(text)
-    res = run_compare(params, outdir, samplers=samplers, seeds=_ints(task, "seeds", (0, 1, 2), 0),
-                      budgets=_ints(task, "budgets", (45, 100, 200), 1), search=search,
-                      optimize_task=str(task.get("optimize", "optimize")), n_points=n_points,
-                      workers=workers_of(cfg), progress=progress_enabled())
-    say(str(res["markdown"]).rstrip("\n"))
-    say(f"compare_methods: plot and tables in {outdir}")
-    return 0

@@ -1,7 +1,7 @@
 """What a built robot must satisfy, as a number: feasibility, violation and the search score.
 
-A design is **feasible** when its run is a success in the sense of :mod:`cbh_exu.metrics` (it ran
-to the end and did not fall) and, with the limits of :class:`Constraints`:
+A design is **feasible** when its run is a success in the sense of :mod:`cbh_exu.analysis.metrics`
+(it ran to the end and did not fall) and, with the limits of :class:`Constraints`:
 
 - ``max_stress_ratio`` (default 1): max_bending_stress / yield strength ≤ the limit; a beam
   that yields (ratio ≥ 1) is never feasible, a limit below 1 is a safety factor;

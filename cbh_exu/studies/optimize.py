@@ -1,6 +1,6 @@
 """The report's procedure (chapter 4, ``task=optimize``): sweeps in turn, each from the last best.
 
-A stage is a sweep task (composed by Hydra: :mod:`cbh_exu.studies.task_files`, so a stage file in
+A stage is a sweep task (composed by Hydra: :mod:`cbh_exu.app.task_files`, so a stage file in
 a ``--config-dir`` folder is found by its name and overrides reach it) with an optional range,
 number of points or explicit ε. :func:`parse_stages` reads ``task.stages``/``rounds``/``accept``
 of an optimize config; :func:`run_optimize` runs them: the initial design once
@@ -28,27 +28,28 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..console import say
+from ..files import atomic_write
 from ..params import HopperParams
-from .common import cfg_value, config_text, progress_enabled, to_plain, workers_of
 from .plots import OPTIMIZE_BASE_LABEL, eps_text, plot_optimize
 from .store import ResultsStore
-from .sweep import SweepInterrupted, SweepResult, edge_note, run_sweep, write_best, write_table
-from .sweep import write_text as _write_text
-from .task_files import load_task
+from .sweep import SweepResult, edge_note, run_sweep, write_best, write_table
 from .task_points import eps_values, follow_range, get_value
 from .task_spec import TaskError, TaskSpec, task_from_dict
 
-__all__ = ["DEFAULT_STAGES", "SUMMARY_PARAMS", "OptimizeResult", "Stage", "optimize_config",
-           "parse_stages", "run_optimize", "run_optimize_from_config", "stage_line",
+__all__ = ["DEFAULT_STAGES", "SUMMARY_PARAMS", "OptimizeResult", "Stage", "TaskLoader",
+           "optimize_config", "parse_stages", "run_optimize", "stage_line",
            "write_optimize_outputs"]
+
+#: ``load(name_or_mapping, overrides=())``: a stage's task from its name (with Hydra overrides)
+#: or from an inline mapping (the app's :func:`cbh_exu.app.task_files.load_task`)
+TaskLoader = Callable[..., TaskSpec]
 
 log = logging.getLogger(__name__)
 
@@ -76,7 +77,7 @@ class Stage:
 STAGE_KEYS = ("task", "eps_range", "n_points", "eps", "overrides")
 
 
-def _stage_task(s: Mapping[str, Any]) -> TaskSpec:
+def _stage_task(s: Mapping[str, Any], load_task: TaskLoader) -> TaskSpec:
     """The task of a stage mapping: its name composed with its ``overrides``, or inline keys."""
     overrides = s.get("overrides") or []
     if isinstance(overrides, str) or not isinstance(overrides, Sequence) or not all(
@@ -90,13 +91,15 @@ def _stage_task(s: Mapping[str, Any]) -> TaskSpec:
     return load_task(s["task"], overrides)
 
 
-def parse_stages(spec: Any) -> tuple[list[Stage], int, str]:
+def parse_stages(spec: Mapping[str, Any] | None, load_task: TaskLoader
+                 ) -> tuple[list[Stage], int, str]:
     """Stages, rounds and the acceptance rule of an optimize task config (module docstring).
 
-    Stage tasks given by name are composed by Hydra (:func:`cbh_exu.studies.task_files.load_task`:
-    the running app's search path and overrides).
+    ``load_task(name_or_mapping, overrides=())`` makes a stage's task: the app composes a task
+    given by name with Hydra (:func:`cbh_exu.app.task_files.load_task`: the running app's search
+    path and overrides).
     """
-    spec = to_plain(spec) or {}
+    spec = dict(spec or {})
     raw = spec.get("stages") or list(DEFAULT_STAGES)
     rounds = spec.get("rounds", 1)
     accept = spec.get("accept", "improve")
@@ -117,7 +120,7 @@ def parse_stages(spec: Any) -> tuple[list[Stage], int, str]:
         extra = sorted(set(s) - set(STAGE_KEYS))
         if extra:
             raise TaskError(f"optimize: unknown stage key(s) {', '.join(extra)}")
-        t = _stage_task(s).with_range(s.get("eps_range"), s.get("n_points"))
+        t = _stage_task(s, load_task).with_range(s.get("eps_range"), s.get("n_points"))
         stages.append(Stage(t, eps_values(t, s["eps"]) if s.get("eps") is not None else None))
     if any(st.task.kind != "sweep" for st in stages):
         raise TaskError("optimize: every stage must be a sweep task")
@@ -166,7 +169,7 @@ def run_optimize(base: HopperParams, stages: Sequence[Stage], outdir: str | Path
         config = {**config, "robust": robust}
     with ResultsStore(outdir, config, csv_name=None):
         if config_text is not None:
-            _write_text(outdir / "config.yaml", config_text)
+            atomic_write(outdir / "config.yaml", config_text)
         return _run_stages(base, stages, outdir, rounds, accept, n, workers, progress, robust)
 
 
@@ -176,7 +179,7 @@ def _run_stages(base: HopperParams, stages: Sequence[Stage], outdir: Path, round
     init_sweep = run_sweep(_identity_task(), base, [1.0], outdir / "00_initial", workers=1,
                            progress=False, plot=False, robust=robust)
     r0 = init_sweep.rows[0]
-    current, speed = base, (_float(r0["speed"]) if r0["success"] == "1" else -math.inf)
+    current, speed = base, (_float(r0["speed"]) if r0["success"] == 1 else -math.inf)
     initial_speed = _float(r0["speed"])
     log.info("optimize: initial design speed %.4g m/s (success %s)", initial_speed,
              r0["success"])
@@ -250,27 +253,3 @@ def write_optimize_outputs(res: OptimizeResult) -> None:
                                       f" {res.final_speed:.6g} m/s (initial"
                                       f" {res.initial_speed:.6g} m/s)")
     plot_optimize(res, res.outdir / "optimize.png")
-
-
-def run_optimize_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
-    """``task.kind == optimize``: the stages of ``cfg.task`` from ``params`` (``n`` = points).
-
-    Returns 0, or 130/143 after Ctrl-C/SIGTERM (finished points are stored; a re-run resumes).
-    """
-    stages, rounds, accept = parse_stages(cfg_value(cfg, "task"))
-    n = cfg_value(cfg, "n")
-    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 2):
-        raise TaskError(f"n must be an integer >= 2 for task=optimize (got {n!r})")
-    if cfg_value(cfg, "eps") is not None:
-        raise TaskError("task=optimize takes no eps (set the stages' eps_range in"
-                        " conf/task/optimize.yaml or task.stages=...)")
-    try:
-        res = run_optimize(params, stages, outdir, rounds=rounds, accept=accept, n=n,
-                           workers=workers_of(cfg), progress=progress_enabled(),
-                           config_text=config_text(cfg), robust=cfg_value(cfg, "robust"))
-    except SweepInterrupted as exc:
-        say(f"optimize interrupted; finished points are kept under {outdir}", error=True)
-        return exc.exit_code
-    say(f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
-        f" summary in {Path(outdir) / 'optimize_summary.csv'}")
-    return 0

@@ -14,17 +14,17 @@ strings, as ``results.csv`` holds them.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..params import parameter_facts
 from .task_spec import TaskSpec
 
-__all__ = ["best_row", "edge_of_range", "eps_axis_label", "eps_text", "optimize_figure",
-           "param_unit", "plot_on", "plot_optimize", "plot_sweep"]
+__all__ = ["best_row", "design_label", "edge_of_range", "eps_axis_label", "eps_text", "figure",
+           "optimize_figure", "param_unit", "plot_on", "plot_optimize", "plot_sweep"]
 
 #: what ε = 1 is in the sweeps of task=optimize (each stage starts from the previous best)
 OPTIMIZE_BASE_LABEL = "previous stage's best"
@@ -57,13 +57,11 @@ def edge_of_range(rows: Sequence[Mapping[str, Any]], best: Mapping[str, Any] | N
 
 
 def param_unit(path: str) -> str:
-    """The SI unit of a parameter path (``design.omega`` → ``rad/s``; '' when not known)."""
-    from ..config import DESIGN_UNITS
-
-    group, _, name = path.partition(".")
-    text = DESIGN_UNITS.get(name, "") if group == "design" else ""
-    m = re.match(r"\[([^\]]+)\]", text)
-    return m.group(1) if m else ""
+    """The SI unit of a parameter path (``design.omega`` → ``rad/s``; '' when not known or
+    dimensionless), from the parameters' facts."""
+    found = parameter_facts().get(path)
+    unit = found[1].unit if found else ""
+    return "" if unit == "-" else unit
 
 
 def eps_axis_label(task: TaskSpec, base_label: str = "base design") -> str:
@@ -80,6 +78,39 @@ def eps_text(task: TaskSpec, eps: float) -> str:
         unit = param_unit(task.parameter or "")
         return f"{task.parameter}={eps:.4g}" + (f" {unit}" if unit else "")
     return f"eps={eps:.4g}"
+
+
+def figure(**kwargs: Any) -> Any:
+    """A matplotlib Figure on an Agg canvas: draws without pyplot or a global backend change."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def design_label(p: Any, *, model: bool = True) -> str:
+    """One line naming a run's design for plot titles: shape and size, beam section, material,
+    offset, ω and (``model``) the beam model, in SI units (mm for the section)."""
+    d = p.design
+    if d.shape == "ellipse":
+        shape = f"ellipse a/2 = {d.depth:.4g} m, b = {d.height:.4g} m"
+    elif d.shape == "circle":
+        shape = f"circle R = {d.radius:.4g} m"
+    elif d.shape in ("ellipse_trim", "triangle"):
+        shape = (f"{d.shape} length {d.total_length:.4g} m to ({d.end_x:.4g}, {d.end_z:.4g}) m")
+    else:
+        shape = f"polyline of {len(d.points)} points"
+    material = (d.material if d.youngs_modulus is None and d.density is None
+                else f"E = {d.E:.3g} Pa, rho = {d.rho:.4g} kg/m^3")
+    parts = [shape, f"t = {d.thickness * 1e3:.3g} mm, w = {d.width * 1e3:.3g} mm", material]
+    if d.offset_angle:
+        parts.append(f"offset {d.offset_angle:.4g} rad")
+    parts.append(f"ω = {d.omega:.4g} rad/s")
+    if model:
+        parts.append(f"{p.beam.kind} N = {p.beam.n_elements}")
+    return ", ".join(parts)
 
 
 def _rows_xy(rows: Sequence[Mapping[str, Any]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -179,8 +210,6 @@ def plot_sweep(task: TaskSpec, rows: Sequence[Mapping[str, Any]], path: str | Pa
                series: Sequence[str] = (), base_label: str = "base design",
                title: str = "") -> Path:
     """``speed_vs_eps.png`` of one sweep (see :func:`plot_on`)."""
-    from ..outputs import figure
-
     fig = figure(figsize=(6.4, 4.2))
     plot_on(fig.subplots(), task, rows, title, series=series, base_label=base_label)
     fig.tight_layout()
@@ -196,8 +225,6 @@ def plot_optimize(res: Any, path: Path) -> Path:
 
 def optimize_figure(res: Any) -> Any:
     """The figure of :func:`plot_optimize` (ε = 1 is the previous stage's best in every panel)."""
-    from ..outputs import figure
-
     n = max(1, len(res.sweeps))
     cols = min(n, 4)
     nrows = math.ceil(n / cols)

@@ -43,31 +43,19 @@ from __future__ import annotations
 import json
 import logging
 import math
-import signal
 import sys
-import threading
 import time
-from collections import deque
 from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 from typing import Any
 
-from ..console import say
+from ..evaluate import Evaluation, evaluate, plain
+from ..files import atomic_write
 from ..params import HopperParams
-from . import pool as pools
-from .common import (
-    config_text,
-    n_workers,
-    progress_enabled,
-    refuse_sweep_keys,
-    task_dict,
-    workers_of,
-)
+from . import pool
 from .constraints import MODES, Constraints, score, violation
-from .evaluation import evaluate_design, executor, plain, release, submit, terminate
 from .space import SearchSpace, parse_space
 from .study import SAMPLERS, counted, open_study, owner, recover_stale
 from .trials import BUDGET_VOID, OWNER, trial_rows, write_trials
@@ -189,18 +177,26 @@ def _progress(total: int, initial: int, enabled: bool, desc: str) -> Any:
 def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
                workers: int | None = None, progress: bool = True,
                config_text: str | None = None,
-               evaluate_fn: Callable[[HopperParams], dict[str, Any]] | None = None,
+               evaluate_fn: Callable[[HopperParams], Evaluation] | None = None,
                write_outputs: bool = True) -> SearchResult:
-    """Run (or continue) the study of ``s`` from the design ``base`` into ``outdir``."""
+    """Run (or continue) the study of ``s`` from the design ``base`` into ``outdir``.
+
+    Trials are asked lazily, at most ``task.window`` in flight, evaluated on the one pool
+    (:func:`cbh_exu.studies.pool.map`, ordered) and told in ask order; ``evaluate_fn`` replaces
+    :func:`cbh_exu.evaluate.evaluate` (with ``task.robust``). After Ctrl-C, SIGTERM or SIGHUP
+    the running trials finish and are told; every trial asked but not told is voided and queued
+    again (:attr:`SearchResult.interrupted` holds the signal).
+    """
     import optuna
     from optuna.distributions import FloatDistribution
+    from optuna.trial import TrialState
 
     t_start = time.perf_counter()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     if config_text is not None:
-        (outdir / "config.yaml").write_text(config_text)
+        atomic_write(outdir / "config.yaml", config_text)
     study = open_study(s.storage, s.study_name, _identity(s), outdir, s.sampler, s.seed,
                        s.worker, {"base_design": base.to_dict()["design"]})
     if recover_stale(study):
@@ -212,96 +208,72 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
                                                    strict=True)}
         study.enqueue_trial(start, user_attrs={"start": True})
     dists = {d.path: FloatDistribution(d.low, d.high, log=d.log) for d in s.space.dims}
-    fn = evaluate_fn or partial(evaluate_design, robust=s.robust)
-    n_proc = n_workers(workers, s.window)
+    fn = evaluate_fn or partial(evaluate, robust=s.robust)
     who = owner()
     done0 = counted(study)
     bar = _progress(s.n_trials, min(done0, s.n_trials), progress, f"search {s.sampler}")
-    ex = executor(n_proc) if n_proc > 1 and done0 < s.n_trials else None
-    inflight: deque[tuple[Any, Any]] = deque()
-    interrupted, count = 0, [0]
+    asked: dict[int, Any] = {}  # pool index -> trial, asked and not yet told
+    used = [done0]  # the budget as this process knows it
+    told = [0]
+
+    def asks() -> Iterator[HopperParams]:
+        """Ask trials until the budget is used (the pool takes one when there is room)."""
+        while used[0] < s.n_trials:
+            trial = study.ask(dists)
+            used[0] += 1
+            # numbers are dense and shared by every process: a number below the budget is in
+            # it; above, count (voided trials do not count), another process may have filled it
+            if trial.number >= s.n_trials and counted(study, below=trial.number) >= s.n_trials:
+                trial.set_user_attr(BUDGET_VOID, "over budget")
+                study.tell(trial, state=TrialState.FAIL)
+                return
+            trial.set_user_attr(OWNER, who)
+            asked[n_asked[0]] = trial
+            n_asked[0] += 1
+            yield s.space.apply(base, trial.params)
+
+    n_asked = [0]  # the pool's index of the next trial
+
+    def tell(i: int, _p: HopperParams, ev: Evaluation | pool.Lost) -> None:
+        trial = asked.pop(i)
+        if isinstance(ev, pool.Lost):  # its worker died twice: void it, queue it again
+            _void(study, trial, f"lost: {ev.reason}")
+        else:
+            _tell(study, s, trial, ev.metrics)
+            told[0] += 1
+        bar.update(1)
+
+    interrupted = 0
     try:
-        with pools.sigterm_as_interrupt():
-            _loop(study, s, base, fn, ex, dists, inflight, who, bar, count)
-    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (pool.Terminated)
-        interrupted = pools.interrupt_signal(exc)
-        ex = _finish_interrupted(study, s, ex, inflight, count)
+        if done0 < s.n_trials:
+            pool.map(fn, asks(), workers=workers, ordered=True, window=s.window,
+                     on_result=tell)
+    except pool.Interrupted as exc:
+        interrupted = exc.signum
+        for trial in asked.values():  # asked, never told: void them, queue them again
+            _void(study, trial, "interrupted")
+        log.warning("interrupted: %d trial(s) in flight voided and queued again", len(asked))
     finally:
         bar.close()
-        if ex is not None:
-            release(ex)
     res = collect(study, s, base, outdir)
-    res.computed, res.interrupted = count[0], interrupted
+    res.computed, res.interrupted = told[0], interrupted
     res.wall_time = time.perf_counter() - t_start
     if write_outputs:
         write_search_outputs(res, study)
     return res
 
 
-def _loop(study: Any, s: SearchSettings, base: HopperParams, fn: Callable[..., dict[str, Any]],
-          ex: Any, dists: dict[str, Any], inflight: deque, who: str, bar: Any,
-          count: list[int]) -> None:
-    """Ask (up to ``task.window`` in flight), evaluate, tell in ask order, until the budget;
-    ``count[0]`` counts the trials told."""
+def _void(study: Any, trial: Any, why: str) -> None:
+    """A trial that does not count (interrupted, lost): failed, marked void, queued again."""
+    import optuna
     from optuna.trial import TrialState
 
-    asking, used = True, counted(study)  # used: the budget as this process knows it
-    while True:
-        while asking and len(inflight) < s.window and used < s.n_trials:
-            with _deferred_interrupts():  # a trial is asked and in the window, or neither
-                trial = study.ask(dists)
-                used += 1
-                # numbers are dense and shared by every process: a number below the budget is
-                # in it; above, count (voided trials do not count), another process may have
-                # filled it
-                if trial.number >= s.n_trials and counted(study, below=trial.number) \
-                        >= s.n_trials:
-                    trial.set_user_attr(BUDGET_VOID, "over budget")
-                    study.tell(trial, state=TrialState.FAIL)
-                    asking = False
-                    break
-                trial.set_user_attr(OWNER, who)
-                inflight.append((trial, submit(ex, fn, s.space.apply(base, trial.params))))
-        if not inflight:
-            break
-        trial, fut = inflight[0]  # told in ask order; popped once told
-        m = _result(fut)
-        with _deferred_interrupts():  # told and out of the window, or neither
-            _tell(study, s, trial, m)
-            inflight.popleft()
-            count[0] += 1
-        bar.update(1)
-
-
-@contextmanager
-def _deferred_interrupts() -> Iterator[None]:
-    """Ctrl-C and SIGTERM wait until the block is done (main thread), then raise as usual: the
-    study's bookkeeping (ask + window, tell + window) is never cut in half."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    got: list[int] = []
-
-    def note(signum: int, _frame: Any) -> None:
-        got.append(signum)
-
-    old = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        yield
-    finally:
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
-        if got:
-            raise pools.Terminated() if got[0] == signal.SIGTERM else KeyboardInterrupt()
-
-
-def _result(fut: Any) -> dict[str, Any]:
-    """A trial's metrics; a worker's exception (e.g. it died) becomes a failed run."""
-    try:
-        return fut.result()
-    except Exception as exc:  # noqa: BLE001
-        return {"ok": False, "success": False, "speed": math.nan,
-                "reason": f"worker error {type(exc).__name__}: {exc}"}
+        trial.set_user_attr(BUDGET_VOID, why)
+    except optuna.exceptions.UpdateFinishedTrialError:
+        return  # told just before the interruption: a finished trial
+    study.tell(trial, state=TrialState.FAIL)
+    study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
 
 
 def _tell(study: Any, s: SearchSettings, trial: Any, m: Mapping[str, Any]) -> None:
@@ -314,45 +286,6 @@ def _tell(study: Any, s: SearchSettings, trial: Any, m: Mapping[str, Any]) -> No
         study.tell(trial, state=TrialState.FAIL)
     else:
         study.tell(trial, value)
-
-
-def _finish_interrupted(study: Any, s: SearchSettings, ex: Any, inflight: deque,
-                        count: list[int]) -> Any:
-    """After Ctrl-C/SIGTERM: trials not started are dropped, the running ones finish and are
-    told (as a sweep's points; a second Ctrl-C ends them at once); every trial not told is
-    voided and queued again for the next run. Returns the pool (None once terminated)."""
-    import optuna
-    from optuna.trial import TrialState
-
-    for _, fut in inflight:
-        fut.cancel()
-    running = [(t, f) for t, f in inflight if not f.cancelled()]
-    log.warning("interrupted: finishing %d running trial(s), Ctrl-C again to abort them;"
-                " finished trials are kept in the study", len(running))
-    told = set()
-    try:
-        with pools.sigterm_as_interrupt():
-            for trial, fut in running:
-                try:
-                    _tell(study, s, trial, _result(fut))
-                    count[0] += 1
-                except optuna.exceptions.UpdateFinishedTrialError:
-                    pass  # told just before the interruption
-                told.add(trial.number)
-    except KeyboardInterrupt:
-        if ex is not None:
-            terminate(ex)
-            ex = None
-    for trial, _ in inflight:
-        if trial.number in told:
-            continue
-        try:
-            trial.set_user_attr(BUDGET_VOID, "interrupted")
-        except optuna.exceptions.UpdateFinishedTrialError:
-            continue  # told just before the interruption: a finished trial
-        study.tell(trial, state=TrialState.FAIL)
-        study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
-    return ex
 
 
 def collect(study: Any, s: SearchSettings, base: HopperParams, outdir: Path) -> SearchResult:
@@ -391,8 +324,7 @@ def write_search_outputs(res: SearchResult, study: Any) -> None:
         "best": {k: plain(v) for k, v in b.items()} if b else None,
         "at_bounds": res.at_bounds,
     }
-    path = out / "search_summary.json"
-    path.write_text(json.dumps(summary, indent=2, default=str))
+    path = atomic_write(out / "search_summary.json", json.dumps(summary, indent=2, default=str))
     res.files["summary"] = path
     if s.plots and res.rows:
         from .search_plots import plot_search
@@ -417,17 +349,3 @@ def summary_line(res: SearchResult) -> str:
               if res.at_bounds else "")
     return (f"{head}; best speed {b['speed']:.4g} m/s (trial {b['number']}; {gait}){bounds};"
             f" results in {res.outdir}")
-
-
-# ------------------------------------------------------------------------------------------------
-# CLI
-
-
-def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
-    """``task.kind == search``: the study of ``cfg.task`` from ``params``; 130 after Ctrl-C."""
-    refuse_sweep_keys(cfg, "search")
-    s = settings_from_task(task_dict(cfg), params)
-    res = run_search(params, s, outdir, workers=workers_of(cfg), progress=progress_enabled(),
-                     config_text=config_text(cfg))
-    say(summary_line(res))
-    return 128 + res.interrupted if res.interrupted else 0  # the CLI prints how to resume

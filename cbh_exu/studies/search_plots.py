@@ -54,7 +54,7 @@ def _html(fig: Any, path: Path) -> Path:
 
 
 def plot_history(rows: Sequence[dict[str, Any]], title: str, path: Path) -> Path:
-    from ..outputs import figure
+    from .plots import figure
 
     fig = figure(figsize=(7.0, 4.2))
     ax = fig.subplots()
@@ -104,7 +104,7 @@ def plot_parallel(rows: Sequence[dict[str, Any]], space: Any, best: dict[str, An
                   title: str, path: Path) -> Path:
     from matplotlib import cm, colors
 
-    from ..outputs import figure
+    from .plots import figure
 
     axes = _axes(rows, space)
     fig = figure(figsize=(max(8.0, 1.2 * len(axes)), 4.6))
@@ -172,7 +172,7 @@ def importances(rows: Sequence[dict[str, Any]], space: Any, seed: int = 0
 
 def plot_importance(imp: dict[str, dict[str, float]], space: Any, title: str, path: Path
                     ) -> Path:
-    from ..outputs import figure
+    from .plots import figure
 
     fig = figure(figsize=(7.0, 0.5 * len(space) + 2.0))
     ax = fig.subplots()

@@ -22,9 +22,9 @@ Files: ``sensitivity.csv`` (output, parameter, S1, S1_conf, ST, ST_conf), ``sens
 **Gait map** (``task.method: gait_map``, ``conf/task/gait_map.yaml``): a grid of runs over the
 rotor speed ω [rad/s] and the stiffness ε of ``conf/task/stiffness.yaml`` (its couplings without
 the ω one: ω is the other axis), speed as a heat map with the gait marked, and on it the
-eigenfrequencies ω_i(ε) [rad/s] of the clamped structure (:func:`cbh_exu.structure.modes`: foot
-fixed, head and rotor as rigid masses) — where the hop band meets a mode. Files: ``gait_map.csv``,
-``gait_map_modes.csv``, ``gait_map.png``.
+eigenfrequencies ω_i(ε) [rad/s] of the clamped structure (:func:`cbh_exu.analysis.structure.modes`:
+foot fixed, head and rotor as rigid masses) — where the hop band meets a mode. Files:
+``gait_map.csv``, ``gait_map_modes.csv``, ``gait_map.png``.
 """
 
 from __future__ import annotations
@@ -41,20 +41,13 @@ from typing import Any
 
 import numpy as np
 
-from ..console import say
+from ..evaluate import evaluate
+from ..files import atomic_write
 from ..params import HopperParams
-from .common import (
-    StudyConfigError,
-    config_text,
-    n_workers,
-    progress_enabled,
-    refuse_sweep_keys,
-    task_dict,
-    workers_of,
-    write_csv,
-)
-from .evaluation import evaluate_design, map_ordered
-from .space import Dimension, SearchSpace, parse_space
+from . import pool
+from .space import Dimension, SearchSpace
+from .store import write_csv
+from .task_spec import TaskError, TaskSpec
 from .trials import write_trials
 
 log = logging.getLogger(__name__)
@@ -82,7 +75,7 @@ def saltelli_samples(dims: Sequence[Dimension], n_base: int, seed: int) -> np.nd
     from SALib.sample import sobol as sobol_sample
 
     if n_base < 2 or n_base & (n_base - 1):
-        raise StudyConfigError(f"task.n_base must be a power of 2 >= 2 (Sobol' sequence; got"
+        raise TaskError(f"task.n_base must be a power of 2 >= 2 (Sobol' sequence; got"
                                f" {n_base!r})")
     u = sobol_sample.sample(_problem(dims), n_base, calc_second_order=False, scramble=True,
                             seed=seed)
@@ -130,32 +123,35 @@ def hopper_outputs(metrics: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray
 # Sobol on the hopper
 
 
-def _progress_bar(total: int, desc: str) -> Callable[[int], None] | None:
-    if not progress_enabled():
-        return None
+def evaluate_all(base_designs: Sequence[HopperParams], robust: int | None, workers: int | None,
+                 desc: str, progress: bool = True) -> list[dict[str, Any]]:
+    """The metrics of every design (:func:`cbh_exu.evaluate.evaluate` on the one pool), in
+    order, with a progress bar of the runs."""
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=total, desc=desc, unit="run", dynamic_ncols=True, file=sys.stderr)
+    out: dict[int, dict[str, Any]] = {}
+    with tqdm(total=len(base_designs), desc=desc, unit="design", dynamic_ncols=True,
+              file=sys.stderr, disable=not progress) as bar:
+        def done(i: int, _p: HopperParams, ev: Any) -> None:
+            out[i] = (ev.metrics if not isinstance(ev, pool.Lost) else
+                      {"ok": False, "success": False, "reason": f"lost: {ev.reason}"})
+            bar.update(1)
 
-    def step(k: int) -> None:
-        bar.update(k - bar.n)
-        if k >= total:
-            bar.close()
-
-    return step
+        pool.map(partial(evaluate, robust=robust), base_designs, workers=workers,
+                 on_result=done)
+    return [out[i] for i in range(len(base_designs))]
 
 
 def run_sobol(base: HopperParams, space: SearchSpace, outdir: Path, *, n_base: int = 64,
               seed: int = 0, conf_level: float = 0.95, num_resamples: int = 200,
-              robust: int | None = None, workers: int | None = None) -> dict[str, Any]:
+              robust: int | None = None, workers: int | None = None,
+              progress: bool = True) -> dict[str, Any]:
     """Sobol indices of the hopper's outputs over ``space`` around ``base`` (module docstring)."""
-    fn = partial(evaluate_design, robust=robust)
     runs: list[dict[str, Any]] = []
 
     def func(x: np.ndarray) -> dict[str, np.ndarray]:
-        designs = [(space.apply(base, dict(zip(space.names, row, strict=True))),) for row in x]
-        runs.extend(map_ordered(fn, designs, n_workers(workers, len(designs)),
-                                _progress_bar(len(designs), "sensitivity")))
+        designs = [space.apply(base, dict(zip(space.names, row, strict=True))) for row in x]
+        runs.extend(evaluate_all(designs, robust, workers, "sensitivity", progress))
         return hopper_outputs(runs)
 
     indices, x, _ = sobol_indices(space.dims, func, n_base, seed, conf_level, num_resamples)
@@ -170,7 +166,7 @@ def run_sobol(base: HopperParams, space: SearchSpace, outdir: Path, *, n_base: i
     failed = sum(1 for m in runs if not m.get("ok", False))
     summary = {"n_base": n_base, "runs": len(runs), "failed_runs": failed, "seed": seed,
                "conf_level": conf_level, "space": space.describe(), "indices": rows}
-    (outdir / "sensitivity_summary.json").write_text(json.dumps(summary, indent=2))
+    atomic_write(outdir / "sensitivity_summary.json", json.dumps(summary, indent=2))
     plot_sobol(indices, space.names, conf_level, len(runs), outdir / "sensitivity.png")
     return summary
 
@@ -178,7 +174,7 @@ def run_sobol(base: HopperParams, space: SearchSpace, outdir: Path, *, n_base: i
 def plot_sobol(indices: Mapping[str, Mapping[str, np.ndarray]], names: Sequence[str],
                conf_level: float, runs: int, path: Path) -> Path:
     """One panel per output: S1 and ST per parameter with their confidence intervals."""
-    from ..outputs import figure
+    from .plots import figure
 
     labels = dict(OUTPUTS)
     fig = figure(figsize=(4.2 * len(indices), 4.0))
@@ -205,26 +201,25 @@ def plot_sobol(indices: Mapping[str, Mapping[str, np.ndarray]], names: Sequence[
 
 def run_gait_map(base: HopperParams, outdir: Path, *, omega_range: Sequence[float] = (14.0, 30.0),
                  n_omega: int = 17, eps_range: Sequence[float] = (0.6, 1.8), n_eps: int = 11,
-                 stiffness_task: str = "stiffness", n_modes: int = 3, robust: int | None = None,
-                 workers: int | None = None) -> dict[str, Any]:
-    """Speed over ω × stiffness ε and the clamped structure's eigenfrequencies (module doc)."""
-    from ..structure import modes
-    from .task_files import load_task
+                 stiffness_task: TaskSpec, n_modes: int = 3, robust: int | None = None,
+                 workers: int | None = None, progress: bool = True) -> dict[str, Any]:
+    """Speed over ω × stiffness ε and the clamped structure's eigenfrequencies (module doc);
+    ``stiffness_task``: the stiffness sweep task (the app composes ``task.stiffness_task``)."""
+    from ..analysis.structure import modes
     from .task_points import coupled_point, element_length
 
-    task = load_task(stiffness_task)
+    task = stiffness_task
     if task.kind != "sweep" or task.mode != "scale":
-        raise StudyConfigError(f"task.stiffness_task must be a scale sweep task (got"
-                               f" {stiffness_task!r}: kind {task.kind}, mode {task.mode})")
+        raise TaskError(f"task.stiffness_task must be a scale sweep task (got"
+                               f" {task.name!r}: kind {task.kind}, mode {task.mode})")
     task = replace(task, couplings={k: v for k, v in task.couplings.items()
                                     if k != "design.omega"})
     omegas = np.linspace(float(omega_range[0]), float(omega_range[1]), int(n_omega))
     epss = np.linspace(float(eps_range[0]), float(eps_range[1]), int(n_eps))
     l0 = element_length(base) if task.xi_couplings else None
     structures = [coupled_point(task, base, float(e), l_elem0=l0)[0] for e in epss]
-    points = [(p.replace(design={"omega": float(w)}),) for p in structures for w in omegas]
-    runs = map_ordered(partial(evaluate_design, robust=robust), points,
-                       n_workers(workers, len(points)), _progress_bar(len(points), "gait map"))
+    points = [p.replace(design={"omega": float(w)}) for p in structures for w in omegas]
+    runs = evaluate_all(points, robust, workers, "gait map", progress)
     rows = [{"eps": float(e), "omega": float(w), **{k: m.get(k) for k in (
         "success", "speed", "gait", "hop_1to1", "lift_height_median", "slide_share",
         "stress_ratio", "reason")}} for (e, w), m in
@@ -245,7 +240,7 @@ def plot_gait_map(rows: Sequence[Mapping[str, Any]], mode_rows: Sequence[Mapping
     """Heat map of speed [m/s] over (ε, ω) with 1:1 hops, falls/failures and the modes."""
     from matplotlib import colors
 
-    from ..outputs import figure
+    from .plots import figure
 
     speed = np.array([float(r["speed"]) if r["speed"] is not None else math.nan for r in rows])
     grid = speed.reshape(len(epss), len(omegas)).T
@@ -278,72 +273,3 @@ def plot_gait_map(rows: Sequence[Mapping[str, Any]], mode_rows: Sequence[Mapping
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     return path
-
-
-# ------------------------------------------------------------------------------------------------
-# CLI
-
-
-def _check_keys(task: Mapping[str, Any], allowed: Sequence[str]) -> None:
-    unknown = sorted(set(task) - set(allowed))
-    if unknown:
-        raise StudyConfigError(f"task {task.get('name')!r}: unknown key(s) {', '.join(unknown)}"
-                               f" (allowed: {', '.join(allowed)})")
-
-
-def _int(task: Mapping[str, Any], key: str, default: int, low: int) -> int:
-    v = task.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int) or v < low:
-        raise StudyConfigError(f"task.{key} must be an integer >= {low} (got {v!r})")
-    return v
-
-
-def _range(task: Mapping[str, Any], key: str, default: Sequence[float]) -> list[float]:
-    v = task.get(key, default)
-    if (not isinstance(v, (list, tuple)) or len(v) != 2 or not all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
-            or not 0 < v[0] < v[1]):
-        raise StudyConfigError(f"task.{key} must be [low, high] with 0 < low < high (got {v!r})")
-    return [float(v[0]), float(v[1])]
-
-
-def run_from_config(cfg: Any, params: HopperParams, outdir: str | Path) -> int:
-    """``task.kind == sensitivity``: Sobol indices (``method: sobol``) or the gait map."""
-    refuse_sweep_keys(cfg, "sensitivity")
-    task = task_dict(cfg)
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    text = config_text(cfg)
-    if text:
-        (outdir / "config.yaml").write_text(text)
-    method = task.get("method", "sobol")
-    robust = task.get("robust")
-    if robust is not None:
-        robust = _int(task, "robust", 1, 1)
-    if method == "sobol":
-        _check_keys(task, SOBOL_KEYS)
-        space = parse_space(task.get("params"), params)
-        conf = task.get("conf_level", 0.95)
-        if isinstance(conf, bool) or not isinstance(conf, float) or not 0 < conf < 1:
-            raise StudyConfigError(f"task.conf_level must be in (0, 1) (got {conf!r})")
-        res = run_sobol(params, space, outdir, n_base=_int(task, "n_base", 64, 2),
-                        seed=_int(task, "seed", 0, 0), conf_level=conf,
-                        num_resamples=_int(task, "num_resamples", 200, 10), robust=robust,
-                        workers=workers_of(cfg))
-        top = max((r for r in res["indices"] if r["output"] == "speed"), key=lambda r: r["ST"])
-        say(f"sensitivity: {res['runs']} runs ({res['failed_runs']} failed); speed depends"
-            f" most on {top['parameter']} (ST = {top['ST']:.2f}); indices in"
-            f" {outdir / 'sensitivity.csv'}")
-        return 0
-    if method == "gait_map":
-        _check_keys(task, MAP_KEYS)
-        res = run_gait_map(params, outdir, omega_range=_range(task, "omega_range", (14, 30)),
-                           n_omega=_int(task, "n_omega", 17, 2),
-                           eps_range=_range(task, "eps_range", (0.6, 1.8)),
-                           n_eps=_int(task, "n_eps", 11, 2),
-                           stiffness_task=str(task.get("stiffness_task", "stiffness")),
-                           n_modes=_int(task, "n_modes", 3, 1), robust=robust,
-                           workers=workers_of(cfg))
-        say(f"gait map: {res['points']} runs; map in {outdir / 'gait_map.png'}")
-        return 0
-    raise StudyConfigError(f"task.method must be sobol or gait_map (got {method!r})")

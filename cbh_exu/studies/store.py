@@ -22,16 +22,15 @@ second, and at its end), atomically (temporary file + ``os.replace``) and under 
 write lock, so that an export shows every point committed before it, sorted.
 
 Opening a folder whose study config differs raises :class:`StoreError` (one line: the differing
-keys and the way out) before anything is written. A folder that holds only ``results.csv`` (from
-before this store) is migrated: :func:`read_legacy_csv` imports its rows after ``check_row`` has
-checked each one; damaged lines (cut inside a field, invalid UTF-8, a wrong number of fields) are
-left out with a warning naming the file and line -- their points are computed again -- and the
-original file is kept as ``results.csv.damaged``; a lost header is restored from the known
-columns; a row made by another config is refused.
+keys and the way out) before anything is written; so does a folder written by an older version of
+the store (schema 1, before the rows held typed values): its ``results.csv`` stays readable, a new
+run needs a new folder.
 
-Why one module of ~480 lines: the database, its CSV export and the migration of a legacy CSV
-share one row format and one set of checks (a row is stored, exported and re-imported by the same
-rules); about a fifth of the file is this docstring.
+Rows are stored as typed JSON (numbers, booleans, strings; NaN as JSON's NaN) and formatted for
+``results.csv`` only when exported (:func:`format_value`: floats with every digit, booleans 1/0).
+
+Why one module of ~330 lines: the database and its CSV export share one row format and one set of
+checks; about a fifth of the file is this docstring.
 """
 
 from __future__ import annotations
@@ -42,7 +41,6 @@ import json
 import logging
 import math
 import os
-import shutil
 import socket
 import sqlite3
 import tempfile
@@ -61,7 +59,6 @@ __all__ = [
     "config_hash",
     "format_value",
     "read_csv",
-    "read_legacy_csv",
     "read_store",
     "write_csv",
 ]
@@ -69,7 +66,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 DB_NAME = "results.db"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: typed rows (1: rows of strings, before 0.3)
 #: [s] how long a writer waits for another one's transaction (points take seconds, commits ms)
 BUSY_TIMEOUT_S = 120.0
 
@@ -149,8 +146,7 @@ def write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]], columns: Sequ
 def read_csv(path: str | Path) -> list[dict[str, str]]:
     """Rows of a CSV written by :func:`write_csv` (a missing file: no rows).
 
-    For exports and tables this package wrote; a damaged file raises :class:`StoreError` naming it
-    (see :func:`read_legacy_csv` to import an old, possibly damaged ``results.csv``).
+    For exports and tables this package wrote; a damaged file raises :class:`StoreError` naming it.
     """
     path = Path(path)
     if not path.exists():
@@ -168,6 +164,15 @@ def read_csv(path: str | Path) -> list[dict[str, str]]:
     return rows
 
 
+def _plain(v: Any) -> Any:
+    """A value as the store keeps it: plain JSON types (numpy scalars → Python numbers)."""
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (bool, int, float, str)) or v is None:
+        return v
+    return str(v)
+
+
 def _float(v: Any) -> float:
     try:
         return float(v)
@@ -183,99 +188,12 @@ def default_sort_key(row: Mapping[str, Any]) -> tuple:
 
 
 # ------------------------------------------------------------------------------------------------
-# migration of a results.csv written before the store
-
-
-#: ``check_row(row) -> None`` (a row of this study), ``str`` (damaged: the reason; the row is left
-#: out and its point computed again), or raises :class:`StoreError` (a row of another config).
-RowCheck = Callable[[Mapping[str, str]], "str | None"]
-
-
-def read_legacy_csv(path: str | Path, columns: Sequence[str], check_row: RowCheck | None = None
-                    ) -> tuple[list[dict[str, str]], list[str]]:
-    """The rows of an old ``results.csv`` and the warnings about the lines left out.
-
-    Read line by line (this package never writes a newline inside a field): a line that is not
-    valid UTF-8, has another number of fields than the header, or that ``check_row`` calls
-    damaged is left out with a warning ``<file> line N: <reason>``. A first line that is not a
-    header but has ``len(columns)`` fields is read as data with ``columns`` as the header (a lost
-    header). Raises :class:`StoreError` (naming the file and line) for a first line that is
-    neither, and for a row that ``check_row`` refuses.
-    """
-    path = Path(path)
-    data = path.read_bytes()
-    lines = data.split(b"\n")
-    complete_end = data.endswith(b"\n")
-    if complete_end:
-        lines = lines[:-1]
-    header: list[str] | None = None
-    rows: list[dict[str, str]] = []
-    line_of: dict[str, int] = {}
-    warnings: list[str] = []
-
-    def skip(i: int, why: str) -> None:
-        warnings.append(f"{path} line {i}: {why}; the row is left out (its point is computed"
-                        " again)")
-
-    for i, raw in enumerate(lines, 1):
-        raw = raw.rstrip(b"\r")
-        last_cut = i == len(lines) and not complete_end
-        if not raw.strip():
-            continue
-        try:
-            text = raw.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            if header is None:
-                raise StoreError(f"{path} line {i}: invalid UTF-8 in the first line (byte"
-                                 f" {exc.start}); repair the line or delete the file to compute"
-                                 " every point again") from None
-            skip(i, f"invalid UTF-8 (byte {exc.start} of the line)")
-            continue
-        try:
-            fields = next(csv.reader([text]))
-        except csv.Error as exc:
-            skip(i, f"not a CSV line ({exc})")
-            continue
-        if header is None:
-            if "key" in fields and "eps" in fields:
-                header = fields
-                continue
-            if len(fields) != len(columns):
-                raise StoreError(f"{path} line 1: not a header and {len(fields)} fields where"
-                                 f" this task has {len(columns)} columns; repair the file or"
-                                 " delete it to compute every point again")
-            header = list(columns)
-            warnings.append(f"{path}: the header line is lost; the rows are read with this"
-                            f" task's columns ({', '.join(columns[:3])}, ...)")
-        if len(fields) != len(header):
-            skip(i, "an incomplete last line (an interrupted write)" if last_cut
-                 else f"{len(fields)} fields where the header has {len(header)}")
-            continue
-        row = dict(zip(header, fields, strict=True))
-        try:
-            why = check_row(row) if check_row is not None else None
-        except StoreError as exc:
-            raise StoreError(f"{path} line {i}: {exc}") from None
-        if why:
-            skip(i, ("an incomplete last line (an interrupted write): " if last_cut else "")
-                 + why)
-            continue
-        key = row.get("key", "")
-        if key in line_of:
-            warnings.append(f"{path} line {i}: a second row for the point of line"
-                            f" {line_of[key]}; the later row is kept")
-            rows = [r for r in rows if r.get("key") != key]
-        line_of[key] = i
-        rows.append(row)
-    return rows, warnings
-
-
-# ------------------------------------------------------------------------------------------------
 # the store
 
 
-def read_store(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, str]]] | None:
-    """``(study config, rows)`` of ``folder/results.db`` read-only, None when there is none."""
+def read_store(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]] | None:
+    """``(study config, typed rows)`` of ``folder/results.db`` read-only, None when there is
+    none (or when it was written by an older store: its ``results.csv`` is the record then)."""
     path = Path(folder) / DB_NAME
     if not path.exists():
         return None
@@ -283,13 +201,13 @@ def read_store(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, str]]
         con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True,
                               timeout=BUSY_TIMEOUT_S)
         try:
-            got = con.execute("SELECT config FROM study").fetchone()
+            got = con.execute("SELECT config, schema FROM study").fetchone()
             rows = [json.loads(t) for (t,) in con.execute("SELECT row FROM points")]
         finally:
             con.close()
     except sqlite3.Error as exc:
         raise StoreError(f"{path} is not a readable results database ({exc})") from None
-    if got is None:
+    if got is None or got[1] != SCHEMA_VERSION:
         return None
     return json.loads(got[0]), sorted(rows, key=default_sort_key)
 
@@ -318,16 +236,13 @@ class ResultsStore:
     """The finished points of one study in ``folder/results.db``, exported to ``results.csv``.
 
     ``study`` is the JSON-like config the folder belongs to (its hash is compared on every
-    opening); ``columns`` are the CSV's leading columns; ``check_row`` checks the rows of an old
-    ``results.csv`` before they are imported (see :func:`read_legacy_csv`) and ``row_hash`` gives
-    an imported row its config hash (the one this study gives that point); ``csv_name=None``
-    keeps no CSV (a folder that only claims a config, e.g. task=optimize's top folder).
+    opening); ``columns`` are the CSV's leading columns; ``csv_name=None`` keeps no CSV (a folder
+    that only claims a config, e.g. task=optimize's top folder).
     Use as a context manager (or call :meth:`close`).
     """
 
     def __init__(self, folder: str | Path, study: Mapping[str, Any], columns: Sequence[str] = (),
-                 *, csv_name: str | None = "results.csv", check_row: RowCheck | None = None,
-                 row_hash: Callable[[Mapping[str, str]], str] | None = None,
+                 *, csv_name: str | None = "results.csv",
                  sort_key: Callable[[Mapping[str, Any]], Any] = default_sort_key) -> None:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
@@ -338,15 +253,13 @@ class ResultsStore:
         self.columns = list(columns)
         self.sort_key = sort_key
         self.writer = f"{socket.gethostname()}:{os.getpid()}"
-        self.imported = 0  # rows imported from an old results.csv by this opening
-        self._row_hash = row_hash
         try:
             self._con = sqlite3.connect(self.db_path, timeout=BUSY_TIMEOUT_S,
                                         isolation_level=None)
         except sqlite3.Error as exc:
             raise StoreError(f"cannot open {self.db_path} ({exc})") from None
         try:
-            self._open(check_row)
+            self._open()
         except sqlite3.DatabaseError as exc:
             self._con.close()
             raise StoreError(f"{self.db_path} is not a readable results database ({exc});"
@@ -356,7 +269,7 @@ class ResultsStore:
             raise
 
     # -- opening -----------------------------------------------------------------------------
-    def _open(self, check_row: RowCheck | None) -> None:
+    def _open(self) -> None:
         con = self._con
         con.execute("PRAGMA journal_mode=WAL")
         con.execute("PRAGMA synchronous=FULL")
@@ -366,12 +279,13 @@ class ResultsStore:
                     con.execute(stmt)
             row = con.execute("SELECT schema, config_hash, config, columns FROM study").fetchone()
             if row is None:
-                self._create(check_row)
+                self._create()
                 return
             schema, stored_hash, stored_config, stored_columns = row
             if schema != SCHEMA_VERSION:
-                raise StoreError(f"{self.db_path} has store schema {schema}, this version reads"
-                                 f" {SCHEMA_VERSION}; use a new hydra.run.dir")
+                raise StoreError(f"{self.db_path} was written by an older cbh_exu (store schema"
+                                 f" {schema}; this version reads {SCHEMA_VERSION}): its"
+                                 " results.csv stays readable; use a new hydra.run.dir")
             if stored_hash != self.study_hash:
                 diff = describe_difference(json.loads(stored_config), self.study)
                 raise StoreError(
@@ -381,26 +295,12 @@ class ResultsStore:
                     + " there to start over")
             self.columns = json.loads(stored_columns) or self.columns
 
-    def _create(self, check_row: RowCheck | None) -> None:
-        con = self._con
-        legacy: list[dict[str, str]] = []
-        if self.csv_path is not None and self.csv_path.exists():
-            legacy, warnings = read_legacy_csv(self.csv_path, self.columns, check_row)
-            if warnings:
-                backup = self.csv_path.with_name(self.csv_path.name + ".damaged")
-                shutil.copy2(self.csv_path, backup)
-                for w in warnings:
-                    log.warning("%s (the original file is kept as %s)", w, backup.name)
-        con.execute("INSERT INTO study (id, schema, config_hash, config, columns, created)"
-                    " VALUES (1, ?, ?, ?, ?, ?)",
-                    (SCHEMA_VERSION, self.study_hash, json.dumps(self.study, sort_keys=True),
-                     json.dumps(self.columns), time.time()))
-        for r in legacy:
-            final = not str(r.get("reason", "")).startswith("worker error")
-            self._insert(r, self._row_hash(r) if self._row_hash else "", final=final)
-        self.imported = len(legacy)
-        if legacy:
-            log.info("imported %d rows of %s into %s", len(legacy), self.csv_path, DB_NAME)
+    def _create(self) -> None:
+        self._con.execute(
+            "INSERT INTO study (id, schema, config_hash, config, columns, created)"
+            " VALUES (1, ?, ?, ?, ?, ?)",
+            (SCHEMA_VERSION, self.study_hash, json.dumps(self.study, sort_keys=True),
+             json.dumps(self.columns), time.time()))
 
     @contextmanager
     def _write(self) -> Iterator[sqlite3.Connection]:
@@ -416,11 +316,11 @@ class ResultsStore:
 
     # -- rows --------------------------------------------------------------------------------
     def _insert(self, row: Mapping[str, Any], row_hash: str, *, final: bool) -> bool:
-        text = {k: format_value(v) for k, v in row.items()}
-        key = text.get("key", "")
+        typed = {k: _plain(v) for k, v in row.items()}
+        key = str(typed.get("key", ""))
         if not key:
             raise ValueError("a stored row needs a key")
-        succ = _float(text.get("success"))
+        succ = _float(typed.get("success"))
         cur = self._con.execute(
             "INSERT INTO points (key, config_hash, task, eps, success, speed, final, written,"
             " writer, row) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"
@@ -428,9 +328,9 @@ class ResultsStore:
             " task = excluded.task, eps = excluded.eps, success = excluded.success,"
             " speed = excluded.speed, final = excluded.final, written = excluded.written,"
             " writer = excluded.writer, row = excluded.row WHERE points.final = 0",
-            (key, row_hash, text.get("task"), _float(text.get("eps")),
-             int(succ) if math.isfinite(succ) else None, _float(text.get("speed")),
-             int(final), time.time(), self.writer, json.dumps(text)))
+            (key, row_hash, typed.get("task"), _float(typed.get("eps")),
+             int(succ) if math.isfinite(succ) else None, _float(typed.get("speed")),
+             int(final), time.time(), self.writer, json.dumps(typed)))
         return cur.rowcount > 0
 
     def add(self, row: Mapping[str, Any], row_hash: str, *, final: bool = True) -> bool:
@@ -442,7 +342,7 @@ class ResultsStore:
         with self._write():
             return self._insert(row, row_hash, final=final)
 
-    def finished(self, expected: Mapping[str, str] | None = None) -> dict[str, dict[str, str]]:
+    def finished(self, expected: Mapping[str, str] | None = None) -> dict[str, dict[str, Any]]:
         """``{key: row}`` of the final rows (of the keys in ``expected`` when given).
 
         ``expected`` maps keys to the row hash this study would give them; a stored row with the
@@ -465,8 +365,8 @@ class ResultsStore:
         return self._con.execute("SELECT 1 FROM points WHERE key = ? AND final = 1",
                                  (key,)).fetchone() is not None
 
-    def rows(self) -> list[dict[str, str]]:
-        """Every stored row (as ``results.csv`` shows them), sorted."""
+    def rows(self) -> list[dict[str, Any]]:
+        """Every stored row (typed values), sorted."""
         rows = [json.loads(t) for (t,) in self._con.execute("SELECT row FROM points")]
         return sorted(rows, key=self.sort_key)
 

@@ -5,45 +5,34 @@ becomes a failed point, not an error); a point is keyed by the hash of its full 
 (:func:`params_key`, the resume key) and its row by the hash of the config that makes it
 (:func:`row_hash`). :func:`study_config` is what a sweep folder belongs to (the task's ε → design
 map and the base parameters). :func:`columns_for` and :func:`point_row` are the table's columns
-and a finished point's row (values formatted as ``results.csv`` holds them):
-``task, index, eps``, ``xi`` (tasks with ξ couplings), every coupled parameter's value,
-``success`` (1 ran to the end without falling and the beam did not yield, 0 fell or yielded, -1
-failed: solver failure, non-finite state or an exception -- the report's -1), ``speed`` [m/s]
-and the other metrics (:data:`METRIC_COLUMNS`), ``reason``, ``wall_time`` [s] and ``key``.
+and a finished point's row (typed values; ``results.csv`` shows them formatted):
+``task, index, eps``, ``xi`` (tasks with ξ couplings), every coupled parameter's value, then
+every metric of :data:`cbh_exu.analysis.metrics.METRICS` in its order (``success`` as the
+report's code: 1 ran to the end without falling and the beam did not yield, 0 fell or yielded,
+-1 failed: solver failure, non-finite state or an exception) and ``key``.
 """
 
 from __future__ import annotations
 
 import hashlib
-import math
-import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from ..analysis.metrics import METRICS
+from ..evaluate import one_line
 from ..params import HopperParams
-from .evaluate import one_line
-from .store import StoreError, config_hash, format_value
+from .store import config_hash
 from .task_points import check_applicable, coupled_point, element_length
 from .task_spec import TaskError, TaskSpec
 
-__all__ = ["METRIC_COLUMNS", "ROBUST_COLUMNS", "TIMING_COLUMNS", "SweepPoint", "columns_for",
-           "legacy_checks", "params_key", "plan_points", "point_row", "row_hash",
-           "study_config", "success_code"]
+__all__ = ["METRIC_COLUMNS", "TIMING_COLUMNS", "SweepPoint", "columns_for", "params_key",
+           "plan_points", "point_row", "row_hash", "study_config", "success_code"]
 
-#: metrics recorded for every point (cbh_exu.metrics), after success and speed
-METRIC_COLUMNS = ["ok", "fallen", "t_fall", "distance", "hop_height_mean", "hop_height_max",
-                  "hop_frequency", "duty_factor", "omega_error_rms", "omega_error_max",
-                  "motor_power_mean", "cost_of_transport", "total_mass", "steps",
-                  "newton_iterations", "sim_wall_time", "gait", "hop_1to1", "lifts_per_turn",
-                  "lift_height_median", "slide_share", "flight_share", "max_bending_stress",
-                  "stress_ratio", "yielded"]
-#: columns of a robust=K sweep (cbh_exu.studies.robustness.SUMMARY_KEYS)
-ROBUST_COLUMNS = ("speed_median", "speed_min", "speed_max", "hop_fraction", "success_fraction",
-                  "n_starts")
+#: the metric columns of every results table, in the order of the one table of metric facts
+METRIC_COLUMNS: list[str] = list(METRICS)
 #: columns that differ between two runs of the same point (left out of determinism checks)
-TIMING_COLUMNS = ("wall_time", "sim_wall_time")
-_KEY = re.compile(r"[0-9a-f]{20}")
+TIMING_COLUMNS = ("wall_time",)
 
 
 def params_key(p: HopperParams) -> str:
@@ -103,40 +92,6 @@ def row_hash(task: TaskSpec, base: HopperParams, pt: SweepPoint,
     return one if robust is None else config_hash({"row": one, "robust": robust})
 
 
-def legacy_checks(task: TaskSpec, base: HopperParams, robust: int | None = None
-                  ) -> tuple[Callable[[Mapping[str, str]], str | None],
-                              Callable[[Mapping[str, str]], str]]:
-    """Checks of the rows of a results.csv written before the store (see ResultsStore)."""
-    cache: dict[float, SweepPoint] = {}
-
-    def point(eps: float) -> SweepPoint:
-        if eps not in cache:
-            cache[eps] = plan_points(task, base, [eps])[0]
-        return cache[eps]
-
-    def check(row: Mapping[str, str]) -> str | None:
-        key = row.get("key", "")
-        if not _KEY.fullmatch(key):
-            return f"its key {key!r} is cut or missing"
-        if row.get("success") not in ("-1", "0", "1"):
-            return f"success {row.get('success')!r} is not -1, 0 or 1"
-        try:
-            eps = float(row.get("eps", ""))
-        except ValueError:
-            return f"eps {row.get('eps')!r} is not a number"
-        if row.get("task") != task.name:
-            raise StoreError(f"a row of task {row.get('task')!r} where this sweep is task"
-                             f" {task.name!r}; use a new hydra.run.dir, or delete the file to"
-                             " start over")
-        if point(eps).key != key:
-            raise StoreError(f"the row for eps={eps:.6g} was computed with another config (its"
-                             " key is not this sweep's point); use a new hydra.run.dir, or delete"
-                             " the file to start over")
-        return None
-
-    return check, lambda row: row_hash(task, base, point(float(row["eps"])), robust)
-
-
 def success_code(m: Mapping[str, Any]) -> int:
     """The ``success`` column: 1 succeeded, 0 fell or yielded, -1 failed (did not run through)."""
     if not m.get("ok", False):
@@ -149,16 +104,21 @@ def columns_for(task: TaskSpec) -> list[str]:
     cols = ["task", "index", "eps"]
     if task.xi_couplings:
         cols.append("xi")
-    cols += task.coupled + ["success", "speed"] + METRIC_COLUMNS + ["reason", "wall_time", "key"]
-    return cols
+    return cols + task.coupled + METRIC_COLUMNS + ["key"]
 
 
-def point_row(task: TaskSpec, pt: SweepPoint, m: Mapping[str, Any]) -> dict[str, str]:
-    """The row of a finished point, as results.csv shows it."""
+def point_row(task: TaskSpec, pt: SweepPoint, m: Mapping[str, Any]) -> dict[str, Any]:
+    """The row of a finished point (typed values; ``m``: the evaluation's metrics)."""
     row: dict[str, Any] = {"task": task.name, "index": pt.index, "eps": pt.eps}
     row.update(pt.info)
     row.update({k: m.get(k) for k in METRIC_COLUMNS})
-    row.update({k: m[k] for k in ROBUST_COLUMNS if k in m})  # robust=K points
-    row.update(success=success_code(m), speed=m.get("speed", math.nan),
-               reason=one_line(m.get("reason", "")), wall_time=m.get("wall_time"), key=pt.key)
-    return {k: format_value(v) for k, v in row.items()}
+    row.update(success=success_code(m), reason=one_line(m.get("reason", "")), key=pt.key)
+    return row
+
+
+def row_metrics(row: Mapping[str, Any]) -> dict[str, Any]:
+    """The metrics of a stored point's row (typed values; ``success`` back to a flag), for the
+    same feasibility rules a search applies (:mod:`cbh_exu.studies.constraints`)."""
+    m = {k: row.get(k) for k in METRIC_COLUMNS}
+    m["success"] = row.get("success") == 1
+    return m

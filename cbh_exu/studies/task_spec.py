@@ -1,6 +1,6 @@
 """Task specs (report chapter 3): one iteration parameter ε moves several design parameters.
 
-A task is data (one YAML file under ``conf/task/``, read by :mod:`cbh_exu.studies.task_files`);
+A task is data (one YAML file under ``conf/task/``, read by :mod:`cbh_exu.app.task_files`);
 this module is its schema and its validation (:class:`TaskSpec`, :func:`task_from_dict`); the
 ε → design map and the points from the command line are :mod:`cbh_exu.studies.task_points`.
 Pure Python on top of :mod:`cbh_exu.params`; no Hydra, no files, no simulation.

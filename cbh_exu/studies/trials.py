@@ -3,8 +3,8 @@
 Columns: ``number`` (Optuna's trial number), ``state`` (COMPLETE, or FAIL for a run that failed
 in filter mode), ``value`` (the score the sampler saw, :func:`cbh_exu.studies.constraints.score`),
 ``feasible`` (1/0), ``violation`` [-], the box's parameters (SI units, e.g. ``design.thickness``
-[m]), then the run's metrics (:mod:`cbh_exu.metrics`): ``success``, ``speed`` [m/s], the gait
-(``gait``, ``hop_1to1``, ``lift_height_median`` [m], ``lifts_per_turn``, ``flight_share``,
+[m]), then the run's metrics (:mod:`cbh_exu.analysis.metrics`): ``success``, ``speed`` [m/s], the
+gait (``gait``, ``hop_1to1``, ``lift_height_median`` [m], ``lifts_per_turn``, ``flight_share``,
 ``slide_share``, ``hop_height_mean``/``hop_height_max`` [m], ``hop_frequency`` [Hz],
 ``duty_factor``), the stress (``max_bending_stress`` [Pa], ``stress_ratio``, ``yielded``),
 ``cost_of_transport``, ``motor_power_mean`` [W], with ``task.robust`` the start summary

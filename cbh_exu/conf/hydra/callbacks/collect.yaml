@@ -1,9 +1,9 @@
 # @package hydra.callbacks
 # Collect a multirun sweep's jobs into one results.csv / speed_vs_eps.png / best_design.yaml in the
 # sweep folder, and make the multirun's exit status the largest of its jobs' whatever the launcher
-# (cbh_exu/hydra_collect.py). Enable with `+hydra/callbacks=collect` on the command line, or (the
+# (cbh_exu/app/collect.py). Enable with `+hydra/callbacks=collect` on the command line, or (the
 # project default) through conf/config.yaml's hydra.callbacks.
 collect_sweep:
-  _target_: cbh_exu.hydra_collect.CollectSweep
+  _target_: cbh_exu.app.collect.CollectSweep
 exit_status:
-  _target_: cbh_exu.hydra_collect.JobExitStatus
+  _target_: cbh_exu.app.collect.JobExitStatus

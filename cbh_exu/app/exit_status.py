@@ -1,7 +1,7 @@
 """The exit statuses of this process's jobs, collected for ``python -m cbh_exu`` to exit with.
 
-A job of a run records its status here (:mod:`cbh_exu.cli`), as do the multirun callbacks for jobs
-that ran in other processes (:class:`cbh_exu.hydra_collect.JobExitStatus`); the CLI exits with
+A job of a run records its status here (:mod:`cbh_exu.app.cli`), as do the multirun callbacks for
+jobs that ran in other processes (:class:`cbh_exu.app.collect.JobExitStatus`); the CLI exits with
 the largest. Its own module so that the CLI and the Hydra callbacks need not import each other.
 """
 

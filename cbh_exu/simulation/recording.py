@@ -1,7 +1,5 @@
-"""The trajectory a simulation records, its recorder and the run-size limit checked before a run.
-
-Split from :mod:`cbh_exu.simulation` (which re-exports these names, their old home).
-"""
+"""What a simulation records: the trajectory, its recorder, a run's :class:`Result`, the run-size
+limit checked before a run, and :data:`SIGNALS` (the recorded and streamed quantities)."""
 
 from __future__ import annotations
 
@@ -12,10 +10,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .params import HopperParams
+    from ..params import HopperParams
+    from ..robots.protocol import HopperModel
 
 #: signal name → (unit, meaning): the one table of the recorded and streamed quantities; the
-#: trajectory files (:data:`cbh_exu.outputs.UNITS`) and the FMU's outputs
+#: trajectory files (:data:`cbh_exu.app.outputs.UNITS`) and the FMU's outputs
 #: (:data:`cbh_exu.fmu.build.OUTPUT_UNITS`) read it. Frames: x forward, z up; angles CCW.
 SIGNALS: dict[str, tuple[str, str]] = {
     "t": ("s", "time"),
@@ -49,6 +48,21 @@ class Trajectory:
     contact_fx: np.ndarray  # tangential force per contact point [N]
     contact_fz: np.ndarray  # normal force per contact point [N]
     contact_state: np.ndarray  # 0 air, 1 stick, 2 slide
+
+
+@dataclass
+class Result:
+    """Outcome of one simulation: its trajectory and robot, or why it failed (its metrics:
+    :func:`cbh_exu.analysis.metrics.compute_metrics`)."""
+
+    params: HopperParams
+    ok: bool  # False when the solver failed or the state became non-finite
+    reason: str  # empty when ok
+    trajectory: Trajectory | None
+    robot: HopperModel | None  # a robot of robots.build_robot
+    wall_time: float  # [s]
+    newton_iterations: int = 0
+    steps: int = 0
 
 
 class Recorder:

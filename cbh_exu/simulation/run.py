@@ -9,14 +9,15 @@ Integration settings that matter (measured, see ``bench/``):
   coordinates), sparse LU with the constant mass matrix reused for body assemblies (the robot's
   ``adjust_settings`` hook);
 - the contact's discrete state (:mod:`cbh_exu.contact`) is constant during every Newton solve;
-  a contact-update policy of :mod:`cbh_exu.contact_update` decides where it advances
+  a contact-update policy of :mod:`cbh_exu.simulation.contact_update` decides where it advances
   (``sim.contact_update``: ``"step"`` after every step, or ``"event"``, event-consistent steps
   re-solved at a contact switch; ``"auto"``, the default, is ``"event"`` for every beam kind).
 
 Hooks for drivers, tests and benches (no private member needed): ``Simulation(p, update=...)``
-takes another :class:`~cbh_exu.contact_update.ContactUpdate`; :meth:`Simulation.add_step_callback`
-calls a function after every accepted step; :meth:`Simulation.post_step` is the post-step
-function (the :class:`~cbh_exu.stepper.Stepper` pauses in a step callback);
+takes another :class:`~cbh_exu.simulation.contact_update.ContactUpdate`;
+:meth:`Simulation.add_step_callback` calls a function after every accepted step;
+:meth:`Simulation.post_step` is the post-step function (the
+:class:`~cbh_exu.simulation.stepper.Stepper` pauses in a step callback);
 :meth:`Simulation.run` takes modified solver settings and leaves its solver in
 :attr:`Simulation.solver` (counters, timers).
 
@@ -31,34 +32,27 @@ from __future__ import annotations
 
 import logging
 import math
-import signal
-import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass, field
+from collections.abc import Callable
 from typing import Any
 
 import exudyn as exu
 import numpy as np
 
-from .contact_update import (  # noqa: F401 -- EVENT_*: re-exported (their old home)
-    EVENT_FORCE_TOL,
-    EVENT_MAX_SOLVES,
+from ..checks import validate
+from ..params import HopperParams, ParameterError
+from ..robots.registry import build_robot
+from ..signals import deferred
+from .contact_update import (
     ContactUpdate,
-    PointForces,
     policy_for,
 )
-from .params import HopperParams, ParameterError, validate
-from .recording import (  # noqa: F401 -- re-exported (their old home)
-    MAX_RECORD_BYTES,
+from .recording import (
     Recorder,
+    Result,
     Trajectory,
-    record_bytes_per_sample,
     run_size_problems,
 )
-from .robots.protocol import HopperModel
-from .robots.registry import build_robot
 
 log = logging.getLogger(__name__)
 
@@ -69,30 +63,15 @@ PROGRESS_AFTER = 3.0
 StepCallback = Callable[[float, np.ndarray, np.ndarray], "bool | None"]
 
 
-@dataclass
-class Result:
-    """Outcome of one simulation."""
-
-    params: HopperParams
-    ok: bool  # False when the solver failed or the state became non-finite
-    reason: str  # empty when ok
-    trajectory: Trajectory | None
-    robot: HopperModel | None  # a robot of robots.build_robot
-    wall_time: float  # [s]
-    newton_iterations: int = 0
-    steps: int = 0
-    metrics: dict[str, Any] = field(default_factory=dict)
-
-
 def solver_settings(p: HopperParams, n_steps: int, robot: Any = None,
                     update: ContactUpdate | None = None) -> exu.SimulationSettings:
     """Exudyn settings for a fixed-step implicit run of ``n_steps`` steps of ``sim.dt``.
 
     The contact-update policy ``update`` (default: the one of ``p.contact_update_mode``) adds
-    its settings (:meth:`~cbh_exu.contact_update.ContactUpdate.adjust_settings`: the event
-    update's discontinuous iteration). With a ``robot`` that has an ``adjust_settings(ss)`` hook,
-    the hook then adapts them to its formulation (e.g. the body chain's sparse solver and reused
-    constant mass matrix).
+    its settings (:meth:`~cbh_exu.simulation.contact_update.ContactUpdate.adjust_settings`: the
+    event update's discontinuous iteration). With a ``robot`` that has an ``adjust_settings(ss)``
+    hook, the hook then adapts them to its formulation (e.g. the body chain's sparse solver and
+    reused constant mass matrix).
     """
     s = p.sim
     ss = exu.SimulationSettings()
@@ -142,12 +121,13 @@ class Simulation:
     ``record=False`` keeps only the checks and the contact state machine in the post-step
     function (constant memory, e.g. for long FMU runs); the physics is the same. A recording run
     whose trajectory would exceed :data:`MAX_RECORD_BYTES` is refused (:class:`ParameterError`).
-    ``physical=False`` skips the checks of :func:`cbh_exu.params.physical_problems` (free flight
+    ``physical=False`` skips the checks of :func:`cbh_exu.checks.physical_problems` (free flight
     without ground on purpose). ``progress=True`` shows a progress bar on stderr once the run
     has taken :data:`PROGRESS_AFTER` seconds (single runs of the CLI; never in sweep workers).
 
-    The contact update is the policy :attr:`update` (module :mod:`cbh_exu.contact_update`); with
-    one that :attr:`~cbh_exu.contact_update.ContactUpdate.resolves` (the event update) it also
+    The contact update is the policy :attr:`update` (module
+    :mod:`cbh_exu.simulation.contact_update`); with one that
+    :attr:`~cbh_exu.simulation.contact_update.ContactUpdate.resolves` (the event update) it also
     sets a pre-step and a PostNewton user function that call it. ``n_event_resolves`` counts the
     re-solves requested for a contact switch, ``n_event_guarded`` the steps accepted by the
     chattering guard (both 0 with the step update).
@@ -176,7 +156,7 @@ class Simulation:
         self._steps = 0
         self.failure = ""
         self.solver: exu.MainSolverImplicitSecondOrder | None = None  # of the last run()
-        self._signals: list[int] = []  # signals noted during the solve (_deferred_signals)
+        self._signals: list[int] = []  # signals noted during the solve (signals.deferred)
         self._callbacks: list[StepCallback] = []
         self.update = update if update is not None else policy_for(p.contact_update_mode)
         mbs = self.robot.mbs
@@ -314,7 +294,8 @@ class Simulation:
         t0 = self._wall0 = time.perf_counter()
         reason = ""
         try:
-            with _deferred_signals(self._signals):
+            with deferred() as noted:
+                self._signals = noted
                 ok = solver.SolveSystem(self.robot.mbs, settings)
             if not ok:
                 reason = "solver did not converge"
@@ -336,39 +317,10 @@ class Simulation:
         return Result(p, ok, reason, self.trajectory(), self.robot, wall, newton, self._steps)
 
 
-@contextmanager
-def _deferred_signals(noted: list[int]) -> Iterator[None]:
-    """Within the block SIGINT/SIGTERM with a Python handler are only noted in ``noted``.
-
-    A Python signal handler runs inside whatever Python code is executing, here an Exudyn user
-    function: its exception (KeyboardInterrupt) would become a solver error, and Ctrl-C a failed
-    run. Noted signals stop the solver at the next post-step call; at the end of the block the
-    original handlers are back and called for each noted signal (raising KeyboardInterrupt, ...).
-    Only in the main thread (the only one that receives signals); ignored signals stay ignored.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    saved = {}
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        handler = signal.getsignal(signum)
-        if callable(handler):
-            saved[signum] = handler
-            signal.signal(signum, lambda s, _frame: noted.append(s))
-    try:
-        yield
-    finally:
-        for signum, handler in saved.items():
-            signal.signal(signum, handler)
-        for signum in dict.fromkeys(noted):
-            handler = saved.get(signum)
-            if callable(handler):
-                handler(signum, None)
-
-
-def simulate(p: HopperParams, *, with_metrics: bool = True, physical: bool = True,
-             progress: bool = False) -> Result:
-    """Build and run one simulation; compute its metrics (see :mod:`cbh_exu.metrics`).
+def simulate(p: HopperParams, *, physical: bool = True, progress: bool = False) -> Result:
+    """Build and run one simulation: its :class:`Result` (the trajectory and the robot; the
+    metrics are :func:`cbh_exu.analysis.metrics.compute_metrics`'s, or :func:`cbh_exu.evaluate`'s
+    for a design).
 
     ``physical`` and ``progress`` as for :class:`Simulation`. Invalid parameters (also an absurd
     run size) and a design that cannot be built give a failed result with the reason.
@@ -376,20 +328,9 @@ def simulate(p: HopperParams, *, with_metrics: bool = True, physical: bool = Tru
     t0 = time.perf_counter()
     try:
         sim = Simulation(p, physical=physical, progress=progress)
-    except Exception as exc:  # noqa: BLE001 -- a design that cannot be built is a failed point
-        res = Result(p, False, f"build error: {exc}", None, None, time.perf_counter() - t0)
-    else:
-        res = sim.run()
-    if with_metrics:
-        from .metrics import compute_metrics
-
-        try:
-            res.metrics = compute_metrics(res)
-        except Exception as exc:  # noqa: BLE001 -- a metrics failure is a failed point too
-            res.ok, res.reason = False, f"metrics error: {exc}"
-            res.metrics = compute_metrics(Result(p, False, res.reason, None, None,
-                                                 res.wall_time))
-    return res
+    except Exception as exc:  # noqa: BLE001 -- a design that cannot be built is a failed result
+        return Result(p, False, f"build error: {exc}", None, None, time.perf_counter() - t0)
+    return sim.run()
 
 
 def real_time_factor(res: Result) -> float:

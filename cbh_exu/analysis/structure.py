@@ -28,11 +28,11 @@ import exudyn.itemInterface as eii
 import numpy as np
 from scipy.linalg import eigh, null_space
 
-from .params import HopperParams
-from .robots.registry import structure_class
+from ..params import HopperParams
+from ..robots.registry import structure_class
 
 if TYPE_CHECKING:
-    from .robots.protocol import ClampedModel
+    from ..robots.protocol import ClampedModel
 
 HEAD_FREE_MASS = 1e-12  # [kg] stand-in for "no head" in the chain models (M_top must be > 0)
 ROTOR_FREE_MASS = 1e-12  # [kg] (a massless tree link gives NaN in Exudyn's tree mass matrix)

@@ -24,21 +24,27 @@ import textwrap
 import types
 import typing
 from collections.abc import Mapping
-from dataclasses import MISSING, dataclass, field, fields, is_dataclass, make_dataclass
-from pathlib import Path
+from dataclasses import MISSING, dataclass, field, fields, make_dataclass
 from typing import Any, Optional, Union
 
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
-from .params import (
+from ..checks import validate
+from ..params import (
     GROUP_CLASSES,
-    Design,
     HopperParams,
     ParameterError,
-    fact_of,
     parameter_facts,
-    validate,
+)
+from ..params.design_files import (  # noqa: F401 -- the config's YAML side, public here
+    DESIGN_UNITS,
+    PACKAGE_CONF,
+    field_comment,
+    group_to_yaml,
+    params_to_yaml,
+    plain_value,
+    write_design,
 )
 
 #: config group name → parameter dataclass of cbh_exu.params (the fields of HopperParams)
@@ -46,26 +52,8 @@ GROUPS: dict[str, type] = dict(GROUP_CLASSES)
 
 #: the config directory: package data (``cbh_exu/conf``; the repository's ``conf/`` links there),
 #: so that an installed wheel finds it as an editable checkout does
-CONF_DIR = Path(__file__).resolve().parent / "conf"
+CONF_DIR = PACKAGE_CONF
 
-
-
-def field_comment(f: Any) -> str:
-    """The comment of a parameter field in a group file, from its facts: ``[m] a/2, depth ...``.
-
-    Numbers carry their unit in brackets (``[-]`` when dimensionless), text fields their choices.
-    """
-    fact = fact_of(f)
-    text = isinstance(f.default, str)
-    tag = fact.unit_tag
-    what = f"{fact.symbol}, {fact.doc}" if fact.symbol else fact.doc
-    if text and fact.choices:
-        what = f"{' | '.join(fact.choices)}: {what}"
-    return " ".join(x for x in (tag, what) if x)
-
-
-#: design key → its comment in a written design file (``[unit] symbol, meaning``), from the facts
-DESIGN_UNITS: dict[str, str] = {f.name: field_comment(f) for f in fields(Design)}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -157,7 +145,7 @@ def _now_text(value: Any) -> str:
     if OmegaConf.is_config(value):
         value = OmegaConf.to_container(value, resolve=True)
     if value is None or isinstance(value, (bool, list, tuple)):
-        return yaml.safe_dump(_plain(value), default_flow_style=True, width=1000).strip() \
+        return yaml.safe_dump(plain_value(value), default_flow_style=True, width=1000).strip() \
             .removesuffix("...").strip()
     return str(value)
 
@@ -169,7 +157,7 @@ def help_table(cfg: Any = None) -> str:
     The rows come from the fields' facts (:func:`cbh_exu.params.parameter_facts`); choices of a
     text field are listed, the beam kinds from the registry.
     """
-    from .beams.registry import beam_kinds
+    from ..beams.registry import beam_kinds
 
     rows: list[str] = []
     indent = 2 + 24 + 1 + 9 + 1
@@ -206,6 +194,11 @@ _register_help_resolver()  # a help template resolved anywhere (--cfg all --reso
 
 # ------------------------------------------------------------------------------------------------
 # config → parameters
+
+
+def to_plain(value: Any) -> Any:
+    """``value`` with OmegaConf nodes as plain dicts and lists (interpolations resolved)."""
+    return OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
 
 
 def to_params(cfg: DictConfig | Mapping[str, Any]) -> HopperParams:
@@ -253,66 +246,3 @@ def _points(raw: Any) -> list[list[float]]:
             raise bad()
         out.append([float(pt[0]), float(pt[1])])
     return out
-
-
-# ------------------------------------------------------------------------------------------------
-# parameters → YAML
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, tuple):
-        return [_plain(v) for v in value]
-    if is_dataclass(value):
-        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
-    return value
-
-
-def params_to_yaml(p: HopperParams) -> str:
-    """All parameters as YAML with the config's group names (``design:``, ``beam:``, ...)."""
-    return yaml.safe_dump({name: _plain(getattr(p, name)) for name in GROUPS},
-                          sort_keys=False, default_flow_style=False)
-
-
-def group_to_yaml(p: HopperParams | Any, group: str = "design", header: str = "") -> str:
-    """One group of ``p`` (or a group dataclass itself) as a config-group file's YAML text."""
-    if group not in GROUPS:
-        raise ParameterError(f"unknown group '{group}' (allowed: {', '.join(GROUPS)})")
-    node = getattr(p, group) if isinstance(p, HopperParams) else p
-    if not isinstance(node, GROUPS[group]):
-        raise TypeError(f"expected HopperParams or {GROUPS[group].__name__}, got {type(node)}")
-    lines = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
-    for f in fields(node):
-        value = yaml.safe_dump({f.name: _plain(getattr(node, f.name))},
-                               default_flow_style=True, width=1000).strip()[1:-1]
-        comment = field_comment(f)
-        lines.append(f"{value}  # {comment}" if comment else value)
-    return "\n".join(lines) + "\n"
-
-
-def write_design(p: HopperParams | Design, config_dir: str | Path, name: str = "best",
-                 header: str = "") -> Path:
-    """Write ``<config_dir>/design/<name>.yaml``, a design group file a later run selects.
-
-    The later run takes it with one override plus Hydra's extra config directory::
-
-        python -m cbh_exu --config-dir <config_dir> design=<name> [other overrides]
-
-    (``--config-dir``/``-cd`` adds ``config_dir`` to the search path after the project's
-    ``conf/``; ``design=<name>`` picks the file; overrides such as ``design.omega=20`` still apply
-    on top.) Because the project's ``conf/`` is searched first, ``name`` must not be one of its
-    design options (``table4_1``): that one would win. Returns the written file's path.
-    """
-    config_dir = Path(config_dir)
-    if not name or "/" in name or name.endswith(".yaml"):
-        raise ValueError(f"design name must be a plain file stem like 'best' (got {name!r})")
-    if (CONF_DIR / "design" / f"{name}.yaml").exists():
-        raise ValueError(f"design name '{name}' is taken by {CONF_DIR / 'design'}, which Hydra"
-                         " searches first; choose another name")
-    design = p.design if isinstance(p, HopperParams) else p
-    text = group_to_yaml(design, "design", header or
-                         f"design written by cbh_exu; run it with:\n"
-                         f"  python -m cbh_exu --config-dir {config_dir.resolve()} design={name}")
-    path = config_dir / "design" / f"{name}.yaml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
-    return path

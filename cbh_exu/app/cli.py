@@ -1,7 +1,8 @@
 """Command line: ``python -m cbh_exu [task=NAME] [KEY=VALUE ...]`` (Hydra; ``--help`` for more).
 
-- The config is the package's ``conf/`` (package data, ``conf/config.yaml``; :mod:`cbh_exu.config`).
-- ``cfg.task.kind`` picks the runner (:mod:`cbh_exu.task_registry`: :data:`TASKS`, else
+- The config is the package's ``conf/`` (package data, ``conf/config.yaml``;
+:mod:`cbh_exu.app.config`).
+- ``cfg.task.kind`` picks the runner (:mod:`cbh_exu.app.tasks`: :data:`TASKS`, else
   ``cbh_exu.studies.<kind>``); runners are imported lazily and have the signature
   ``f(cfg: DictConfig, params: HopperParams, outdir: pathlib.Path) -> int`` (exit code),
   ``outdir`` being Hydra's run directory.
@@ -14,7 +15,7 @@
   143), without partial output; an interrupted sweep or optimize keeps its finished points and
   prints the exact command that resumes it (with ``hydra.run.dir=``/``hydra.sweep.dir=``).
 - A multirun exits with the largest exit status of its jobs, whatever the launcher (the jobs of
-  joblib/Ray/Slurm report theirs through :class:`cbh_exu.hydra_collect.JobExitStatus`).
+  joblib/Ray/Slurm report theirs through :class:`cbh_exu.app.collect.JobExitStatus`).
 """
 
 from __future__ import annotations
@@ -26,21 +27,16 @@ import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from omegaconf import DictConfig
 
+from ..signals import as_interrupts, exit_code
 from .config import CONF_DIR, GROUPS, SCHEMAS, register_configs, to_params
 from .console import say
 from .exit_status import EXIT_CODES as _EXIT_CODES
 from .exit_status import record_exit_codes  # noqa: F401 -- public name, kept here
-from .task_registry import (  # noqa: F401 -- TASKS, TaskUnavailableError: public names, kept here
-    RECORDING_KINDS,
-    RESUMABLE,
-    TASKS,
-    TaskUnavailableError,
-    resolve_task,
-)
+from .runners import INCOMPLETE
+from .tasks import RECORDING_KINDS, RESUMABLE, continuation_runner, resolve_task
 
 log = logging.getLogger(__name__)
 
@@ -61,31 +57,6 @@ _FULL_ERROR_ENV = "CBH_EXU_FULL_ERROR"  # HYDRA_FULL_ERROR as the user set it (m
 # tasks
 
 
-def run_simulate(cfg: DictConfig, params: Any, outdir: Path) -> int:
-    """Task ``simulate``: one run, its files in ``outdir`` and a metrics table on stdout."""
-    from . import outputs
-    from .simulation import simulate
-
-    for key in ("eps", "n"):
-        if cfg.get(key) is not None:
-            log.warning("%s is used by sweep tasks; task=simulate ignores it", key)
-    log.info("simulating %.3g s of %s (%s, %d elements), dt = %g s", params.sim.t_end,
-             params.design.shape, params.beam.kind, params.beam.n_elements, params.sim.dt)
-    res = simulate(params, progress=_progress_enabled())
-    outputs.write_run(res, cfg, outdir, progress=_progress_enabled())
-    say(outputs.format_metrics(res.metrics))
-    say(f"outputs: {outdir}")
-    if not res.ok:
-        say(f"error: simulation failed: {res.reason}", error=True)
-        return 1
-    return 0
-
-
-def _progress_enabled() -> bool:
-    """Progress bars on stderr unless ``CBH_PROGRESS=0`` (the sweeps' switch too)."""
-    return os.environ.get("CBH_PROGRESS", "1") != "0"
-
-
 def resume_command(run_dir: Path, *, multirun: bool = False) -> str:
     """The command line of this run with its run (or sweep) folder: it resumes the run."""
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
@@ -93,11 +64,8 @@ def resume_command(run_dir: Path, *, multirun: bool = False) -> str:
     return shlex.join(["python", "-m", "cbh_exu", *args, f"{key}={Path(run_dir).resolve()}"])
 
 
-def _interrupt_code(exc: BaseException) -> int:
-    """128 + the signal: 130 for Ctrl-C (KeyboardInterrupt), 143 for a SIGTERM turned into one."""
-    import signal
-
-    return 128 + int(getattr(exc, "signum", signal.SIGINT))
+#: exit statuses of an interrupted job: 128 + SIGHUP, SIGINT, SIGTERM
+INTERRUPTED_CODES = (129, 130, 143)
 
 
 def _job(cfg: DictConfig) -> int:
@@ -111,16 +79,17 @@ def _job(cfg: DictConfig) -> int:
     try:
         runner = resolve_task(kind)
         if cfg.get("continuation") is not None:  # a sweep carried from point to point
-            from .studies.continuation import run_from_config as runner
+            runner = continuation_runner()
         params = to_params(cfg)
         if kind in RECORDING_KINDS:
-            from .simulation import check_run_size
+            from ..simulation.run import check_run_size
 
             check_run_size(params)  # an absurd trajectory is refused before the run
-        code = int(runner(cfg, params, outdir) or 0)
+        with as_interrupts():  # SIGTERM, SIGHUP end a job as Ctrl-C does
+            code = int(runner(cfg, params, outdir) or 0)
     except KeyboardInterrupt as exc:
         say("interrupted", error=True)
-        code = _interrupt_code(exc)
+        code = exit_code(exc)
     except Exception as exc:
         # a user error of this job: one line, status 2 (a multirun goes on with its other jobs)
         if _full_error() or not _is_user_error(exc):
@@ -128,16 +97,16 @@ def _job(cfg: DictConfig) -> int:
         say(f"error: {one_line(exc)}", error=True)
         code = 2
     _EXIT_CODES.append(code)
-    interrupted = code in (130, 143)
+    interrupted = code in INTERRUPTED_CODES
     if multirun:
-        from .hydra_collect import write_job_exit_code
+        from .collect import write_job_exit_code
 
         write_job_exit_code(outdir, code)
         if interrupted and _MAIN_PID and os.getpid() == _MAIN_PID[0]:
             # the basic launcher runs the jobs in this process: end the multirun here
             _INTERRUPTED.append(resume_command(Path(hc.sweep.dir), multirun=True))
             raise KeyboardInterrupt
-    elif interrupted and kind in RESUMABLE:
+    elif (interrupted or code == INCOMPLETE) and kind in RESUMABLE:
         say(f"resume with: {resume_command(outdir)}", error=True)
     return code
 
@@ -340,8 +309,8 @@ def main(argv: Sequence[str] | None = None) -> None:
             print(f"resume with: {_INTERRUPTED[-1]}", file=sys.stderr)
         else:
             print("interrupted", file=sys.stderr)
-        codes = [c for c in _EXIT_CODES if c in (130, 143)]
-        sys.exit(codes[-1] if codes else _interrupt_code(exc))
+        codes = [c for c in _EXIT_CODES if c in INTERRUPTED_CODES]
+        sys.exit(codes[-1] if codes else exit_code(exc))
     except BrokenPipeError:  # e.g. `python -m cbh_exu --help | head`
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         sys.exit(1)

@@ -3,9 +3,9 @@
 For the design of the run's parameters, every model of the list — each registered beam kind
 (:func:`cbh_exu.beams.registry.beam_kinds`: the report's rigid chain, the Hencky chain, ANCF, and
 any chain registered there) at several N — is analysed as a structure
-(:mod:`cbh_exu.structure`: linear stiffness of the head centre with the foot clamped, the first
-eigenfrequencies of the clamped robot with head and locked rotor) and simulated
-(:func:`cbh_exu.simulation.simulate`: forward speed, hop height, success, wall time).
+(:mod:`cbh_exu.analysis.structure`: linear stiffness of the head centre with the foot clamped, the
+first eigenfrequencies of the clamped robot with head and locked rotor) and simulated
+(:func:`cbh_exu.simulation.run.simulate`: forward speed, hop height, success, wall time).
 
 ``compare(params, ...)`` returns one dict per model (the rows of ``fidelity.csv``);
 ``run_from_config(cfg, params, outdir)`` is the CLI entry (``python -m cbh_exu task=fidelity``,
@@ -13,47 +13,47 @@ keys in ``conf/task/fidelity.yaml``) and writes ``fidelity.csv`` and ``fidelity_
 
 The element counts of a kind are the task key :func:`count_key` (``rigid_chain`` → ``rigid_n``,
 ``hencky_chain`` → ``hencky_n``, ``ancf`` → ``ancf_n``; a new kind ``foo_chain`` → ``foo_n``,
-e.g. ``+task.foo_n=[8,16]``); without it a chain runs at :data:`CHAIN_COUNTS`.
+e.g. ``+task.foo_n=[8,16]``); without it a kind runs at its record's ``fidelity_counts``
+(:mod:`cbh_exu.beams.registry`).
 """
 
 from __future__ import annotations
 
-import csv
 import logging
 import math
 import time
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
-from .beams.registry import CHAIN_BEAMS, beam_kinds, beam_label
-from .console import say
-from .params import HopperParams
+from ..analysis.metrics import METRICS
+from ..beams.registry import CHAIN_COUNTS, beam_kinds, beam_label, fidelity_counts
+from ..evaluate import evaluate, failed_metrics
+from ..params import HopperParams
+from . import pool
+from .store import write_csv as store_write_csv
 
 log = logging.getLogger(__name__)
 
-MODELS = beam_kinds()  # as registered at import (the rows' order: chains first)
-#: element counts of a chain kind whose task key is not given
-CHAIN_COUNTS = (8, 16, 32)
-#: element counts of the kinds that are not chains (ANCF elements are dearer), when not given
-DEFAULT_COUNTS: dict[str, tuple[int, ...]] = {"ancf": (4, 8, 16)}
-FIELDS = ("model", "n_elements", "k_xx", "k_zz", "k_xz", "f1_hz", "f2_hz", "f3_hz",
-          "omega_over_f1", "speed", "hop_height_mean", "hop_frequency", "success", "ok", "reason",
-          "wall_time", "structure_time")
+#: the structure columns of fidelity.csv (stiffness [N/m] of the head with the foot clamped,
+#: eigenfrequencies [Hz] of the clamped robot, ω over the first one, the analysis' wall time [s])
+STRUCTURE_FIELDS = ("k_xx", "k_zz", "k_xz", "f1_hz", "f2_hz", "f3_hz", "omega_over_f1",
+                    "structure_time")
+#: every column of fidelity.csv: the model, its structure, then every metric of METRICS
+FIELDS = ("model", "n_elements", *STRUCTURE_FIELDS, *METRICS)
 
 
-def _nan_row(model: str, n: int) -> dict[str, Any]:
-    row: dict[str, Any] = dict.fromkeys(FIELDS, math.nan)
-    row.update(model=model, n_elements=n, success=False, ok=False, reason="")
-    return row
+def model_row(p: HopperParams, *, simulate_run: bool = True, n_modes: int = 3,
+              robust: int | None = None) -> dict[str, Any]:
+    """Structure figures and (``simulate_run``) the evaluation's metrics of one beam model
+    (:func:`cbh_exu.evaluate.evaluate`, one start or ``robust`` = K: compare models on the
+    median over starts near resonance, where one run is one draw of a distribution)."""
+    from ..analysis import structure
 
-
-def evaluate(p: HopperParams, *, simulate_run: bool = True, n_modes: int = 3) -> dict[str, Any]:
-    """Structure figures and (optionally) the simulation metrics of one beam model."""
-    from . import structure
-    from .simulation import simulate
-
-    row = _nan_row(p.beam.kind, p.beam.n_elements)
+    row: dict[str, Any] = {"model": p.beam.kind, "n_elements": p.beam.n_elements,
+                           **dict.fromkeys(STRUCTURE_FIELDS, math.nan),
+                           **failed_metrics("not simulated (task.simulate=false)")}
     t0 = time.perf_counter()
     try:
         k = structure.stiffness_matrix(p, at="head", head=True)
@@ -65,14 +65,11 @@ def evaluate(p: HopperParams, *, simulate_run: bool = True, n_modes: int = 3) ->
     except Exception as exc:  # noqa: BLE001 -- reported in the row
         row["reason"] = f"structure: {exc}"
     row["structure_time"] = time.perf_counter() - t0
+    structure_note = row["reason"]
     if simulate_run:
-        res = simulate(p)
-        m = res.metrics
-        row.update(speed=m.get("speed", math.nan), hop_height_mean=m.get("hop_height_mean",
-                                                                        math.nan),
-                   hop_frequency=m.get("hop_frequency", math.nan),
-                   success=bool(m.get("success", False)), ok=bool(res.ok),
-                   reason=res.reason or row["reason"], wall_time=float(res.wall_time))
+        row.update(evaluate(p, robust).metrics)
+        if structure_note and not row["reason"]:
+            row["reason"] = structure_note
     return row
 
 
@@ -83,7 +80,7 @@ def count_key(kind: str) -> str:
 
 def default_counts(kind: str) -> tuple[int, ...]:
     """Element counts of ``kind`` when the task does not give them."""
-    return DEFAULT_COUNTS.get(kind, CHAIN_COUNTS if kind in CHAIN_BEAMS else ())
+    return fidelity_counts(kind)
 
 
 def count_keys() -> dict[str, str]:
@@ -108,7 +105,7 @@ def _counts(rigid_n: Any, hencky_n: Any, ancf_n: Any, more: dict[str, Any]) -> d
 
 
 def model_list(rigid_n: Sequence[int] = CHAIN_COUNTS, hencky_n: Sequence[int] = CHAIN_COUNTS,
-               ancf_n: Sequence[int] = DEFAULT_COUNTS["ancf"],
+               ancf_n: Sequence[int] = (4, 8, 16),
                **more: Sequence[int]) -> list[tuple[str, int]]:
     """(beam.kind, N) of every model, in the registry's order of the kinds; ``more``: the
     counts of further registered kinds by their task key (:func:`count_key`)."""
@@ -118,20 +115,28 @@ def model_list(rigid_n: Sequence[int] = CHAIN_COUNTS, hencky_n: Sequence[int] = 
 
 def compare(params: HopperParams, rigid_n: Sequence[int] = CHAIN_COUNTS,
             hencky_n: Sequence[int] = CHAIN_COUNTS,
-            ancf_n: Sequence[int] = DEFAULT_COUNTS["ancf"], *, t_end: float | None = None,
-            simulate_runs: bool = True, progress: bool = False,
-            **more: Sequence[int]) -> list[dict[str, Any]]:
-    """One row per (model, N) for the design of ``params`` (see :data:`FIELDS`); ``more``: the
-    element counts of further registered beam kinds by task key (:func:`count_key`)."""
-    rows = []
-    for kind, n in model_list(rigid_n, hencky_n, ancf_n, **more):
-        p = _model_params(params, kind, n, t_end)
-        row = evaluate(p, simulate_run=simulate_runs)
+            ancf_n: Sequence[int] = (4, 8, 16), *, t_end: float | None = None,
+            simulate_runs: bool = True, progress: bool = False, robust: int | None = None,
+            workers: int | None = None, **more: Sequence[int]) -> list[dict[str, Any]]:
+    """One row per (model, N) for the design of ``params`` (see :data:`FIELDS`), the models on
+    the one pool; ``more``: the element counts of further registered beam kinds by task key
+    (:func:`count_key`)."""
+    models = [_model_params(params, kind, n, t_end)
+              for kind, n in model_list(rigid_n, hencky_n, ancf_n, **more)]
+    rows = pool.map(partial(model_row, simulate_run=simulate_runs, robust=robust), models,
+                    workers=workers)
+    out = []
+    for p, row in zip(models, rows, strict=True):
+        if isinstance(row, pool.Lost):
+            row = {"model": p.beam.kind, "n_elements": p.beam.n_elements,
+                   **dict.fromkeys(STRUCTURE_FIELDS, math.nan),
+                   **failed_metrics(f"lost: {row.reason}")}
         if progress:
             log.info("%-13s N=%3d  f1=%.3f Hz  k_zz=%.2f N/m  speed=%.4f m/s  wall=%.2f s",
-                     kind, n, row["f1_hz"], row["k_zz"], row["speed"], row["wall_time"])
-        rows.append(row)
-    return rows
+                     row["model"], row["n_elements"], row["f1_hz"], row["k_zz"], row["speed"],
+                     row["wall_time"])
+        out.append(row)
+    return out
 
 
 def check_settings(params: HopperParams, rigid_n: Any, hencky_n: Any, ancf_n: Any,
@@ -144,7 +149,8 @@ def check_settings(params: HopperParams, rigid_n: Any, hencky_n: Any, ancf_n: An
     every model's parameters must pass :func:`cbh_exu.params.problems` (with ``t_end``) and, when
     simulated, the run-size check: refused before the first model runs, not a row of NaN.
     """
-    from .params import ParameterError, problems
+    from ..checks import problems
+    from ..params import ParameterError
 
     lists = _counts(rigid_n, hencky_n, ancf_n, more)
     for key, ns in lists.items():
@@ -169,7 +175,7 @@ def check_settings(params: HopperParams, rigid_n: Any, hencky_n: Any, ancf_n: An
         p = _model_params(params, kind, n, t_end)
         found = problems(p)
         if not found and simulate_runs:
-            from .simulation import check_run_size
+            from ..simulation.run import check_run_size
 
             try:
                 check_run_size(p)
@@ -189,12 +195,9 @@ def _model_params(params: HopperParams, kind: str, n: int, t_end: float | None) 
     return params.replace(**groups)
 
 
-def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(FIELDS))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: r.get(k) for k in FIELDS})
+def write_csv(rows: list[dict[str, Any]], path: Path) -> Path:
+    """``fidelity.csv`` (the one CSV writer: :func:`cbh_exu.studies.store.write_csv`)."""
+    return store_write_csv(path, rows, FIELDS)
 
 
 #: (column, y label with unit, file name suffix, title)
@@ -222,7 +225,7 @@ def model_style(kind: str) -> tuple[str, str]:
 
 def _subtitle(params: HopperParams | None, t_end: float | None) -> str:
     """The design (without the beam model, which varies) and the runs' length and step."""
-    from .outputs import design_label
+    from .plots import design_label
 
     if params is None:
         return ""
@@ -263,7 +266,7 @@ def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
     model (filled: success, open: fell, x: failed), unsuccessful runs are also marked with an x
     on the value plots.
     """
-    from .outputs import figure
+    from .plots import figure
 
     sub = _subtitle(params, t_end)
     out: dict[str, Any] = {}
@@ -335,39 +338,6 @@ def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
     return out
 
 
-def run_from_config(cfg: Any, params: HopperParams, outdir: Path) -> int:
-    """CLI entry: ``cfg.task`` has the element counts of every beam kind (``rigid_n``,
-    ``hencky_n``, ``ancf_n``, ...: :func:`count_keys`; missing: :func:`default_counts`), optional
-    ``t_end`` (null = ``sim.t_end``) and ``simulate`` (false: structure figures only).
-    Returns 0."""
-    task = cfg.task if hasattr(cfg, "task") else cfg["task"]
-
-    def get(key: str, default: Any) -> Any:
-        try:
-            v = task.get(key, default)
-        except AttributeError:
-            v = getattr(task, key, default)
-        return default if v is None else v
-
-    from omegaconf import OmegaConf
-
-    def plain(key: str, default: Any) -> Any:
-        v = get(key, default)
-        return OmegaConf.to_container(v) if OmegaConf.is_config(v) else v
-
-    outdir = Path(outdir)
-    t_end = get("t_end", None)
-    counts = {key: plain(key, list(default_counts(kind))) for key, kind in count_keys().items()}
-    simulate_runs = get("simulate", True)
-    check_settings(params, t_end=t_end, simulate_runs=simulate_runs, **counts)
-    outdir.mkdir(parents=True, exist_ok=True)
-    rows = compare(params, t_end=t_end, simulate_runs=simulate_runs, progress=True, **counts)
-    write_csv(rows, outdir / "fidelity.csv")
-    plot(rows, outdir, params, t_end)
-    say(f"fidelity: {len(rows)} models -> {outdir / 'fidelity.csv'}")
-    return 0
-
-
 def table(rows: list[dict[str, Any]]) -> str:
     """A plain-text table of the main columns (for notebooks and logs)."""
     head = f"{'model':13s} {'N':>3s} {'k_zz':>8s} {'f1':>7s} {'f2':>7s} {'speed':>8s} " \
@@ -380,5 +350,5 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["FIELDS", "check_settings", "compare", "evaluate", "figures", "plot", "run_from_config",
-           "table", "write_csv"]
+__all__ = ["FIELDS", "STRUCTURE_FIELDS", "check_settings", "compare", "figures", "model_row",
+           "plot", "table", "write_csv"]

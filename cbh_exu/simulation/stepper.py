@@ -1,4 +1,4 @@
-"""Step-by-step driving of a :class:`~cbh_exu.simulation.Simulation` (for the FMU and masters).
+"""Step-by-step driving of a :class:`~cbh_exu.simulation.run.Simulation` (for the FMU and masters).
 
 A :class:`Stepper` advances the system one communication step at a time **without restarting
 Exudyn's integrator**: the solver is initialized once and one ``solver.SolveSteps`` call runs on a
@@ -7,8 +7,8 @@ communication point (it waits on an event while the master works) and, when rele
 ``solver.it.endTime`` on to the next communication point, so Exudyn never leaves ``SolveSteps``.
 The stepper reuses the simulation whole (its robot, contact-update policy, user functions and
 recorder) and :func:`solver_settings`, so the physics is exactly that of
-:func:`cbh_exu.simulation.simulate`; it pauses in a step callback
-(:meth:`~cbh_exu.simulation.Simulation.add_step_callback`), i.e. after the step's re-solves, its
+:func:`cbh_exu.simulation.run.simulate`; it pauses in a step callback
+(:meth:`~cbh_exu.simulation.run.Simulation.add_step_callback`), i.e. after the step's re-solves, its
 contact update and its record.
 
 Why not one ``SolveSteps`` call per communication step
@@ -72,8 +72,9 @@ from typing import Any
 import exudyn as exu
 import numpy as np
 
-from .params import HopperParams, validate
-from .simulation import Simulation, solver_settings
+from ..checks import validate
+from ..params import HopperParams
+from .run import Simulation, solver_settings
 
 log = logging.getLogger(__name__)
 

@@ -1,10 +1,12 @@
 """Performance figures of one run, computed from its trajectory.
 
-:data:`METRICS` is the table of every key :func:`compute_metrics` returns: its unit and meaning
-(the one place of these facts: ``outputs.METRIC_UNITS`` and the metrics table on stdout read it).
+:data:`METRICS` is the table of every metric: its unit and meaning, the one place of these facts
+(every results table's columns, ``metrics.json``, the metrics table on stdout, plot labels and
+the FMU read it). :func:`compute_metrics` gives a run's; a design's over one or K starts adds
+the start summary (:mod:`cbh_exu.evaluate`).
 
 Runs shorter than the default 8 s window use their last 80 % (:func:`window_start`); a window
-set longer than the run is refused by :func:`cbh_exu.params.physical_problems`.
+set longer than the run is refused by :func:`cbh_exu.checks.physical_problems`.
 
 Gait detection uses the contact states the simulation recorded (the report's contact law decides
 stance per point): the CBH hops on one foot edge (Table 4.1: the back edge lifts 2-3 cm once per
@@ -20,10 +22,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .analysis.stress import stress_metrics
+from .stress import stress_metrics
 
 if TYPE_CHECKING:
-    from .simulation import Result
+    from ..simulation.recording import Result
 
 
 #: |lift-offs per rotor turn − 1| up to which a gait counts as a 1:1 hop
@@ -76,9 +78,16 @@ METRICS: dict[str, tuple[str, str]] = {
     "yielded": ("", "stress_ratio >= 1 (the run is then not a success)"),
     "t_max_stress": ("s", "when the peak stress occurred"),
     "max_stress_position": ("", "where: arc length from the foot / elastic beam length"),
-    "wall_time": ("s", "wall-clock time of the run"),
+    "wall_time": ("s", "wall-clock time of the run (of an evaluation's runs: their sum)"),
     "steps": ("", "time steps taken"),
     "newton_iterations": ("", "Newton iterations over the run"),
+    # a design's evaluation over its starts (cbh_exu.evaluate: one start or robust = K)
+    "speed_median": ("m/s", "median speed over the starts that ran (one start: its speed)"),
+    "speed_min": ("m/s", "lowest speed over the starts that ran"),
+    "speed_max": ("m/s", "highest speed over the starts that ran"),
+    "hop_fraction": ("", "share of the starts whose gait is a 1:1 hop"),
+    "success_fraction": ("", "share of the starts that succeeded"),
+    "n_starts": ("", "number of starts (initial rotor phases) of the evaluation"),
 }
 
 
@@ -127,8 +136,14 @@ def window_start(t_end: float, window: float) -> float:
     return t_end - window if t_end > window else 0.2 * t_end
 
 
-def compute_metrics(res: Result) -> dict[str, Any]:
-    """All metrics of the table above (NaN where undefined)."""
+def compute_metrics(res: Result, window: tuple[float, float] | None = None) -> dict[str, Any]:
+    """All metrics of one run (the keys of the table above but the start summary; NaN where
+    undefined).
+
+    ``window`` = (t0, t1) [s] measures over that window of the trajectory instead of the run's
+    last ``sim.speed_window`` seconds, as if the run had ended at t1 (a segment of a longer
+    run: the continuation of a frequency sweep).
+    """
     p = res.params
     out: dict[str, Any] = {"ok": bool(res.ok), "reason": res.reason, "success": False,
                            "speed": math.nan, "fallen": False, "t_fall": math.nan,
@@ -138,25 +153,33 @@ def compute_metrics(res: Result) -> dict[str, Any]:
     if tr is None or robot is None or len(tr.t) < 2:
         return out
     t, q, qt = tr.t, tr.q, tr.qt
+    t_end = p.sim.t_end
+    if window is not None:  # the run as if it had ended at t1
+        t_end = float(window[1])
+        k = int(np.searchsorted(t, t_end + 1e-9 * max(1.0, abs(t_end)), side="right"))
+        t, q, qt = t[:k], q[:k], qt[:k]
+        tr = type(tr)(t, q, qt, tr.contact_fx[:k], tr.contact_fz[:k], tr.contact_state[:k])
+        if len(t) < 2:
+            return out
     kin = robot.kinematics(q, qt)
     top_z = np.minimum(kin["nodes"][:, -1, 1], kin["nodes"][:, -2, 1])
     fallen_idx = np.flatnonzero(top_z <= 0.0)
     fallen = fallen_idx.size > 0
     t_end_reached = t[-1]
-    t0 = window_start(p.sim.t_end, p.sim.speed_window)
-    i0 = min(int(np.searchsorted(t, t0)), len(t) - 1)
+    t0 = window_start(t_end, p.sim.speed_window) if window is None else float(window[0])
+    i0 = min(int(np.searchsorted(t, t0 - (0.0 if window is None else 1e-9))), len(t) - 1)
     i1 = int(fallen_idx[0]) if fallen else len(t) - 1
     x = kin["foot"][:, 0]
-    window = p.sim.t_end - t0
+    duration = t_end - t0
     # a failed run (the report's -1) or a fall before the window: no speed was measured
     distance = float(x[i1] - x[i0]) if i1 > i0 and res.ok else math.nan
     out.update(stress_metrics(p, robot, t[:i1 + 1], q[:i1 + 1],
                               {"foot": kin["foot"][:i1 + 1], "angles": kin["angles"][:i1 + 1]}))
     yielded = bool(out["stress_ratio"] >= 1.0)
     out.update(fallen=bool(fallen), t_fall=float(t[fallen_idx[0]]) if fallen else math.nan,
-               speed=distance / window, distance=distance, yielded=yielded,
+               speed=distance / duration, distance=distance, yielded=yielded,
                success=bool(res.ok and not fallen and not yielded
-                            and t_end_reached >= p.sim.t_end - 0.5 * p.sim.dt))
+                            and t_end_reached >= t_end - 0.5 * p.sim.dt))
 
     if i1 <= i0:  # ended (fell or failed) before the window: no window metrics
         return out

@@ -30,11 +30,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .metrics import METRICS
-from .recording import SIGNALS
+from ..analysis.metrics import METRICS
+from ..files import atomic_write
+from ..simulation.recording import SIGNALS
+from ..studies.plots import design_label, figure  # noqa: F401 -- the figure helpers
 
 if TYPE_CHECKING:
-    from .simulation import Result
+    from ..evaluate import Evaluation
+    from ..simulation.recording import Result
 
 UNITS: dict[str, str] = {
     **{k: SIGNALS[k][0] or SIGNALS[k][1].split(": ")[-1]  # a code's unit is its meaning
@@ -44,7 +47,8 @@ UNITS: dict[str, str] = {
     "nodes": "m, beam joint positions (T, N+1, [x, z])",
 }
 
-#: metric key → unit, for the metrics that have one (the table: :data:`cbh_exu.metrics.METRICS`)
+#: metric key → unit, for the metrics that have one (the table:
+#: :data:`cbh_exu.analysis.metrics.METRICS`)
 METRIC_UNITS: dict[str, str] = {k: unit for k, (unit, _) in METRICS.items() if unit}
 
 
@@ -72,9 +76,8 @@ def json_safe(value: Any) -> Any:
 
 def write_metrics(metrics: Mapping[str, Any], path: str | Path) -> Path:
     """``metrics.json``: the metrics (NaN as null, infinities as "inf"/"-inf"), strict JSON."""
-    path = Path(path)
-    path.write_text(json.dumps(json_safe(dict(metrics)), indent=2, allow_nan=False) + "\n")
-    return path
+    return atomic_write(path, json.dumps(json_safe(dict(metrics)), indent=2, allow_nan=False)
+                        + "\n")
 
 
 def series(result: Result) -> dict[str, np.ndarray]:
@@ -150,29 +153,6 @@ def format_metrics(metrics: Mapping[str, Any]) -> str:
 # plots
 
 
-def design_label(p: Any, *, model: bool = True) -> str:
-    """One line naming a run's design for plot titles: shape and size, beam section, material,
-    offset, ω and (``model``) the beam model, in SI units (mm for the section)."""
-    d = p.design
-    if d.shape == "ellipse":
-        shape = f"ellipse a/2 = {d.depth:.4g} m, b = {d.height:.4g} m"
-    elif d.shape == "circle":
-        shape = f"circle R = {d.radius:.4g} m"
-    elif d.shape in ("ellipse_trim", "triangle"):
-        shape = (f"{d.shape} length {d.total_length:.4g} m to ({d.end_x:.4g}, {d.end_z:.4g}) m")
-    else:
-        shape = f"polyline of {len(d.points)} points"
-    material = (d.material if d.youngs_modulus is None and d.density is None
-                else f"E = {d.E:.3g} Pa, rho = {d.rho:.4g} kg/m^3")
-    parts = [shape, f"t = {d.thickness * 1e3:.3g} mm, w = {d.width * 1e3:.3g} mm", material]
-    if d.offset_angle:
-        parts.append(f"offset {d.offset_angle:.4g} rad")
-    parts.append(f"ω = {d.omega:.4g} rad/s")
-    if model:
-        parts.append(f"{p.beam.kind} N = {p.beam.n_elements}")
-    return ", ".join(parts)
-
-
 def contact_point_names(result: Result) -> list[str]:
     """Names of the recorded contact points: back edge (x < 0 on the foot) first, front edge."""
     points = getattr(result.robot, "points", None) or []
@@ -188,20 +168,12 @@ def contact_point_names(result: Result) -> list[str]:
     return names
 
 
-def figure(**kwargs: Any) -> Any:
-    """A matplotlib Figure on an Agg canvas: draws without pyplot or a global backend change."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(**kwargs)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def plot_summary(result: Result, path: str | Path) -> Path | None:
+def plot_summary(result: Result, path: str | Path, metrics: Mapping[str, Any] | None = None
+                 ) -> Path | None:
     """``summary.png``: forward position, head height, contact state per point and rotor speed
-    against its command, over time. None (nothing written) when the run has no trajectory."""
-    fig = summary_figure(result)
+    against its command, over time (the title: ``metrics``' speed and success). None (nothing
+    written) when the run has no trajectory."""
+    fig = summary_figure(result, metrics)
     if fig is None:
         return None
     path = Path(path)
@@ -209,7 +181,7 @@ def plot_summary(result: Result, path: str | Path) -> Path | None:
     return path
 
 
-def summary_figure(result: Result) -> Any:
+def summary_figure(result: Result, metrics: Mapping[str, Any] | None = None) -> Any:
     """The figure of :func:`plot_summary` (None without trajectory). The title names the design
     and the speed's window; the contact rows name the foot edge (back = -x, front = +x)."""
     s = series(result)
@@ -242,9 +214,9 @@ def summary_figure(result: Result) -> Any:
     ax[3].set_ylabel("rotor speed [rad/s]")
     ax[3].set_xlabel("time t [s]")
     ax[3].legend(loc="best", fontsize="small")
-    m = result.metrics or {}
+    m = metrics or {}
     speed = m.get("speed", float("nan"))
-    from .metrics import window_start
+    from ..analysis.metrics import window_start
 
     sim = result.params.sim
     t0 = window_start(sim.t_end, sim.speed_window)
@@ -358,11 +330,13 @@ def animation_figure(result: Result, fps: float = 25.0) -> tuple[Any, Any, list[
 # ------------------------------------------------------------------------------------------------
 
 
-def write_run(result: Result, cfg: Any, outdir: str | Path, *, animation: bool | None = None,
+def write_run(ev: Evaluation, cfg: Any, outdir: str | Path, *, animation: bool | None = None,
               progress: bool = False) -> dict[str, Path]:
-    """Write a run's files into ``outdir``; returns {name: path} of what was written.
+    """Write a run's files into ``outdir`` (``ev``: a single run's evaluation, its ``result``
+    kept); returns {name: path} of what was written.
 
-    ``config.yaml`` (``cfg`` resolved; skipped when ``cfg`` is None), ``metrics.json``,
+    ``config.yaml`` (``cfg`` resolved; skipped when ``cfg`` is None), ``metrics.json`` (every
+    metric of :data:`cbh_exu.analysis.metrics.METRICS`),
     ``trajectory.npz``, ``trajectory.csv``, ``summary.png`` and, when ``animation`` is true (by
     default ``cfg.animate``), ``animation.gif`` (``progress``: a bar of its frames on stderr). A
     run without trajectory (build failure) writes only the config and metrics.
@@ -373,22 +347,17 @@ def write_run(result: Result, cfg: Any, outdir: str | Path, *, animation: bool |
     outdir.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
     if cfg is not None:
-        path = outdir / "config.yaml"
-        if OmegaConf.is_config(cfg):
-            path.write_text(OmegaConf.to_yaml(cfg, resolve=True))
-        else:
-            path.write_text(OmegaConf.to_yaml(OmegaConf.create(cfg)))
-        written["config"] = path
-    metrics = result.metrics
-    if not metrics:
-        from .metrics import compute_metrics
-
-        metrics = compute_metrics(result)
-    written["metrics"] = write_metrics(metrics, outdir / "metrics.json")
+        text = (OmegaConf.to_yaml(cfg, resolve=True) if OmegaConf.is_config(cfg)
+                else OmegaConf.to_yaml(OmegaConf.create(cfg)))
+        written["config"] = atomic_write(outdir / "config.yaml", text)
+    written["metrics"] = write_metrics(ev.metrics, outdir / "metrics.json")
+    result = ev.result
+    if result is None:
+        return written
     for key, path in write_trajectory(result, outdir / "trajectory.npz",
                                       outdir / "trajectory.csv").items():
         written[key] = path
-    summary = plot_summary(result, outdir / "summary.png")
+    summary = plot_summary(result, outdir / "summary.png", ev.metrics)
     if summary is not None:
         written["summary"] = summary
     if animation is None:

@@ -12,7 +12,7 @@ so that what reaches ``cfg.task`` reaches these tasks too:
   interpolation in a task file), then ``task=NAME`` and the caller's overrides
   (``task.n_points=5``; a stage's ``overrides`` list in task=optimize);
 - outside it (a test or a notebook calling :func:`cbh_exu.studies.optimize.run_optimize`):
-  ``initialize_config_dir`` on :data:`cbh_exu.config.CONF_DIR`, the caller's overrides only.
+  ``initialize_config_dir`` on :data:`cbh_exu.app.config.CONF_DIR`, the caller's overrides only.
 
 :func:`compose_task` gives the plain mapping, :func:`load_task` the validated
 :class:`~cbh_exu.studies.task_spec.TaskSpec` of a sweep task (from a name, a mapping or a
@@ -25,8 +25,8 @@ import logging
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from .common import to_plain
-from .task_spec import TaskError, TaskSpec, task_from_dict
+from ..studies.task_spec import TaskError, TaskSpec, task_from_dict
+from .config import to_plain
 
 __all__ = ["compose_task", "load_task", "run_overrides", "task_names"]
 
@@ -107,7 +107,7 @@ def compose_task(name: str, overrides: Sequence[str] = ()) -> dict[str, Any]:
         return _compose_here(name, [*given, *overrides], _config_name())
     from hydra import initialize_config_dir
 
-    from ..config import CONF_DIR, register_configs
+    from .config import CONF_DIR, register_configs
 
     register_configs()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -126,7 +126,7 @@ def task_names() -> list[str]:
         return names()
     from hydra import initialize_config_dir
 
-    from ..config import CONF_DIR
+    from .config import CONF_DIR
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return names()

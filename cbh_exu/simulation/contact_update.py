@@ -2,7 +2,7 @@
 
 The contact law (:mod:`cbh_exu.contact`) has a discrete state per contact point (air / stick /
 slide, the stick anchor, the slide direction) that is constant during every Newton solve. A
-:class:`ContactUpdate` decides when it changes; :class:`cbh_exu.simulation.Simulation` calls it
+:class:`ContactUpdate` decides when it changes; :class:`cbh_exu.simulation.run.Simulation` calls it
 from Exudyn's user functions and owns nothing of it. ``sim.contact_update`` chooses the policy
 (:func:`policy_for`; ``"auto"`` is ``"event"`` for every beam kind,
 :attr:`cbh_exu.params.HopperParams.contact_update_mode`):
@@ -25,12 +25,12 @@ from Exudyn's user functions and owns nothing of it. ``sim.contact_update`` choo
   fixed point of ``update_state`` from ``s_n`` (up to the force tolerance) except at guarded
   steps. Accuracy and cost per dt: bench/RESULTS.md.
 
-The interface (what :class:`~cbh_exu.simulation.Simulation` calls, in this order):
+The interface (what :class:`~cbh_exu.simulation.run.Simulation` calls, in this order):
 
 1. ``Simulation`` builds the robot and, when :attr:`ContactUpdate.resolves` is true, installs
    Exudyn's pre-step and PostNewton user functions that call :meth:`ContactUpdate.begin_attempt`
    and :meth:`ContactUpdate.after_solve`; :meth:`ContactUpdate.adjust_settings` adds the solver
-   settings the policy needs (:func:`cbh_exu.simulation.solver_settings`).
+   settings the policy needs (:func:`cbh_exu.simulation.run.solver_settings`).
 2. :meth:`ContactUpdate.attach` (robot, initial ``q``) once, after the system is assembled.
 3. Per step: :meth:`begin_attempt` at every attempt, :meth:`after_solve` after every converged
    Newton solve (its first return value > 0 re-solves the step), and :meth:`step` once for the
@@ -46,13 +46,13 @@ from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, ClassVar
 
-from . import contact as cl
+from .. import contact as cl
 
 if TYPE_CHECKING:
     import exudyn as exu
     import numpy as np
 
-    from .robots.protocol import HopperModel
+    from ..robots.protocol import HopperModel
 
 #: [N] change of a contact point's force per foot corner, |ΔF_x| + |ΔF_z| at the step end, that
 #: makes :class:`EventUpdate` re-solve the step (per corner: contact.points 2 and 4 decide alike;

@@ -16,7 +16,7 @@ status of its jobs (0 ok, 2 a job's user error, 130 interrupted, ...), whatever 
 each job writes its status into its own folder (``<job dir>/.exit_status``; jobs of the joblib,
 Ray or Slurm launchers run in other processes, where the CLI's in-process list does not reach);
 this callback removes old ones when the multirun starts and hands the new ones to
-:mod:`cbh_exu.cli` when it ends.
+:mod:`cbh_exu.app.cli` when it ends.
 
 Both are enabled from the primary config (``conf/config.yaml`` → ``conf/hydra/callbacks/
 collect.yaml``). They do nothing for single runs; :func:`collect` ignores jobs that are not sweeps.
@@ -33,14 +33,14 @@ from typing import Any
 
 import yaml
 
+from ..studies.plots import best_row, plot_sweep
+from ..studies.store import default_sort_key, format_value, read_csv, read_store, write_csv
+from ..studies.sweep import write_best
+from ..studies.sweep_points import columns_for, study_config
+from ..studies.task_spec import TaskSpec, task_from_dict
 from .console import say
 from .exit_status import record_exit_codes
-from .studies.plots import best_row, plot_sweep
-from .studies.store import default_sort_key, format_value, read_csv, read_store, write_csv
-from .studies.sweep import write_best
-from .studies.sweep_points import columns_for, study_config
-from .studies.task_files import load_task
-from .studies.task_spec import TaskSpec, task_from_dict
+from .task_files import load_task
 
 log = logging.getLogger(__name__)
 

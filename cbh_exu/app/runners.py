@@ -1,0 +1,442 @@
+"""Each task kind's adapter: a composed config → the study's typed settings → its result.
+
+A runner is ``f(cfg: DictConfig, params: HopperParams, outdir: Path) -> exit code``
+(:data:`cbh_exu.app.tasks.TASKS` names them). It reads ``cfg.task`` and the top-level keys
+(``eps``, ``n``, ``workers``, ``robust``, ``continuation``), refuses a bad value in one line
+(a ``ValueError``: the CLI prints ``error: ...`` and exits 2) before any work starts, calls the
+study with plain values (the studies never see Hydra or OmegaConf), and says the result on the
+console (:func:`cbh_exu.app.console.say`). Exit codes: 0 done, 1 a single run failed,
+:data:`INCOMPLETE` some points were lost with their workers (the same command computes them),
+128 + the signal after Ctrl-C/SIGTERM/SIGHUP (the finished results are kept; the CLI prints the
+command that resumes).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..params import HopperParams
+from .config import to_plain
+from .console import say
+
+log = logging.getLogger(__name__)
+
+#: exit status of a study that finished with points missing (lost with their workers)
+INCOMPLETE = 3
+
+
+class StudyConfigError(ValueError):
+    """A study task's config is invalid (one line)."""
+
+
+# ------------------------------------------------------------------------------------------------
+# reading a config
+
+
+def cfg_value(cfg: Any, key: str, default: Any = None) -> Any:
+    """``cfg[key]`` as a plain value; ``default`` when absent or ``cfg`` is not a mapping."""
+    try:
+        return to_plain(cfg.get(key, default))
+    except AttributeError:
+        return default
+
+
+def task_dict(cfg: Any) -> dict[str, Any]:
+    """``cfg.task`` as a plain dict (``cfg`` a DictConfig or a mapping)."""
+    task = cfg.get("task") if hasattr(cfg, "get") else None
+    return dict(to_plain(task) or {})
+
+
+def refuse_sweep_keys(cfg: Any, kind: str) -> None:
+    """The top-level sweep keys ``eps`` and ``n`` mean nothing to a study: refuse them."""
+    for key in ("eps", "n"):
+        if hasattr(cfg, "get") and cfg.get(key) is not None:
+            raise StudyConfigError(f"task={kind} takes no {key} (a key of the sweep tasks; see"
+                                   f" conf/task/{kind}.yaml for this task's keys)")
+
+
+def check_keys(task: Mapping[str, Any], allowed: Sequence[str]) -> None:
+    """Refuse task keys the study does not know, naming the allowed ones."""
+    unknown = sorted(set(task) - set(allowed) - {"name", "kind"})
+    if unknown:
+        raise StudyConfigError(f"task {task.get('name')!r}: unknown key(s) {', '.join(unknown)}"
+                               f" (allowed: {', '.join(allowed)})")
+
+
+def integer(task: Mapping[str, Any], key: str, default: int | None, low: int) -> int | None:
+    """``task[key]`` as an integer >= ``low`` (one-line error), ``default`` when absent."""
+    v = task.get(key, default)
+    if v is None and default is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, int) or v < low:
+        raise StudyConfigError(f"task.{key} must be an integer >= {low} (got {v!r})")
+    return v
+
+
+def workers_of(cfg: Any) -> int | None:
+    """The top-level ``workers`` (None = all cores); one-line error for a bad value."""
+    w = to_plain(cfg.get("workers")) if hasattr(cfg, "get") else None
+    if w is None:
+        return None
+    if isinstance(w, bool) or not isinstance(w, int) or w < 1:
+        raise StudyConfigError(f"workers must be an integer >= 1 or null for all cores"
+                               f" (got {w!r})")
+    return w
+
+
+def robust_of(cfg: Any, task: Mapping[str, Any] | None = None) -> int | None:
+    """K starts per design: ``task.robust`` where the task has it, else the top-level
+    ``robust`` (None = one start)."""
+    r = (task or {}).get("robust", None)
+    if r is None:
+        r = cfg_value(cfg, "robust")
+    if r is None:
+        return None
+    if isinstance(r, bool) or not isinstance(r, int) or r < 1:
+        raise StudyConfigError(f"robust must be an integer >= 1 or null (got {r!r})")
+    return r
+
+
+def config_text(cfg: Any) -> str | None:
+    """The resolved config as YAML (the run folder's ``config.yaml``)."""
+    try:
+        from omegaconf import OmegaConf
+
+        return OmegaConf.to_yaml(cfg, resolve=True)
+    except Exception:  # noqa: BLE001 -- a plain dict
+        return yaml.safe_dump(to_plain(cfg), sort_keys=False) if cfg is not None else None
+
+
+def progress_enabled() -> bool:
+    """Progress bars on stderr unless ``CBH_PROGRESS=0``."""
+    return os.environ.get("CBH_PROGRESS", "1") != "0"
+
+
+def _interrupted(what: str, where: Path, exc: Any) -> int:
+    say(f"{what} interrupted; finished results are kept in {where}", error=True)
+    return int(exc.exit_code)
+
+
+# ------------------------------------------------------------------------------------------------
+# the runners
+
+
+def run_simulate(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """Task ``simulate``: one run, its files in ``outdir`` and a metrics table on stdout."""
+    from ..evaluate import evaluate
+    from . import outputs
+
+    for key in ("eps", "n"):
+        if cfg.get(key) is not None:
+            log.warning("%s is used by sweep tasks; task=simulate ignores it", key)
+    log.info("simulating %.3g s of %s (%s, %d elements), dt = %g s", params.sim.t_end,
+             params.design.shape, params.beam.kind, params.beam.n_elements, params.sim.dt)
+    ev = evaluate(params, keep=True, progress=progress_enabled())
+    outputs.write_run(ev, cfg, outdir, progress=progress_enabled())
+    say(outputs.format_metrics(ev.metrics))
+    say(f"outputs: {outdir}")
+    if not ev.ok:
+        say(f"error: simulation failed: {ev.reason}", error=True)
+        return 1
+    return 0
+
+
+def run_sweep(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: sweep``: the sweep of ``cfg.task`` over ``cfg.eps``/``cfg.n`` from ``params``."""
+    from ..studies.pool import Interrupted
+    from ..studies.sweep import run_sweep as sweep
+    from ..studies.sweep import summary_line
+    from ..studies.task_points import eps_values, range_warning
+    from ..studies.task_spec import TaskError
+    from .task_files import load_task
+
+    task = load_task(cfg_value(cfg, "task"))
+    if task.kind != "sweep":
+        raise TaskError(f"task '{task.name}' has kind '{task.kind}', not sweep")
+    eps = eps_values(task, cfg_value(cfg, "eps"), cfg_value(cfg, "n"))
+    note = range_warning(task, eps)
+    if note:
+        say(f"warning: {note}", error=True)
+    try:
+        res = sweep(task, params, eps, outdir, workers=workers_of(cfg),
+                    progress=progress_enabled(), config_text=config_text(cfg),
+                    robust=robust_of(cfg))
+    except Interrupted as exc:
+        return _interrupted("sweep", Path(outdir) / "results.csv", exc)
+    say(summary_line(res))
+    return INCOMPLETE if res.lost else 0
+
+
+def optimize_stages(spec: Mapping[str, Any]) -> tuple[Any, int, str]:
+    """The stages, rounds and acceptance rule of an optimize task (stage tasks composed by
+    Hydra, :func:`cbh_exu.app.task_files.load_task`)."""
+    from ..studies.optimize import parse_stages
+    from .task_files import load_task
+
+    return parse_stages(spec, load_task)
+
+
+def run_optimize(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: optimize``: the stages of ``cfg.task`` from ``params`` (``n`` = points)."""
+    from ..studies.optimize import run_optimize as optimize
+    from ..studies.pool import Interrupted
+    from ..studies.task_spec import TaskError
+
+    stages, rounds, accept = optimize_stages(cfg_value(cfg, "task"))
+    n = cfg_value(cfg, "n")
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 2):
+        raise TaskError(f"n must be an integer >= 2 for task=optimize (got {n!r})")
+    if cfg_value(cfg, "eps") is not None:
+        raise TaskError("task=optimize takes no eps (set the stages' eps_range in"
+                        " conf/task/optimize.yaml or task.stages=...)")
+    try:
+        res = optimize(params, stages, outdir, rounds=rounds, accept=accept, n=n,
+                       workers=workers_of(cfg), progress=progress_enabled(),
+                       config_text=config_text(cfg), robust=robust_of(cfg))
+    except Interrupted as exc:
+        return _interrupted("optimize", Path(outdir), exc)
+    say(f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
+        f" summary in {Path(outdir) / 'optimize_summary.csv'}")
+    return INCOMPLETE if any(sw.lost for sw in res.sweeps) else 0
+
+
+def run_robustness(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: robustness``: ``robustness.csv``, ``robustness.png``, ``metrics.json``."""
+    from ..analysis.metrics import METRICS
+    from ..evaluate import summarize
+    from ..studies.plots import design_label
+    from ..studies.robustness import CSV_HEAD, plot_starts, run_starts
+    from ..studies.store import write_csv
+    from .outputs import write_metrics
+
+    task = task_dict(cfg)
+    check_keys(task, ("n_phases", "omega_deltas"))
+    n_phases = integer(task, "n_phases", 8, 1)
+    deltas = list(task.get("omega_deltas", None) or [0.0])
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    log.info("robustness: %d starts of %s", n_phases * len(deltas), design_label(params))
+    rows = run_starts(params, n_phases, [float(x) for x in deltas], workers_of(cfg))
+    summary = summarize(rows)
+    write_csv(outdir / "robustness.csv", rows, [*CSV_HEAD, *METRICS])
+    write_metrics({**summary, "n_phases": n_phases, "omega_deltas": deltas},
+                  outdir / "metrics.json")
+    plot_starts(rows, summary, design_label(params), outdir / "robustness.png")
+    if not any(r.get("ok") for r in rows):
+        say(f"error: robustness: none of the {len(rows)} starts ran ({rows[0].get('reason')});"
+            f" no speed to report; rows in {outdir / 'robustness.csv'}", error=True)
+        return 1
+    say(f"robustness: speed median {summary['speed_median']:.4g} m/s (min"
+        f" {summary['speed_min']:.4g}, max {summary['speed_max']:.4g}), 1:1 hop from"
+        f" {summary['hop_fraction']:.0%} of {summary['n_starts']} starts; {outdir}")
+    return 0
+
+
+def run_search(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: search``: the study of ``cfg.task`` from ``params``; 128 + signal after an
+    interruption (the CLI prints how to resume)."""
+    from ..studies.search import run_search as search
+    from ..studies.search import settings_from_task, summary_line
+
+    refuse_sweep_keys(cfg, "search")
+    s = settings_from_task(task_dict(cfg), params)
+    res = search(params, s, outdir, workers=workers_of(cfg), progress=progress_enabled(),
+                 config_text=config_text(cfg))
+    say(summary_line(res))
+    return 128 + res.interrupted if res.interrupted else 0
+
+
+def run_compare(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: compare_methods``: the comparison of ``cfg.task`` from ``params``."""
+    from ..files import atomic_write
+    from ..studies.compare import TASK_KEYS
+    from ..studies.compare import run_compare as compare
+    from ..studies.pool import Interrupted
+    from ..studies.study import SAMPLERS
+    from .task_files import compose_task
+
+    refuse_sweep_keys(cfg, "compare_methods")
+    task = task_dict(cfg)
+    check_keys(task, TASK_KEYS)
+    samplers = task.get("samplers", ["cmaes", "tpe", "random"])
+    if not isinstance(samplers, list) or not samplers or any(x not in SAMPLERS
+                                                              for x in samplers):
+        raise StudyConfigError(f"task.samplers must be a list of {', '.join(SAMPLERS)}"
+                               f" (got {samplers!r})")
+    n_points = integer(task, "n_points", None, 2)
+    overrides = task.get("search_overrides") or {}
+    if not isinstance(overrides, Mapping):
+        raise StudyConfigError(f"task.search_overrides must be a mapping (got {overrides!r})")
+    search = {**_composed(compose_task, str(task.get("search", "search"))), **overrides}
+    stages, rounds, accept = optimize_stages(
+        _composed(compose_task, str(task.get("optimize", "optimize"))))
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    text = config_text(cfg)
+    if text:
+        atomic_write(outdir / "config.yaml", text)
+    try:
+        res = compare(params, outdir, search=search, stages=stages, rounds=rounds,
+                      accept=accept, samplers=samplers, seeds=_ints(task, "seeds", (0, 1, 2), 0),
+                      budgets=_ints(task, "budgets", (45, 100, 200), 1), n_points=n_points,
+                      workers=workers_of(cfg), progress=progress_enabled())
+    except Interrupted as exc:
+        return _interrupted("compare_methods", outdir, exc)
+    say(str(res["markdown"]).rstrip("\n"))
+    say(f"compare_methods: plot and tables in {outdir}")
+    return 0
+
+
+def _composed(compose: Any, name: str) -> dict[str, Any]:
+    try:
+        return compose(name)
+    except ValueError as exc:
+        raise StudyConfigError(f"no task file task/{name}.yaml: {exc}") from None
+
+
+def _ints(task: Mapping[str, Any], key: str, default: Sequence[int], low: int) -> list[int]:
+    v = task.get(key, list(default))
+    if not isinstance(v, (list, tuple)) or not v or not all(
+            isinstance(x, int) and not isinstance(x, bool) and x >= low for x in v):
+        raise StudyConfigError(f"task.{key} must be a non-empty list of integers >= {low}"
+                               f" (got {v!r})")
+    return list(v)
+
+
+def _range(task: Mapping[str, Any], key: str, default: Sequence[float]) -> list[float]:
+    v = task.get(key, default)
+    if (not isinstance(v, (list, tuple)) or len(v) != 2 or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+            or not 0 < v[0] < v[1]):
+        raise StudyConfigError(f"task.{key} must be [low, high] with 0 < low < high (got {v!r})")
+    return [float(v[0]), float(v[1])]
+
+
+def run_sensitivity(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: sensitivity``: Sobol indices (``method: sobol``) or the gait map."""
+    from ..files import atomic_write
+    from ..studies import sensitivity as sens
+    from ..studies.space import parse_space
+    from .task_files import load_task
+
+    refuse_sweep_keys(cfg, "sensitivity")
+    task = task_dict(cfg)
+    method = task.get("method", "sobol")
+    robust = robust_of(cfg, task)
+    outdir = Path(outdir)
+    if method == "sobol":
+        check_keys(task, sens.SOBOL_KEYS)
+        space = parse_space(task.get("params"), params)
+        conf = task.get("conf_level", 0.95)
+        if isinstance(conf, bool) or not isinstance(conf, float) or not 0 < conf < 1:
+            raise StudyConfigError(f"task.conf_level must be in (0, 1) (got {conf!r})")
+        kwargs = {"n_base": integer(task, "n_base", 64, 2), "seed": integer(task, "seed", 0, 0),
+                  "num_resamples": integer(task, "num_resamples", 200, 10)}
+        outdir.mkdir(parents=True, exist_ok=True)
+        text = config_text(cfg)
+        if text:
+            atomic_write(outdir / "config.yaml", text)
+        res = sens.run_sobol(params, space, outdir, conf_level=conf, robust=robust,
+                             workers=workers_of(cfg), progress=progress_enabled(), **kwargs)
+        top = max((r for r in res["indices"] if r["output"] == "speed"), key=lambda r: r["ST"])
+        say(f"sensitivity: {res['runs']} runs ({res['failed_runs']} failed); speed depends"
+            f" most on {top['parameter']} (ST = {top['ST']:.2f}); indices in"
+            f" {outdir / 'sensitivity.csv'}")
+        return 0
+    if method == "gait_map":
+        check_keys(task, sens.MAP_KEYS)
+        stiffness = load_task(str(task.get("stiffness_task", "stiffness")))
+        args = {"omega_range": _range(task, "omega_range", (14, 30)),
+                "n_omega": integer(task, "n_omega", 17, 2),
+                "eps_range": _range(task, "eps_range", (0.6, 1.8)),
+                "n_eps": integer(task, "n_eps", 11, 2), "n_modes": integer(task, "n_modes", 3, 1)}
+        outdir.mkdir(parents=True, exist_ok=True)
+        text = config_text(cfg)
+        if text:
+            atomic_write(outdir / "config.yaml", text)
+        res = sens.run_gait_map(params, outdir, stiffness_task=stiffness, robust=robust,
+                                workers=workers_of(cfg), progress=progress_enabled(), **args)
+        say(f"gait map: {res['points']} runs; map in {outdir / 'gait_map.png'}")
+        return 0
+    raise StudyConfigError(f"task.method must be sobol or gait_map (got {method!r})")
+
+
+def run_fidelity(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: fidelity``: ``cfg.task`` has the element counts of every beam kind (``rigid_n``,
+    ``hencky_n``, ``ancf_n``, ...), optional ``t_end`` (null = ``sim.t_end``) and ``simulate``
+    (false: structure figures only); ``robust`` = K compares the models' medians over K starts."""
+    from ..studies import fidelity
+
+    task = task_dict(cfg)
+    t_end = task.get("t_end")
+    counts = {key: task.get(key) if task.get(key) is not None
+              else list(fidelity.default_counts(kind))
+              for key, kind in fidelity.count_keys().items()}
+    simulate_runs = task.get("simulate", True)
+    fidelity.check_settings(params, t_end=t_end, simulate_runs=simulate_runs, **counts)
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    rows = fidelity.compare(params, t_end=t_end, simulate_runs=simulate_runs, progress=True,
+                            robust=robust_of(cfg, task), workers=workers_of(cfg), **counts)
+    fidelity.write_csv(rows, outdir / "fidelity.csv")
+    fidelity.plot(rows, outdir, params, t_end)
+    say(f"fidelity: {len(rows)} models -> {outdir / 'fidelity.csv'}")
+    return 0
+
+
+def run_continuation(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``task=frequency continuation=up|down|both``: ``continuation.csv``, ``continuation.png``."""
+    from ..analysis.metrics import METRICS
+    from ..studies.continuation import CSV_HEAD, plot_branches
+    from ..studies.continuation import run_continuation as cont
+    from ..studies.plots import design_label
+    from ..studies.store import write_csv
+    from ..studies.task_points import eps_values
+    from ..studies.task_spec import TaskError
+    from .task_files import load_task
+
+    task = load_task(cfg_value(cfg, "task"))
+    if task.kind != "sweep" or task.coupled != ["design.omega"] or task.mode != "value":
+        raise TaskError(f"continuation needs a task that sweeps design.omega alone (value mode,"
+                        f" e.g. task=frequency); task '{task.name}' couples {task.coupled}")
+    omegas = eps_values(task, cfg_value(cfg, "eps"), cfg_value(cfg, "n"))
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    rows = cont(params, omegas, str(cfg_value(cfg, "continuation")), workers_of(cfg))
+    write_csv(outdir / "continuation.csv", rows, [*CSV_HEAD, *METRICS])
+    plot_branches(rows, design_label(params), outdir / "continuation.png")
+    hops = {b: [r["omega"] for r in rows if r["branch"] == b and r.get("hop_1to1")]
+            for b in ("up", "down")}
+    span = "; ".join(f"{b}: 1:1 hop at {len(v)} of the points"
+                     + (f" ({min(v):.4g}-{max(v):.4g} rad/s)" if v else "")
+                     for b, v in hops.items() if any(r["branch"] == b for r in rows))
+    say(f"continuation: {span}; {outdir / 'continuation.csv'}")
+    return 0
+
+
+def run_fmu(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: fmu``: build ``CurvedBeamHopper.fmu`` into ``outdir`` (or ``task.dest``) and
+    validate it with fmpy (``task.validate``)."""
+    from ..fmu.build import build_fmu
+
+    task = task_dict(cfg)
+    dest = task.get("dest") or outdir
+    state = bool(task.get("can_get_and_set_state", True))
+    path = build_fmu(params, dest, can_get_and_set_state=state)
+    say(f"FMU: {path}")
+    if task.get("validate", True):
+        from fmpy.validation import validate_fmu
+
+        found = validate_fmu(str(path))
+        for msg in found:
+            say(f"fmpy validate: {msg}")
+        if found:
+            return 1
+        say("fmpy validate: no problems")
+    return 0
