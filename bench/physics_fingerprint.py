@@ -10,11 +10,15 @@ Each line: case, ok, steps, the first 16 hex digits of the SHA-256 of the trajec
 contact forces and states) of a 1.5 s run of Table 4.1. Not a test: the digits depend on the
 machine's floating-point rounding (bench/RESULTS.md).
 """
-import hashlib, sys
+from __future__ import annotations
+
+import hashlib
+
 import numpy as np
+
 from cbh_exu.params import HopperParams
 from cbh_exu.simulation import simulate
-out = {}
+
 cases = {
     "rigid_bodies": {}, "rigid_tree": {"beam": {"formulation": "tree"}},
     "hencky_bodies": {"beam": {"kind": "hencky_chain"}},
@@ -26,6 +30,7 @@ for name, chg in cases.items():
     p = HopperParams().replace(**{**chg, "sim": {**chg.get("sim", {}), "t_end": 1.5}})
     r = simulate(p)
     h = hashlib.sha256()
-    for a in (r.trajectory.t, r.trajectory.q, r.trajectory.qt, r.trajectory.contact_fx, r.trajectory.contact_fz, r.trajectory.contact_state):
+    tr = r.trajectory
+    for a in (tr.t, tr.q, tr.qt, tr.contact_fx, tr.contact_fz, tr.contact_state):
         h.update(np.ascontiguousarray(a).tobytes())
     print(name, r.ok, r.steps, h.hexdigest()[:16])

@@ -293,6 +293,8 @@ _SHAPES: dict[str, Callable[..., CenterCurve]] = {
     "triangle": triangle,
     "polyline": polyline,
 }
+#: the centre-curve shapes (``design.shape``'s choices are these)
+SHAPES: tuple[str, ...] = tuple(_SHAPES)
 
 
 def make_curve(shape: str, **params: object) -> CenterCurve:

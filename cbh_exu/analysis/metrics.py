@@ -91,6 +91,13 @@ METRICS: dict[str, tuple[str, str]] = {
 }
 
 
+def metric_label(key: str, text: str | None = None) -> str:
+    """An axis label of metric ``key`` with its unit from :data:`METRICS`: ``speed [m/s]``
+    (``text`` instead of the key's name; dimensionless: ``[-]``)."""
+    unit = METRICS[key][0] or "-"
+    return f"{text or key.replace('_', ' ')} [{unit}]"
+
+
 def gait_metrics(contact_state: np.ndarray, z_points: np.ndarray,
                  rotor_rel_angle: np.ndarray) -> dict[str, Any]:
     """Lifts per rotor turn, flight and slide shares, ``hop_1to1`` and ``gait`` of a window.

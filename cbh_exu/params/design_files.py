@@ -25,7 +25,6 @@ __all__ = ["DESIGN_UNITS", "PACKAGE_CONF", "field_comment", "group_to_yaml", "pa
 #: the package's config directory (package data, ``cbh_exu/conf``): Hydra searches it first,
 #: so a written design must not take one of its names
 PACKAGE_CONF = Path(__file__).resolve().parents[1] / "conf"
-GROUPS = GROUP_CLASSES
 
 
 def field_comment(f: Any) -> str:
@@ -57,17 +56,18 @@ def plain_value(value: Any) -> Any:
 
 def params_to_yaml(p: HopperParams) -> str:
     """All parameters as YAML with the config's group names (``design:``, ``beam:``, ...)."""
-    return yaml.safe_dump({name: plain_value(getattr(p, name)) for name in GROUPS},
+    return yaml.safe_dump({name: plain_value(getattr(p, name)) for name in GROUP_CLASSES},
                           sort_keys=False, default_flow_style=False)
 
 
 def group_to_yaml(p: HopperParams | Any, group: str = "design", header: str = "") -> str:
     """One group of ``p`` (or a group dataclass itself) as a config-group file's YAML text."""
-    if group not in GROUPS:
-        raise ParameterError(f"unknown group '{group}' (allowed: {', '.join(GROUPS)})")
+    if group not in GROUP_CLASSES:
+        raise ParameterError(f"unknown group '{group}' (allowed: {', '.join(GROUP_CLASSES)})")
     node = getattr(p, group) if isinstance(p, HopperParams) else p
-    if not isinstance(node, GROUPS[group]):
-        raise TypeError(f"expected HopperParams or {GROUPS[group].__name__}, got {type(node)}")
+    if not isinstance(node, GROUP_CLASSES[group]):
+        raise TypeError(f"expected HopperParams or {GROUP_CLASSES[group].__name__},"
+                        f" got {type(node)}")
     lines = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
     for f in fields(node):
         value = yaml.safe_dump({f.name: plain_value(getattr(node, f.name))},

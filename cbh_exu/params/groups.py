@@ -11,9 +11,9 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
+from ..geometry import SHAPES
 from .facts import Fact, fact_of, param
 
-SHAPES = ("ellipse", "circle", "ellipse_trim", "triangle", "polyline")
 CONTACT_BACKENDS = ("python", "symbolic")
 FORMULATIONS = ("tree", "bodies")
 CONTACT_UPDATES = ("auto", "step", "event")
@@ -301,13 +301,11 @@ class HopperParams:
         groups = {f.name: f.type for f in fields(cls)}
         kwargs: dict[str, Any] = {}
         problems_: list[str] = []
-        sub_classes = {"design": Design, "foot": Foot, "head": Head, "contact": Contact,
-                       "beam": BeamModel, "sim": Sim}
         for key, value in (data or {}).items():
             if key not in groups:
                 problems_.append(f"unknown group '{key}' (allowed: {', '.join(groups)})")
                 continue
-            sub = sub_classes[key]
+            sub = GROUP_CLASSES[key]
             allowed = {f.name for f in fields(sub)}
             unknown = set(value) - allowed
             for u in sorted(unknown):

@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..analysis.metrics import compute_metrics, window_start
+from ..analysis.metrics import compute_metrics, metric_label, window_start
 from ..evaluate import failed_metrics, summarize
 from ..params import HopperParams
 from ..simulation.recording import Result
@@ -110,7 +110,7 @@ def plot_branches(rows: Sequence[Mapping[str, Any]], title: str, path: Path) -> 
                     mfc=color if r.get("hop_1to1") else "none")
     ax.plot([], [], "o", color="gray", label="filled: 1:1 hop, open: other gait")
     ax.set_xlabel("rotor speed ω [rad/s]")
-    ax.set_ylabel("forward speed [m/s]")
+    ax.set_ylabel(metric_label("speed", "forward speed"))
     ax.set_title(f"Gait continuation over ω (state carried between points)\n{title}", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)

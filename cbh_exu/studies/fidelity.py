@@ -27,7 +27,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from ..analysis.metrics import METRICS
+from ..analysis.metrics import METRICS, metric_label
 from ..beams.registry import CHAIN_COUNTS, beam_kinds, beam_label, fidelity_counts
 from ..evaluate import evaluate, failed_metrics
 from ..params import HopperParams
@@ -205,12 +205,14 @@ PLOTS = (("k_zz", "static stiffness k_zz of the head [N/m]", "stiffness",
           "vertical stiffness of the head (foot clamped)"),
          ("f1_hz", "eigenfrequency [Hz]", "frequencies",
           "eigenfrequencies of the clamped robot (head on, rotor locked)"),
-         ("speed", "forward speed [m/s]", "speed",
+         ("speed", metric_label("speed", "forward speed"), "speed",
           "forward speed (distance over the speed window)"),
-         ("hop_height_mean", "mean hop height of a foot edge [m]", "hop_height",
+         ("hop_height_mean", metric_label("hop_height_mean", "mean hop height of a foot edge"),
+          "hop_height",
           "mean hop height"),
          ("success", "", "success", "outcome of each run"),
-         ("wall_time", "wall time of the run [s]", "wall_time", "wall time of each simulation"))
+         ("wall_time", metric_label("wall_time", "wall time of the run"), "wall_time",
+          "wall time of each simulation"))
 #: line colours and markers of the models, in the registry's order (C3, red, marks failures)
 COLOURS = ("C0", "C1", "C2", "C4", "C5", "C6", "C7", "C8", "C9")
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*", "h")

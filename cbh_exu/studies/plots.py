@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.metrics import metric_label
 from ..params import parameter_facts
 from .task_spec import TaskSpec
 
@@ -196,7 +197,7 @@ def plot_on(ax: Any, task: TaskSpec, rows: Sequence[Mapping[str, Any]], title: s
                 label=f"best: {eps_text(task, bx)}" + (f" ({edge} edge)" if edge else ""))
     ax.axhline(0.0, color="0.7", lw=0.8)
     ax.set_xlabel(eps_axis_label(task, base_label))
-    ax.set_ylabel("speed [m/s]")
+    ax.set_ylabel(metric_label("speed"))
     head = title or f"task {task.name}"
     if edge:  # in the title, where it cannot cover a point
         head += f"\nbest at the {edge} edge of the range: optimum beyond?"

@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from ..analysis.metrics import metric_label
 from ..evaluate import evaluate, starts
 from ..params import HopperParams
 from . import pool
@@ -56,7 +57,7 @@ def plot_starts(rows: Sequence[Mapping[str, Any]], summary: Mapping[str, Any], t
     ax.axhline(summary["speed_median"], color="k", lw=1, ls="--",
                label=f"median {summary['speed_median']:.4g} m/s")
     ax.set_xlabel("initial rotor phase head.initial_angle [rad]")
-    ax.set_ylabel("forward speed [m/s]")
+    ax.set_ylabel(metric_label("speed", "forward speed"))
     ax.set_title(f"{title}\nhop fraction {summary['hop_fraction']:.2f} of {summary['n_starts']}"
                  " starts", fontsize=9)
     ax.grid(alpha=0.3)

@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.metrics import metric_label
+
 log = logging.getLogger(__name__)
 
 GAIT_STYLE = {"hop_1to1": ("C0", "o", "1:1 hop"), "hop_other": ("C1", "^", "other hop"),
@@ -75,7 +77,7 @@ def plot_history(rows: Sequence[dict[str, Any]], title: str, path: Path) -> Path
         ax.step(num[ok], best[ok], where="post", color="k", lw=1.5, label="best feasible so far")
     ax.axhline(0.0, color="0.8", lw=0.8)
     ax.set_xlabel("trial number [-]")
-    ax.set_ylabel("speed [m/s]")
+    ax.set_ylabel(metric_label("speed"))
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small", loc="lower right")

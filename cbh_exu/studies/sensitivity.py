@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.metrics import metric_label
 from ..evaluate import evaluate
 from ..files import atomic_write
 from ..params import HopperParams
@@ -53,7 +54,8 @@ from .trials import write_trials
 log = logging.getLogger(__name__)
 
 #: analysed outputs: key, label with unit
-OUTPUTS = (("speed", "speed [m/s]"), ("lift_height_median", "hop height (lift) [m]"),
+OUTPUTS = (("speed", metric_label("speed")),
+           ("lift_height_median", metric_label("lift_height_median", "hop height (lift)")),
            ("log10_cost_of_transport", "log10 cost of transport [-]"))
 SOBOL_KEYS = ("name", "kind", "method", "params", "n_base", "seed", "conf_level",
               "num_resamples", "robust")
@@ -249,7 +251,7 @@ def plot_gait_map(rows: Sequence[Mapping[str, Any]], mode_rows: Sequence[Mapping
     lim = float(np.nanmax(np.abs(grid))) if np.isfinite(grid).any() else 1.0
     mesh = ax.pcolormesh(epss, omegas, grid, shading="nearest", cmap="RdBu_r",
                          norm=colors.TwoSlopeNorm(0.0, -lim or -1.0, lim or 1.0))
-    fig.colorbar(mesh, ax=ax, label="speed [m/s]")
+    fig.colorbar(mesh, ax=ax, label=metric_label("speed"))
     e = np.array([r["eps"] for r in rows])
     w = np.array([r["omega"] for r in rows])
     hop = np.array([bool(r.get("hop_1to1")) for r in rows])

@@ -17,25 +17,21 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..analysis.metrics import METRICS
 from .space import SearchSpace
+from .store import write_csv
 
 #: user attribute: host:pid of the process that evaluates a trial
 OWNER = "worker"
 #: user attribute of trials that do not count towards the budget (and are no rows)
 BUDGET_VOID = "void"
 
-METRIC_COLUMNS = ["success", "speed", "gait", "hop_1to1", "lift_height_median", "lifts_per_turn",
-                  "flight_share", "slide_share", "hop_height_mean", "hop_height_max",
-                  "hop_frequency", "duty_factor", "max_bending_stress", "stress_ratio",
-                  "yielded", "t_max_stress", "max_stress_position", "cost_of_transport",
-                  "motor_power_mean", "fallen", "ok", "speed_median", "speed_min", "speed_max",
-                  "hop_fraction", "success_fraction", "n_starts", "reason", "wall_time",
-                  "sim_wall_time"]
+#: the metric columns: every metric of the one table of metric facts, in its order
+METRIC_COLUMNS: list[str] = list(METRICS)
 
 
 def columns(space: SearchSpace) -> list[str]:
@@ -63,27 +59,10 @@ def trial_rows(study: Any, space: SearchSpace) -> list[dict[str, Any]]:
     return sorted(rows, key=lambda r: r["number"])
 
 
-def _fmt(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "1" if v else "0"
-    if isinstance(v, float):
-        return repr(v)
-    return str(v).replace("\n", " ")
-
-
 def write_trials(rows: Sequence[dict[str, Any]], space: SearchSpace, path: Path) -> Path:
-    """Write ``trials.csv`` atomically (temp file + rename)."""
-    cols = columns(space)
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=cols, restval="", extrasaction="ignore")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: _fmt(v) for k, v in r.items()})
-    os.replace(tmp, path)
-    return path
+    """Write ``trials.csv`` atomically (the one CSV writer: :func:`cbh_exu.studies.store.write_csv`:
+    floats with every digit, flags 1/0)."""
+    return write_csv(path, rows, columns(space))
 
 
 def read_trials(path: Path) -> list[dict[str, str]]:
