@@ -99,7 +99,7 @@ def test_two_kinds_with_one_fidelity_task_key_are_refused_by_name(monkeypatch) -
 
 def test_a_constrained_kind_is_named_in_the_registry_alone(monkeypatch) -> None:
     """Validation asks the registry which kinds carry index-3 constraints (ρ∞ = 1 refused)."""
-    shell = registry.BeamKind("shell", robot="cbh_exu.robots.ancf:AncfRobot")
+    shell = registry.BeamKind("shell", robot="robots.ancf:AncfRobot")
     monkeypatch.setitem(registry.BEAMS, "shell", shell)
     p = BASE.replace(beam={"kind": "shell"}, sim={"spectral_radius": 1.0})
     assert not [m for m in problems(p) if "spectral_radius" in m]

@@ -4,7 +4,8 @@ A :class:`BeamKind` says everything the package needs to know about a beam model
 plots and tables; for a **chain** (rigid bodies joined by torsional springs) the builder
 ``HopperParams -> ChainBeam`` (its own module under :mod:`cbh_exu.beams`; both chain
 formulations, tree and bodies, assemble it); for a beam that is not a chain, the robot class
-that assembles it (``"module:Class"``, a :class:`~cbh_exu.robots.protocol.HopperModel` with the
+that assembles it (``"module:Class"``, the module named within the package, e.g.
+``"robots.ancf:AncfRobot"``: the FMU loads the package under another name; a :class:`~cbh_exu.robots.protocol.HopperModel` with the
 :class:`~cbh_exu.robots.protocol.ClampedModel` hooks, like ANCF's); whether its robot carries
 index-3 joint constraints whatever ``beam.formulation`` says (generalized-α needs ρ∞ < 1
 then); and the element counts ``task=fidelity`` compares by default.
@@ -41,7 +42,7 @@ class BeamKind:
 
     label: str = ""  # what plots and tables call it ("": its name)
     chain: Callable[[HopperParams], ChainBeam] | None = None  # a chain model's builder
-    robot: str = ""  # a model that is not a chain: "module:Class" of its robot
+    robot: str = ""  # not a chain: "module:Class" of its robot, the module within the package
     constrained: bool = False  # index-3 joint constraints whatever beam.formulation says
     fidelity_counts: tuple[int, ...] = CHAIN_COUNTS  # task=fidelity's default element counts
 
@@ -55,7 +56,7 @@ BEAMS: dict[str, BeamKind] = {
     "rigid_chain": BeamKind("rigid chain (the report's)", chain=rigid_chain),
     "hencky_chain": BeamKind("Hencky chain", chain=hencky_chain),  # convergent (trapezoidal)
     # ANCF cable elements clamped to foot and head: its own robot; the clamps are joints
-    "ancf": BeamKind("ANCF cable", robot="cbh_exu.robots.ancf:AncfRobot", constrained=True,
+    "ancf": BeamKind("ANCF cable", robot="robots.ancf:AncfRobot", constrained=True,
                      fidelity_counts=(4, 8, 16)),
 }
 #: the package's own kinds (a study's workers get any other from their parent)

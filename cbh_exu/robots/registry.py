@@ -45,7 +45,8 @@ def robot_class(kind: str, formulation: str) -> type:
     if b.chain is not None:
         return CHAIN_FORMULATIONS[formulation]
     module, _, name = b.robot.partition(":")
-    return getattr(importlib.import_module(module), name)
+    package = __name__.rsplit(".", 2)[0]  # the package's own name (the FMU imports it as another)
+    return getattr(importlib.import_module(f"{package}.{module}"), name)
 
 
 def robot_classes() -> dict[tuple[str, str], type]:
