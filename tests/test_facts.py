@@ -301,7 +301,7 @@ def test_fmu_parameter_info_is_the_facts():
     assert PARAMETER_INFO["head.gain_k_ctrl"][0] == "N.m.s/rad"
     assert PARAMETER_INFO["design.density"][0] == "kg/m3"
     assert PARAMETER_INFO["sim.spectral_radius"][0] == ""
-    assert "0 = the material's" in PARAMETER_INFO["design.youngs_modulus"][1]
+    assert "0 in the FMU" in PARAMETER_INFO["design.youngs_modulus"][1]
     # the beam kinds are the registry's, named in the FMU's description as in --help
     from cbh_exu.beams.registry import beam_kinds
 

@@ -114,9 +114,12 @@ import fmpy
 from fmpy.fmi2 import FMU2Slave
 fmu, other = sys.argv[1], sys.argv[2]
 rows = {}
+# beam.kind is an Enumeration: its items' values (an integer to the FMU)
+KINDS = {i.name: int(i.value) for v in fmpy.read_model_description(fmu).modelVariables
+         if v.name == "beam.kind" for i in v.declaredType.items}
 # instance after instance, each from its own temporary extraction (deleted when freed)
 for kind in ("rigid_chain", "hencky_chain", "ancf"):
-    res = fmpy.simulate_fmu(fmu, stop_time=0.02, start_values={"beam.kind": kind})
+    res = fmpy.simulate_fmu(fmu, stop_time=0.02, start_values={"beam.kind": KINDS[kind]})
     rows[kind] = [len(res), bool(all(map(lambda v: v == v, res["foot_z"])))]
 # two instances alive at once, one of them from an FMU built from other code
 def inst(path, name, kind):
@@ -126,7 +129,7 @@ def inst(path, name, kind):
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
     refs = {v.name: v.valueReference for v in md.modelVariables}
     s.instantiate(); s.setupExperiment(startTime=0.0); s.enterInitializationMode()
-    s.setString([refs["beam.kind"]], [kind]); s.exitInitializationMode()
+    s.setInteger([refs["beam.kind"]], [KINDS[kind]]); s.exitInitializationMode()
     return s, refs, unzip
 a, ra, ua = inst(fmu, "a", "ancf")
 b, rb, ub = inst(other, "b", "hencky_chain")
@@ -419,8 +422,10 @@ for item in sys.argv[3:]:
     code = cosim_run.main([sys.argv[1], "--stop", "0.05", "--step", "0.01", "--set", item])
     assert code == 0, (item, code)
 """
+#: (name, --set text, start value for fmpy): an Integer, an Enumeration by its item's value and
+#: one by its item's name (beam.kind's item 2 is hencky_chain: the registry's order)
 SETS = [("beam.n_elements", "2", 2), ("head.direction", "1", 1),
-        ("beam.kind", "hencky_chain", "hencky_chain")]
+        ("beam.kind", "hencky_chain", 2)]
 
 
 def _cosim_run_module():
@@ -430,8 +435,9 @@ def _cosim_run_module():
     return module
 
 
-def test_cosim_run_sets_integer_and_string_parameters(fmu):
-    """Integer and String start values reach the FMU in libcosim: it then agrees with FMPy."""
+def test_cosim_run_sets_integer_and_enumeration_parameters(fmu):
+    """Integer and Enumeration start values (by item value and by item name) reach the FMU in
+    libcosim: it then agrees with FMPy."""
     pytest.importorskip("libcosimpy")
     out = subprocess.run([sys.executable, "-c", COSIM_SETS, fmu, str(REPO / "fmu"),
                           *(f"{name}={text}" for name, text, _ in SETS)],

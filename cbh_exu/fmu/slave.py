@@ -1,22 +1,31 @@
-"""The CurvedBeamHopper FMU's model: what ``fmu/CurvedBeamHopper.py`` (the pythonfmu slave) runs.
+"""The CurvedBeamHopper FMU's model: one core behind the FMI 2.0 and the FMI 3.0 front ends.
 
-The slave file is only an entry point: it loads the FMU's own copy of this package (from the
-instance's resources, see that file) and hands every FMI call to a :class:`SlaveModel`. Keeping the
-model here means each instance runs the code of the FMU it came from, and nothing of it has to be
-read from disk after instantiation.
+The FMU's entry points (``fmu/CurvedBeamHopper.py`` for FMI 2.0 with pythonfmu,
+``fmu/fmi3/CurvedBeamHopperFmi3.py`` for FMI 3.0 with pythonfmu3) are thin: they load the FMU's own
+copy of this package from the instance's resources, register the :class:`Variable` list of a
+:class:`SlaveModel` with their library's variable classes and hand every FMI call to it. The model
+knows no FMI library: it describes its variables, answers the calls and reports a failed call
+through the ``log_error`` callback of its front end.
 
 Status protocol
 ---------------
-pythonfmu 0.7 can only return fmi2OK, fmi2Discard (do_step returned False) or fmi2Fatal (a Python
-exception; pythonfmu then also frees the instance's Python objects, and a later
-fmi2FreeInstance frees them again). The FMU's linux64 binary is a status shim
-(``fmu/shim/fmi2_status_shim.c``) in front of pythonfmu's: a call during which the model logged a
-message with status fmi2Error returns fmi2Error. So, behind the shim, the model never raises: a
-failed call logs its reason (:meth:`SlaveModel.fail`) and returns normally; the instance stays
-usable where that makes sense (a refused step or input changes nothing) and says why not where
-it does not (after a solver failure: fmi2Reset or fmi2SetFMUstate). Without the shim (win64, or
-an FMU built without a C compiler) it falls back to pythonfmu's statuses: fmi2Discard for a failed
-step, fmi2Fatal (an exception) for invalid parameters or input, with the message also on stderr.
+A failed call logs its reason (:meth:`SlaveModel.fail`, one line) and returns normally; the
+instance stays usable where that makes sense (a refused step or input changes nothing) and says
+why not where it does not (after a solver failure: fmi*Reset or fmi*SetFMUstate). The front ends
+turn that into statuses:
+
+- FMI 2.0 behind the linux64 status shim (``fmu/shim/fmi2_status_shim.c``): the logged error
+  makes the call's status fmi2Error.
+- FMI 2.0 without the shim (win64, a build without a C compiler): pythonfmu 0.7 can only return
+  fmi2OK, fmi2Discard (a failed step) or fmi2Fatal (a Python exception): ``raise_refusals`` makes
+  a refused parameter or input raise (fmi2Fatal), and the message also goes to stderr (pythonfmu
+  drops log messages unless debug logging is on).
+- FMI 3.0 (pythonfmu3 0.3.4): fmi3DoStep returns the step's status (fmi3Error); the other calls
+  have no status of their own in pythonfmu3 (an exception would be fmi3Fatal, after which
+  pythonfmu3 releases the instance's Python objects twice at fmi3FreeInstance), so they log the
+  error and return: an instance whose initialization was refused refuses every step, naming why.
+
+Bounds of one fmi*DoStep: :data:`MAX_STEP_SOLVER_STEPS` solver steps (fmu/README.md).
 """
 
 from __future__ import annotations
@@ -24,16 +33,10 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
 from collections.abc import Callable
-from dataclasses import fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
-
-from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real, String
-from pythonfmu.default_experiment import DefaultExperiment
-from pythonfmu.enums import Fmi2Initial, Fmi2Status
-from pythonfmu.logmsg import LogMsg
 
 from ..params import HopperParams, problems
 from ..stepper import OUTPUT_NAMES, Stepper, contact_output_names
@@ -44,9 +47,17 @@ from .build import (
     PARAMETER_INFO,
     STRUCTURAL,
     default_step_size,
+    enumeration_items,
 )
+from .checkpoint import CheckpointedRun
 
 log = logging.getLogger(__name__)
+
+#: solver steps (of sim.dt) one communication step may take at most: a larger step is refused
+#: (fmi2Error/fmi3Error, nothing changed) instead of running for hours without a way to stop it
+#: (doStep(0, 1e9) was 1e12 steps). 100 s simulated at the default sim.dt = 1 ms; the wall time
+#: of such a step is in bench/RESULTS.md (section "FMU reliability and FMI 3.0").
+MAX_STEP_SOLVER_STEPS = 100_000
 
 _INITIAL_CACHE: dict[str, dict[str, float]] = {}
 
@@ -61,26 +72,65 @@ def _initial_outputs(p: HopperParams) -> dict[str, float]:
     return _INITIAL_CACHE[key]
 
 
+def solver_steps(h: float, dt: float) -> int:
+    """Solver steps of a communication step ``h`` [s] at ``sim.dt`` = ``dt`` [s]: h/dt for a
+    multiple of dt, else ceil(h/dt) (the stepper's equal sub-steps)."""
+    k = h / dt
+    if round(k) >= 1 and abs(k - round(k)) <= 1e-6 * max(1.0, k):  # as Stepper decides
+        return int(round(k))
+    return max(1, math.ceil(k))
+
+
 class CallFailedError(RuntimeError):
-    """An FMI call failed (raised only without the status shim: pythonfmu makes it fmi2Fatal)."""
+    """An FMI call failed (raised only when the front end asks for it: FMI 2.0 without the
+    status shim, where pythonfmu makes it fmi2Fatal)."""
+
+
+@dataclass
+class Variable:
+    """One FMU variable as the model sees it; the front end makes it its library's variable.
+
+    ``type``: ``Real``, ``Integer``, ``Enumeration`` (accessed as an integer: the item's value)
+    or ``String`` (FMI 2.0's names; FMI 3.0: Float64, Int32, Enumeration, String).
+    ``causality``: parameter, input or output; ``variability``: fixed, continuous or discrete.
+    Units, bounds and the enumerations' items are the build's (:mod:`cbh_exu.fmu.build`).
+    """
+
+    name: str
+    type: str
+    causality: str
+    variability: str
+    start: Any
+    description: str
+    getter: Callable[[], Any]
+    setter: Callable[[Any], None] | None = None
+    exact: bool = False  # initial="exact" (the outputs: their start values are the t = 0 state)
 
 
 class SlaveModel:
-    """Everything the CurvedBeamHopper slave does, for one FMU instance.
+    """Everything the CurvedBeamHopper slave does, for one FMU instance (module doc).
 
-    ``slave`` is the pythonfmu ``Fmi2Slave``: the model registers the FMU's variables on it and
-    writes log messages into its queue. The model keeps no reference to the slave (the slave
-    refers to the model): when pythonfmu drops the instance (fmi2Reset, fmi2FreeInstance) both
-    are freed at once and the model's solver thread ends (:meth:`close`), with no garbage cycle
-    left for a later collection. ``shim`` tells whether the host talks to the status shim.
+    ``resources``: the FMU's resources folder (``defaults.json``: the parameters' start values);
+    ``log_error(msg)``: report a failed call to the host through the front end's logger;
+    ``raise_refusals``: raise :class:`CallFailedError` after a refused parameter or input (FMI 2.0
+    without the shim); ``echo``: also log failures to Python's logging (stderr) because the front
+    end's messages may never reach the host; ``fmi``: "fmi2" or "fmi3", for the messages.
+
+    The model keeps no reference to the front end's slave object (the slave refers to the model):
+    when the library drops the instance (reset, free) both go at once and the model's solver
+    thread ends (:meth:`close`), with no garbage cycle left for a later collection.
     """
 
-    def __init__(self, slave: Any, *, shim: bool):
-        self.shim = shim
-        self._queue: list = slave.log_queue
-        self._name = str(slave.instance_name)
-        res = Path(slave.resources) if slave.resources else None
-        path = res / "defaults.json" if res is not None else None
+    def __init__(self, resources: Path | None, *, log_error: Callable[[str], None],
+                 name: str = "", raise_refusals: bool = False, echo: bool = False,
+                 fmi: str = "fmi2"):
+        self._log_error = log_error
+        self._last_failure = ""
+        self._name = name
+        self.raise_refusals = raise_refusals
+        self.echo = echo
+        self.fmi = fmi
+        path = resources / "defaults.json" if resources is not None else None
         if path is not None and path.is_file():
             data = json.loads(path.read_text())
         else:
@@ -88,6 +138,8 @@ class SlaveModel:
         self._base = HopperParams.from_dict(data)
         self._values: dict[str, object] = {}
         self._kinds: dict[str, type] = {}
+        self._items: dict[str, dict[int, object]] = {}  # enumeration: item value -> choice
+        self.variables: list[Variable] = []
         for group in GROUPS:
             sub = getattr(self._base, group)
             for f in fields(sub):
@@ -98,15 +150,16 @@ class SlaveModel:
                 if key in OPTIONAL_FLOATS and value is None:
                     value = 0.0
                 self._values[key] = value
-                slave.register_variable(self._parameter(key, value))
+                self.variables.append(self._parameter(key, value))
         self._n_points = int(self._base.contact.points)
         self._omega_input = float(self._base.design.omega)
         self._omega_input_set = False
-        slave.register_variable(Real(
-            "omega_command", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-            start=self._omega_input, getter=lambda: self._omega_input, setter=self._set_omega,
-            description="commanded rotor speed omega_des [rad/s] (magnitude; head.direction sets"
-                        " the sense); until set, design.omega"))
+        self.variables.append(Variable(
+            "omega_command", "Real", "input", "continuous", self._omega_input,
+            "commanded rotor speed omega_des [rad/s], signed: in the sense of head.direction"
+            " (a negative command turns the rotor the other way and rotor_speed follows it,"
+            " 0 stops it); until set, design.omega",
+            getter=lambda: self._omega_input, setter=self._set_omega))
         self._out: dict[str, float] = {}
         names = list(OUTPUT_NAMES) + contact_output_names(self._n_points)
         initial = _initial_outputs(self._base)  # the outputs at t = 0 of the built defaults
@@ -115,44 +168,68 @@ class SlaveModel:
             _, desc = OUTPUT_UNITS[name.split("_", 1)[1] if name.startswith("contact") else name]
             if name.startswith("contact"):
                 desc = f"contact point {name[7]} (0 = back): {desc}"
-            cls = Integer if name.endswith("_state") else Real
-            var = Fmi2Variability.discrete if cls is Integer else Fmi2Variability.continuous
-            slave.register_variable(cls(
-                name, causality=Fmi2Causality.output, variability=var,
-                initial=Fmi2Initial.exact, start=self._out[name], description=desc,
-                getter=lambda n=name: self._out[n]))
+            integer = name.endswith("_state")
+            self.variables.append(Variable(
+                name, "Integer" if integer else "Real", "output",
+                "discrete" if integer else "continuous", self._out[name], desc,
+                getter=lambda n=name: self._out[n], exact=True))
         s = self._base.sim
-        slave.default_experiment = DefaultExperiment(
-            start_time=0.0, stop_time=float(s.t_end), step_size=default_step_size(s.dt))
-        self.stepper: Stepper | None = None
+        #: (start [s], stop [s], step [s]) of the DefaultExperiment
+        self.default_experiment = (0.0, float(s.t_end), default_step_size(s.dt))
+        self.run: CheckpointedRun | None = None
         self._t0 = 0.0  # [s] the host's start time: model time = host time - _t0
         self._failed = ""  # why the model cannot go on (a solver failure); "" while it can
+        self._not_initialized = ""  # why the last initialization was refused
 
     # ----------------------------------------------------------------------------------------
-    def _parameter(self, key: str, value: object):
+    def _parameter(self, key: str, value: object) -> Variable:
         unit, desc = PARAMETER_INFO[key]
         if key in STRUCTURAL:
             desc += " (structural: fixed when the FMU was built)"
-        kw: dict[str, Any] = dict(
-            causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-            description=f"{desc} [{unit}]" if unit else desc,
-            getter=lambda: self._values[key], setter=lambda v: self._set_parameter(key, v))
+        description = f"{desc} [{unit}]" if unit else desc
+        items = enumeration_items(key, value)
+        if items is not None:
+            self._kinds[key] = type(value)
+            self._items[key] = {v: choice for choice, v, _ in items}
+            start = next(v for choice, v, _ in items if choice == value)
+            return Variable(key, "Enumeration", "parameter", "fixed", start, description,
+                            getter=lambda: self._item_value(key),
+                            setter=lambda v: self._set_parameter(key, v))
         if isinstance(value, (bool, str)):
             self._kinds[key] = str
-            return String(key, start=str(value), **kw)
-        if isinstance(value, int):
+            kind, start = "String", str(value)
+        elif isinstance(value, int):
             self._kinds[key] = int
-            return Integer(key, start=int(value), **kw)
-        self._kinds[key] = float
-        return Real(key, start=float(value), **kw)
+            kind, start = "Integer", int(value)
+        else:
+            self._kinds[key] = float
+            kind, start = "Real", float(value)
+        return Variable(key, kind, "parameter", "fixed", start, description,
+                        getter=lambda: self._values[key],
+                        setter=lambda v: self._set_parameter(key, v))
+
+    def _item_value(self, key: str) -> int:
+        value = self._values[key]
+        return next(v for v, choice in self._items[key].items() if choice == value)
 
     def _set_parameter(self, key: str, value: object) -> None:
-        value = self._kinds[key](value)
-        if self.stepper is not None:
+        if key in self._items:
+            items = self._items[key]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or int(value) != value or int(value) not in items:
+                named = ", ".join(f"{v} = {c}" for v, c in sorted(items.items()))
+                self.fail(f"{key} must be one of its enumeration's items ({named}); got"
+                          f" {value!r}, the value {self._values[key]!r} is kept")
+                self._refuse()
+                return
+            value = items[int(value)]
+        else:
+            value = self._kinds[key](value)
+        if self.run is not None:
             if value != self._values[key]:
-                self.fail(f"parameter {key} is fixed once the model is initialized (set it before"
-                          " fmi2ExitInitializationMode, or fmi2Reset first); the value"
-                          f" {self._values[key]!r} is kept")
+                self.fail(f"parameter {key} is fixed once the model is initialized (set it"
+                          f" before {self.fmi}ExitInitializationMode, or {self.fmi}Reset first);"
+                          f" the value {self._values[key]!r} is kept")
                 self._refuse()
             return
         self._values[key] = value
@@ -166,8 +243,8 @@ class SlaveModel:
             return
         self._omega_input = w
         self._omega_input_set = True
-        if self.stepper is not None and self.stepper.solver is not None:
-            self.stepper.set_omega_command(w)
+        if self.run is not None:
+            self.run.set_omega_command(w)
 
     def _params(self) -> tuple[HopperParams | None, list[str]]:
         data = self._base.to_dict()
@@ -190,99 +267,113 @@ class SlaveModel:
 
     # ----------------------------------------------------------------------------------------
     def fail(self, msg: str) -> None:
-        """Report a failed call: an fmi2Error log message (the shim makes it the call's status)."""
-        self._queue.append(LogMsg(Fmi2Status.error, "logStatusError", msg))
-        if not self.shim:  # pythonfmu shows messages only with debug logging on
+        """Report a failed call (one line) through the front end's logger."""
+        self._last_failure = msg
+        self._log_error(msg)
+        if self.echo:
             log.error("[%s] %s", self._name, msg)
 
     def _refuse(self) -> None:
-        """End a failed call: behind the shim the logged error is the status; without it, only
-        an exception (fmi2Fatal) stops the host."""
-        if not self.shim:
-            raise CallFailedError("; ".join(m.msg for m in self._queue[-1:]))
+        """End a refused call: only with ``raise_refusals`` an exception stops the host."""
+        if self.raise_refusals:
+            raise CallFailedError(self._last_failure)
 
     def guard(self, what: str, call: Callable[[], Any], default: Any = None) -> Any:
-        """Run one FMI call; an unexpected exception becomes an fmi2Error message (behind the
-        shim) so that it never reaches pythonfmu as fmi2Fatal."""
+        """Run one FMI call; an unexpected exception becomes an error message (unless
+        ``raise_refusals``) so that it never reaches the library as a fatal error."""
         try:
             return call()
         except CallFailedError:
             raise
         except Exception as exc:  # noqa: BLE001 -- every failure is reported to the host
-            if not self.shim:
+            if self.raise_refusals:
                 raise
             msg = str(exc).strip().splitlines()
             self.fail(f"{what} failed: {type(exc).__name__}: {msg[-1] if msg else exc!r}")
             return default
 
+    @property
+    def host_time(self) -> float:
+        """[s] the host's time of the model's state (start time + model time)."""
+        return self._t0 + (self.run.time if self.run is not None else 0.0)
+
     # ----------------------------------------------------------------------------------------
-    def setup_experiment(self, start_time: float, stop_time: float | None,
-                         tolerance: float | None) -> None:
+    def setup_experiment(self, start_time: float) -> None:
         if not math.isfinite(float(start_time)):
             self.fail(f"the start time must be a finite number [s] (got {start_time!r})")
             self._refuse()
             return
         self._t0 = float(start_time)
 
-    def exit_initialization_mode(self) -> None:
+    def exit_initialization_mode(self) -> bool:
+        """Build the model from the parameters set; False (after the messages) when refused."""
         p, found = self._params()
         if found:
             for msg in found:
                 self.fail(f"invalid parameter: {msg}")
+            self._not_initialized = "; ".join(found)
             self._refuse()
-            return
-        record = os.environ.get("CBH_FMU_RECORD", "0") == "1"
+            return False
         self.close()
-        self.stepper = Stepper(p, record=record).initialize()
+        self.run = CheckpointedRun(p)
         self._failed = ""
+        self._not_initialized = ""
         if self._omega_input_set:
-            self.stepper.set_omega_command(self._omega_input)
+            self.run.set_omega_command(self._omega_input)
         else:
             self._omega_input = float(p.design.omega)
-        self._update_outputs()
+        return self._update_outputs()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        st = self.stepper
-        if st is None:
-            self.fail("fmi2DoStep before the model was initialized (fmi2ExitInitializationMode"
-                      " did not succeed)")
+        """One communication step; False (after the message) when it was refused or failed."""
+        run = self.run
+        h = float(step_size)
+        if run is None:
+            why = (f": invalid parameter: {self._not_initialized}" if self._not_initialized
+                   else f" ({self.fmi}ExitInitializationMode did not succeed)")
+            self.fail(f"{self.fmi}DoStep before the model was initialized{why}")
             return False
         t = float(current_time) - self._t0
         if self._failed:
-            self.fail(f"{self._failed}; it cannot continue from there: fmi2Reset the instance or"
-                      " fmi2SetFMUstate to a state saved before")
+            self.fail(f"{self._failed}; it cannot continue from there: {self.fmi}Reset the"
+                      f" instance or {self.fmi}SetFMUstate to a state saved before")
             return False
-        problem = st.step_problem(t, float(step_size))
+        problem = run.step_problem(t, h)
+        if not problem and h > 0 and solver_steps(h, run.dt) > MAX_STEP_SOLVER_STEPS:
+            n = solver_steps(h, run.dt)
+            problem = (f"h = {h:.6g} s is {n:.6g} solver steps of sim.dt = {run.dt:g} s, more"
+                       f" than the {MAX_STEP_SOLVER_STEPS} one communication step may take;"
+                       f" use steps of at most {MAX_STEP_SOLVER_STEPS * run.dt:g} s")
         if problem:
             self.fail(f"step refused: {problem}; the model stays at t ="
-                      f" {st.time + self._t0!r} s")
+                      f" {run.time + self._t0!r} s")
             return False
-        if not st.do_step(t, float(step_size)):
+        if not run.do_step(t, h):
             self._failed = (f"the model failed in the step from t = {current_time:.9g} s:"
-                            f" {st.failure}")
-            self.fail(f"{self._failed}; it cannot continue from there: fmi2Reset the instance or"
-                      " fmi2SetFMUstate to a state saved before")
+                            f" {run.failure}")
+            self.fail(f"{self._failed}; it cannot continue from there: {self.fmi}Reset the"
+                      f" instance or {self.fmi}SetFMUstate to a state saved before")
             return False
         return self._update_outputs()
 
     def _update_outputs(self) -> bool:
-        out = self.stepper.outputs()
+        out = self.run.outputs()
         bad = [n for n in self._out if isinstance(out[n], float) and not math.isfinite(out[n])]
         for name in self._out:
             v = out[name]
             self._out[name] = int(v) if name.endswith("_state") else float(v)
         if bad:
             self._failed = (f"the model's state became non-finite ({', '.join(bad)}) at t ="
-                            f" {self.stepper.time + self._t0:.9g} s")
+                            f" {self.run.time + self._t0:.9g} s")
             self.fail(self._failed)
             return False
         return True
 
     def close(self) -> None:
-        """End the solver thread and drop the Exudyn system (fmi2Terminate; idempotent)."""
-        if self.stepper is not None:
-            self.stepper.close()
-            self.stepper = None
+        """End the solver thread and drop the Exudyn system (terminate; idempotent)."""
+        if self.run is not None:
+            self.run.close()
+            self.run = None
 
     def __del__(self):
         try:
@@ -292,29 +383,30 @@ class SlaveModel:
 
     # ----------------------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
-        """fmi2GetFMUstate: parameters, input, failure and the stepper's exact state."""
+        """fmi*GetFMUstate: parameters, input, failure and the run's exact state (its last
+        checkpoint and the journal since it: bounded, :mod:`cbh_exu.fmu.checkpoint`)."""
         return {"values": dict(self._values), "omega": [self._omega_input, self._omega_input_set],
                 "t0": self._t0, "failed": self._failed,
-                "stepper": self.stepper.get_state() if self.stepper is not None else None}
+                "run": self.run.get_state() if self.run is not None else None}
 
     def set_state(self, state: dict[str, Any]) -> None:
-        """fmi2SetFMUstate: back to a state of :meth:`get_state` (replays the journal)."""
+        """fmi*SetFMUstate: back to a state of :meth:`get_state`."""
         self._values.update(state["values"])
         omega, omega_set = state["omega"]
         self._omega_input, self._omega_input_set = float(omega), bool(omega_set)
         self._t0 = float(state["t0"])
-        st = state["stepper"]
-        if st is None:
+        run = state["run"]
+        if run is None:
             self.close()
             self._failed = str(state["failed"])
             return
-        if self.stepper is None:
+        if self.run is None:
             p, found = self._params()
             if found:
                 self.fail("cannot restore the state: " + "; ".join(found))
                 self._refuse()
                 return
-            self.stepper = Stepper(p, record=False)
-        self.stepper.set_state(st)
+            self.run = CheckpointedRun(p)
+        self.run.set_state(run)
         self._failed = str(state["failed"])
         self._update_outputs()

@@ -77,13 +77,17 @@ class Design:
                                 doc="beam angle at the foot, + = counter-clockwise")
     material: str = param("aluminium", choices=tuple(MATERIALS),
                           doc="beam material (a custom one: set youngs_modulus and density)")
+    # unset (None) = the material's value; a value that is set must be > 0 (POSITIVE). The FMU
+    # has no "unset" for a number: there 0 stands for it (fmu.build.OPTIONAL_FLOATS)
     youngs_modulus: float | None = param(None, unit="Pa", symbol="E", **POSITIVE,
-                                         doc="Young's modulus, null = the material's")
+                                         doc="Young's modulus; unset = the material's (null"
+                                             " in a config, 0 in the FMU)")
     density: float | None = param(None, unit="kg/m^3", symbol="rho", **POSITIVE,
-                                  doc="density, null = the material's")
+                                  doc="density; unset = the material's (null in a config, 0 in"
+                                      " the FMU)")
     yield_strength: float | None = param(None, unit="Pa", symbol="sigma_y", **POSITIVE,
-                                         doc="yield strength (yield check), null = the"
-                                             " material's")
+                                         doc="yield strength (yield check); unset = the"
+                                             " material's (null in a config, 0 in the FMU)")
     radius: float = param(0.15, unit="m", symbol="R", **POSITIVE, doc="radius (shape circle)")
     total_length: float = param(0.5, unit="m", symbol="N*l_elem", **POSITIVE,
                                 doc="arc length (shapes ellipse_trim, triangle)")

@@ -37,14 +37,31 @@
  *    order), and, when the host unloads the shim but pythonfmu's library stays loaded, right
  *    then (what pythonfmu itself does when its library is unloaded).
  *
- * Python can ask whether it runs behind this shim: cbh_fmi2_status_shim_version() (1).
+ * 5. Resource location. FMI 2.0 passes fmi2Instantiate the resources folder as a URI (RFC 3986,
+ *    file scheme: percent-encoded, "file:///path", "file:/path" or "file://localhost/path").
+ *    pythonfmu 0.7 only replaces "%20" by a space and cuts "file://": under a folder whose name
+ *    has a non-ASCII character or a '%' (fmpy's "file:///tmp/%C3%BCn%C3%AF/resources") it opens
+ *    a path that does not exist, its findClass returns NULL without a Python error and it calls
+ *    that NULL: the host dies (SIGSEGV) in fmi2Instantiate. The shim decodes the URI itself
+ *    (resource_path) and hands pythonfmu "file://" + the decoded path, which pythonfmu turns back
+ *    into that path; a decoded path that pythonfmu would still change (it contains "%20") or
+ *    that Python cannot take as a str (not UTF-8) is passed as /proc/self/fd/N of the folder,
+ *    opened for the instance's lifetime. A location that is not a local folder is refused with
+ *    an fmi2Error message instead of a crash.
+ *
+ * Python can ask whether it runs behind this shim: cbh_fmi2_status_shim_version() (2).
  */
 #define _GNU_SOURCE
+#include <errno.h>
 #include <dlfcn.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 /* ---- the FMI 2.0 types (fmi2TypesPlatform.h, fmi2FunctionTypes.h) ---------------------------- */
 typedef void *fmi2Component;
@@ -206,6 +223,7 @@ typedef struct {
     size_t n_categories;
     fmi2Status worst;     /* worst status of a message logged during the current call */
     int dead;             /* pythonfmu returned fmi2Fatal: its Python objects are gone */
+    int resources_fd;     /* the resources folder as /proc/self/fd/N (see resource_path), or -1 */
 } Shim;
 
 static int wanted(const Shim *s, fmi2Status status, fmi2String category) {
@@ -217,13 +235,16 @@ static int wanted(const Shim *s, fmi2Status status, fmi2String category) {
     return 0;
 }
 
-static void forward(const Shim *s, fmi2String name, fmi2Status status, fmi2String category,
-                    fmi2String message) {
-    if (!s->host.logger) return;
+/* Log `message` as it is through the host's logger: the logger takes a printf format (FMI 2.0),
+ * and hosts that print it unformatted (fmpy) must not see a lone "%s", so '%' is doubled and the
+ * text is the format itself. */
+static void log_text(const Callbacks *host, fmi2String name, fmi2Status status,
+                     fmi2String category, fmi2String message) {
+    if (!host->logger) return;
     size_t n = strlen(message), extra = 0;
     for (size_t i = 0; i < n; i++) extra += message[i] == '%';
     if (!extra) {
-        s->host.logger(s->host.componentEnvironment, name, status, category, message);
+        host->logger(host->componentEnvironment, name, status, category, message);
         return;
     }
     char *text = malloc(n + extra + 1);
@@ -234,8 +255,13 @@ static void forward(const Shim *s, fmi2String name, fmi2Status status, fmi2Strin
         if (message[i] == '%') *p++ = '%';
     }
     *p = 0;
-    s->host.logger(s->host.componentEnvironment, name, status, category, text);
+    host->logger(host->componentEnvironment, name, status, category, text);
     free(text);
+}
+
+static void forward(const Shim *s, fmi2String name, fmi2Status status, fmi2String category,
+                    fmi2String message) {
+    log_text(&s->host, name, status, category, message);
 }
 
 static void log_message(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
@@ -268,7 +294,135 @@ static fmi2Status finish(Shim *s, fmi2Status r) {
     s->worst = fmi2OK;
 
 /* ---- the FMI 2.0 API ------------------------------------------------------------------------ */
-EXPORT int cbh_fmi2_status_shim_version(void) { return 1; }
+EXPORT int cbh_fmi2_status_shim_version(void) { return 2; }
+
+static int hex_value(char c) {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+}
+
+/* Whether the n bytes at s are valid UTF-8 (what Python's PyUnicode_FromString accepts). */
+static int is_utf8(const unsigned char *s, size_t n) {
+    size_t i = 0;
+    while (i < n) {
+        unsigned char c = s[i];
+        size_t len = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+        if (!len || i + len > n || (len == 2 && c < 0xC2)) return 0;
+        for (size_t k = 1; k < len; k++)
+            if ((s[i + k] & 0xC0) != 0x80) return 0;
+        if (len == 3 && ((c == 0xE0 && s[i + 1] < 0xA0) || (c == 0xED && s[i + 1] >= 0xA0))) return 0;
+        if (len == 4 && ((c == 0xF0 && s[i + 1] < 0x90) || c > 0xF4 || (c == 0xF4 && s[i + 1] >= 0x90)))
+            return 0;
+        i += len;
+    }
+    return 1;
+}
+
+/* The local path of an FMI 2.0 resource location (a file URI: "file:///p", "file:/p",
+ * "file://localhost/p", percent-encoded; a location without a scheme is taken as a path as it
+ * is). Returns a malloc'ed path, or NULL with *why set. */
+static char *resource_path(const char *location, const char **why) {
+    static char reason[512];
+    if (!location || !*location) {
+        *why = "no resource location given";
+        return NULL;
+    }
+    const char *p = location;
+    int uri = 0;
+    if (strncasecmp(p, "file:", 5) == 0) {
+        uri = 1;
+        p += 5;
+        if (p[0] == '/' && p[1] == '/') { /* an authority: empty or localhost */
+            const char *host = p + 2, *end = strchr(host, '/');
+            size_t n = end ? (size_t)(end - host) : strlen(host);
+            if (n != 0 && !(n == 9 && strncasecmp(host, "localhost", 9) == 0)) {
+                snprintf(reason, sizeof reason, "the resource location %.300s names the host"
+                         " '%.*s': only local folders (file:///path) can be loaded", location,
+                         (int)(n < 100 ? n : 100), host);
+                *why = reason;
+                return NULL;
+            }
+            p = host + n;
+        }
+    } else if (strstr(p, "://")) {
+        snprintf(reason, sizeof reason, "the resource location %.300s is not a file URI",
+                 location);
+        *why = reason;
+        return NULL;
+    }
+    if (p[0] != '/') {
+        snprintf(reason, sizeof reason, "the resource location %.300s is not an absolute path",
+                 location);
+        *why = reason;
+        return NULL;
+    }
+    size_t n = strlen(p);
+    char *out = malloc(n + 1), *o = out;
+    if (!out) {
+        *why = "out of memory";
+        return NULL;
+    }
+    for (size_t i = 0; i < n; i++) {
+        if (uri && p[i] == '%') {
+            int hi = hex_value(p[i + 1]); /* the string ends in NUL: no overread */
+            int lo = hi >= 0 ? hex_value(p[i + 2]) : -1;
+            if (hi < 0 || lo < 0 || (hi == 0 && lo == 0)) {
+                snprintf(reason, sizeof reason, "the resource location %.300s has a malformed"
+                         " percent-encoding at '%.3s'", location, p + i);
+                *why = reason;
+                free(out);
+                return NULL;
+            }
+            *o++ = (char)(hi * 16 + lo);
+            i += 2;
+        } else if (uri && (p[i] == '?' || p[i] == '#')) {
+            break; /* a query or fragment is not part of the path */
+        } else {
+            *o++ = p[i];
+        }
+    }
+    *o = 0;
+    return out;
+}
+
+/* The resource location to hand pythonfmu for the decoded folder `path`: "file://" + path, which
+ * pythonfmu turns back into path, or /proc/self/fd/N when pythonfmu or Python would change or
+ * refuse the path (*fd is then the descriptor, else -1). NULL with *why when the folder cannot be
+ * opened. */
+static char *location_for_pythonfmu(const char *path, int *fd, const char **why) {
+    static char reason[512];
+    *fd = -1;
+    int plain = !strstr(path, "%20") && is_utf8((const unsigned char *)path, strlen(path));
+    char *out;
+    if (plain) {
+        out = malloc(strlen(path) + 8);
+        if (!out) {
+            *why = "out of memory";
+            return NULL;
+        }
+        strcpy(out, "file://");
+        strcat(out, path);
+        return out;
+    }
+    *fd = open(path, O_PATH | O_DIRECTORY | O_CLOEXEC);
+    if (*fd < 0) {
+        snprintf(reason, sizeof reason, "cannot open the resources folder %.300s: %s", path,
+                 strerror(errno));
+        *why = reason;
+        return NULL;
+    }
+    out = malloc(64);
+    if (!out) {
+        close(*fd);
+        *fd = -1;
+        *why = "out of memory";
+        return NULL;
+    }
+    snprintf(out, 64, "file:///proc/self/fd/%d", *fd);
+    return out;
+}
 
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 
@@ -280,12 +434,25 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     if (!functions || !functions->logger) return NULL;
     pthread_once(&inner_once, load_inner);
     if (!inner.handle) {
-        functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal,
-                          "logStatusFatal", "%s", inner.error);
+        log_text(functions, instanceName, fmi2Fatal, "logStatusFatal", inner.error);
+        return NULL;
+    }
+    const char *why = NULL;
+    char *path = resource_path(resources, &why);
+    int fd = -1;
+    char *location = path ? location_for_pythonfmu(path, &fd, &why) : NULL;
+    free(path);
+    if (!location) {
+        log_text(functions, instanceName, fmi2Error, "logStatusError", why);
         return NULL;
     }
     Shim *s = calloc(1, sizeof *s);
-    if (!s) return NULL;
+    if (!s) {
+        free(location);
+        if (fd >= 0) close(fd);
+        return NULL;
+    }
+    s->resources_fd = fd;
     s->host = *functions;
     s->mine = *functions;
     s->mine.logger = log_message;
@@ -293,9 +460,11 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     s->mine.componentEnvironment = s;
     s->name = strdup(instanceName ? instanceName : "");
     s->logging_on = loggingOn == fmi2True;
-    s->inner = inner.Instantiate(instanceName, fmuType, guid, resources, &s->mine, visible,
+    s->inner = inner.Instantiate(instanceName, fmuType, guid, location, &s->mine, visible,
                                  fmi2True);
+    free(location);
     if (!s->inner) {
+        if (s->resources_fd >= 0) close(s->resources_fd);
         free(s->name);
         free(s);
         return NULL;
@@ -314,6 +483,7 @@ EXPORT void fmi2FreeInstance(fmi2Component c) {
     Shim *s = (Shim *)c;
     if (!s) return;
     if (!s->dead) inner.FreeInstance(s->inner);
+    if (s->resources_fd >= 0) close(s->resources_fd);
     free_categories(s);
     free(s->name);
     free(s);
