@@ -1,4 +1,4 @@
-"""Communication-step overhead of the FMU path vs. the physics.
+"""Communication-step overhead of the FMU path vs. the physics; the FMU's reliability figures.
 
 ``PYTHONPATH=. python bench/bench_fmu.py [--t-end 2] [--elements 16]`` times, for the same model:
 
@@ -10,6 +10,17 @@ Each path's wall time is ``physics + start-up + n_steps · overhead``; the start
 model, starting the solver thread, for fmpy also unpacking and instantiating the FMU) and the
 overhead per communication step are fitted by least squares over the three h, and the table
 gives the overhead next to the physics of one communication step (h / dt solver steps).
+
+``PYTHONPATH=. python bench/bench_fmu.py --reliability`` measures what issues 19/21 were about,
+through fmpy where a host sees it (run it with ``PYTHONPATH=<an older checkout>`` for the figures
+before; the script needs only ``build_fmu`` of the package):
+
+1. RSS growth per 100 instantiate/free cycles (tiny model, after 100 cycles of warm-up; gc and
+   ``malloc_trim`` before each reading, in a fresh process);
+2. the bound of one fmi2DoStep: the time of a refused absurd step and of the longest accepted
+   one (``MAX_STEP_SOLVER_STEPS`` solver steps, default robot);
+3. the state after 40 s simulated (default robot, h = 10 ms): its size (pickled, the Python
+   object pythonfmu keeps) and the time of fmi2SetFMUstate.
 """
 
 from __future__ import annotations
@@ -20,8 +31,143 @@ import time
 
 import numpy as np
 
+CYCLES = r"""
+import ctypes, gc, json, sys
+import fmpy
+from fmpy.fmi2 import FMU2Slave
+fmu, n, warm = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+md = fmpy.read_model_description(fmu)
+unzip = fmpy.extract(fmu)
+libc = ctypes.CDLL("libc.so.6")
+def rss():
+    gc.collect()
+    libc.malloc_trim(0)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+out = []
+for k in range(warm + n):
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="c")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
+    s.doStep(0.0, 0.01)
+    s.terminate(); s.freeInstance()
+    if k + 1 == warm or (k + 1 > warm and (k + 1 - warm) % 100 == 0):
+        out.append([k + 1, rss()])
+print(json.dumps(out))
+"""
+
+
+def reliability() -> None:
+    """The figures of bench/RESULTS.md, "FMU reliability and FMI 3.0 (issue 19/21)"."""
+    import json
+    import os
+    import pickle
+    import subprocess
+    import sys
+
+    import fmpy
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    from cbh_exu.fmu.build import build_fmu
+    from cbh_exu.params import HopperParams
+
+    print("package:", os.path.dirname(__import__("cbh_exu").__file__))
+    with tempfile.TemporaryDirectory() as tmp:
+        tiny = build_fmu(HopperParams().replace(sim={"t_end": 0.02}, beam={"n_elements": 2}),
+                         os.path.join(tmp, "tiny"))
+        out = subprocess.run([sys.executable, "-c", CYCLES, str(tiny), "500", "100"],
+                             capture_output=True, text=True, check=True)
+        rows = json.loads(out.stdout.strip().splitlines()[-1])
+        steps = [b[1] - a[1] for a, b in zip(rows, rows[1:], strict=False)]
+        print(f"1. RSS after {rows[0][0]} cycles {rows[0][1]:.1f} MB, then per 100 cycles: "
+              + ", ".join(f"{d:+.2f}" for d in steps)
+              + f" MB; 500 cycles: {rows[-1][1] - rows[0][1]:+.2f} MB")
+
+        p = HopperParams().replace(sim={"t_end": 40.0})
+        path = str(build_fmu(p, os.path.join(tmp, "default")))
+        md = fmpy.read_model_description(path)
+
+        def instance():
+            s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(path),
+                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName="b")
+            s.instantiate()
+            s.setupExperiment(startTime=0.0)
+            s.enterInitializationMode()
+            s.exitInitializationMode()
+            return s
+
+        try:
+            from cbh_exu.fmu.slave import MAX_STEP_SOLVER_STEPS
+        except ImportError:
+            MAX_STEP_SOLVER_STEPS = None  # noqa: N806 -- the code before the bound
+        if MAX_STEP_SOLVER_STEPS is None:
+            print("2. no bound: doStep(0, 1e9) is 1e12 solver steps (not run)")
+        else:
+            s = instance()
+            t0 = time.perf_counter()
+            try:
+                s.doStep(0.0, 1e9)
+            except FMICallException as exc:
+                status = exc.status
+            refused = time.perf_counter() - t0
+            h_max = MAX_STEP_SOLVER_STEPS * p.sim.dt
+            t0 = time.perf_counter()
+            s.doStep(0.0, h_max)
+            longest = time.perf_counter() - t0
+            s.terminate()
+            s.freeInstance()
+            print(f"2. doStep(0, 1e9): status {status} after {1e3 * refused:.2f} ms;"
+                  f" the longest accepted step, h = {h_max:g} s ({MAX_STEP_SOLVER_STEPS}"
+                  f" solver steps): {longest:.1f} s")
+
+        s = instance()
+        h, n = 0.01, 4000
+        t0 = time.perf_counter()
+        for k in range(n):
+            s.doStep(k * h, h)
+        run = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        state = s.getFMUstate()
+        t_get = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        s.setFMUstate(state)
+        t_set = time.perf_counter() - t0
+        s.freeFMUstate(state)
+        s.terminate()
+        s.freeInstance()
+        size = _state_size(p, h, n, pickle)
+        print(f"3. 40 s simulated ({n} steps of {h} s) in {run:.1f} s; fmi2GetFMUstate"
+              f" {1e3 * t_get:.1f} ms, fmi2SetFMUstate {t_set:.2f} s; the state's journal"
+              f" {size[0]} entries, {size[1] / 1e3:.0f} kB pickled")
+
+
+def _state_size(p, h: float, n: int, pickle) -> tuple[int, int]:
+    """(journal entries, pickled bytes) of the FMU's state after n steps of h, as the slave
+    keeps it (the checkpointed run; before it, the stepper's whole journal)."""
+    try:
+        from cbh_exu.fmu.checkpoint import CheckpointedRun as run_class
+    except ImportError:
+        from cbh_exu.stepper import Stepper
+
+        def run_class(q):
+            return Stepper(q, record=False).initialize()
+    run = run_class(p)
+    for k in range(n):
+        run.do_step(k * h, h)
+    state = run.get_state()
+    run.close()
+    return len(state["journal"]), len(pickle.dumps(state))
+
 
 def main() -> None:
+    import sys
+
+    if "--reliability" in sys.argv:
+        reliability()
+        return
     from fmpy import simulate_fmu
 
     from cbh_exu.fmu.build import build_fmu

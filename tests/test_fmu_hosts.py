@@ -32,6 +32,7 @@ from fmpy.simulation import apply_start_values  # noqa: E402
 
 from cbh_exu.fmu.build import (  # noqa: E402
     LINUX_INNER,
+    OPTIONAL_FLOATS,
     PARAMETER_BOUNDS,
     STRICT_MIN,
     build_fmu,
@@ -408,7 +409,9 @@ def test_bounds_in_the_model_description_are_the_validation_bounds(fmu):
             assert complaint(bound + side * step), (key, "outside", bound + side * step)
             if not (key in STRICT_MIN and side < 0):
                 assert not complaint(bound), (key, "bound", bound)
-        if key in STRICT_MIN:
+        if key in OPTIONAL_FLOATS:  # 0 is "unset" (the material's value), so min 0 is true
+            assert "0 in the FMU" in v.description, key
+        elif key in STRICT_MIN:
             assert "> 0" in v.description, key
     assert names["contact0_state"].min == "0" and names["contact0_state"].max == "2"
 
@@ -422,10 +425,10 @@ for item in sys.argv[3:]:
     code = cosim_run.main([sys.argv[1], "--stop", "0.05", "--step", "0.01", "--set", item])
     assert code == 0, (item, code)
 """
-#: (name, --set text, start value for fmpy): an Integer, an Enumeration by its item's value and
-#: one by its item's name (beam.kind's item 2 is hencky_chain: the registry's order)
-SETS = [("beam.n_elements", "2", 2), ("head.direction", "1", 1),
-        ("beam.kind", "hencky_chain", 2)]
+#: (name, --set text, start value for fmpy): an Integer and Reals (libcosim 0.0.6 ignores the
+#: Enumeration parameters: refused by cosim_run, test below)
+SETS = [("beam.n_elements", "2", 2), ("design.thickness", "1.3e-3", 1.3e-3),
+        ("head.rotor_radius_r", "0.04", 0.04)]
 
 
 def _cosim_run_module():
@@ -435,9 +438,8 @@ def _cosim_run_module():
     return module
 
 
-def test_cosim_run_sets_integer_and_enumeration_parameters(fmu):
-    """Integer and Enumeration start values (by item value and by item name) reach the FMU in
-    libcosim: it then agrees with FMPy."""
+def test_cosim_run_sets_integer_and_real_parameters(fmu):
+    """Integer and Real start values reach the FMU in libcosim: it then agrees with FMPy."""
     pytest.importorskip("libcosimpy")
     out = subprocess.run([sys.executable, "-c", COSIM_SETS, fmu, str(REPO / "fmu"),
                           *(f"{name}={text}" for name, text, _ in SETS)],
@@ -461,6 +463,7 @@ def test_cosim_run_sets_integer_and_enumeration_parameters(fmu):
     (["--set", "foot_x=1"], "output"),
     (["--set", "design.thickness=-1e-3"], "design.thickness must be"),
     (["--set", "beam.n_elements=5"], "beam.n_elements must be even"),
+    (["--set", "beam.kind=ancf"], "libcosim 0.0.6 ignores FMI Enumeration variables"),
     (["--omega", "0.05:nan"], "finite"),
     (["--omega", "0.05"], "expected t:w"),
     (["--step", "0"], "--step must be"),
@@ -499,3 +502,40 @@ def test_libcosim_gets_an_error_for_a_nan_input_and_the_process_goes_on(fmu):
     assert "refused:" in out.stdout and "omega_command must be a finite number" in out.stdout
     z = float(out.stdout.strip().splitlines()[-1].split()[-1])
     assert z == pytest.approx(direct(P, [0.03])[0, 1], abs=TOL)
+
+
+# --------------------------------------------------------------------- ecospy (Python API)
+ECOSPY_RUN = r"""
+import json, sys
+from ecospy import EcosSimulation, EcosSimulationStructure
+structure = EcosSimulationStructure()
+structure.add_model("hopper", sys.argv[1])
+sim = EcosSimulation(structure=structure, step_size=0.01)
+sim.init()
+out = {"time": [], "foot_x": [], "foot_z": []}
+for _ in range(5):
+    out["time"].append(sim.step())
+    out["foot_x"].append(sim.get_real("hopper::foot_x"))
+    out["foot_z"].append(sim.get_real("hopper::foot_z"))
+sim.terminate()
+sim.free()
+print(json.dumps(out))
+"""
+
+
+def test_ecospy_python_api_runs_the_fmu(fmu, tmp_path):
+    """ecospy 0.7.2's Python API (fmu/README.md) imports and simulates the FMU: it reproduces the
+    direct run (its `ecos` command line crashes inside Exudyn, see the README)."""
+    if importlib.util.find_spec("ecospy") is None:  # (importing it needs libtbb on the path)
+        pytest.skip("ecospy not installed")
+    tbb = sorted(Path(sys.prefix, "lib").glob("libtbb.so.12*"))
+    if not tbb:
+        pytest.skip("ecospy needs the tbb package's libtbb.so.12 (pip install tbb)")
+    env = dict(os.environ, LD_LIBRARY_PATH=str(tbb[0].parent))
+    out = subprocess.run([sys.executable, "-c", ECOSPY_RUN, fmu], capture_output=True,
+                         text=True, timeout=300, cwd=tmp_path, env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    q = direct(P, got["time"])
+    assert np.max(np.abs(np.array(got["foot_x"]) - q[:, 0])) < TOL
+    assert np.max(np.abs(np.array(got["foot_z"]) - q[:, 1])) < TOL

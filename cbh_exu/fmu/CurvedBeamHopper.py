@@ -50,7 +50,7 @@ else:
         """cbh_exu/fmu/loader.py of these resources, executed once per process and content."""
         path = resources / "cbh_exu" / "fmu" / "loader.py"
         data = path.read_bytes()
-        name = "_cbh_fmu_loader_" + hashlib.sha256(data).hexdigest()[:16]
+        name = "_cbh_loader_" + hashlib.sha256(data).hexdigest()[:16]
         if name not in sys.modules:
             spec = importlib.util.spec_from_file_location(name, path)
             module = importlib.util.module_from_spec(spec)
@@ -116,7 +116,7 @@ else:
                 fmi="fmi2",
                 log_error=lambda msg: queue.append(
                     LogMsg(Fmi2Status.error, "logStatusError", msg)))
-            for var in self._model.variables:
+            for var in self._model.take_variables():
                 self.register_variable(_variable(var))
             start, stop, step = self._model.default_experiment
             self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop,

@@ -61,7 +61,7 @@ def _loader(resources: Path):
     """cbh_exu/fmu/loader.py of these resources, executed once per process and content."""
     path = resources / "cbh_exu" / "fmu" / "loader.py"
     data = path.read_bytes()
-    name = "_cbh_fmu_loader_" + hashlib.sha256(data).hexdigest()[:16]
+    name = "_cbh_loader_" + hashlib.sha256(data).hexdigest()[:16]
     if name not in sys.modules:
         spec = importlib.util.spec_from_file_location(name, path)
         module = importlib.util.module_from_spec(spec)
@@ -137,7 +137,7 @@ class CurvedBeamHopper(Fmi3Slave):
         self.register_variable(Float64(
             "time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous,
             description="simulation time [s]", getter=lambda: m.host_time), nested=False)
-        for var in m.variables:
+        for var in m.take_variables():
             self.register_variable(_variable(var), nested=False)
         start, stop, step = self._model.default_experiment
         self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop,

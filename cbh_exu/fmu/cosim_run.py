@@ -3,9 +3,10 @@
 ``python fmu/cosim_run.py X.fmu --stop 0.5 --step 0.01 [--omega t:w ...] [--set name=value ...]``
 prints one JSON object {"time": [...], "<output>": [...]} with the outputs after every step.
 
-``--set`` takes any parameter or input of the FMU with a value of its type (Real, Integer,
-String, Boolean, Enumeration by item name or value: ``beam.n_elements=8``, ``beam.kind=ancf``,
-``head.direction=counterclockwise``); ``--omega t:w`` changes the input
+``--set`` takes any Real, Integer, String or Boolean parameter or input of the FMU with a value
+of its type (``beam.n_elements=8``, ``design.thickness=1.2e-3``); the Enumeration parameters
+(``beam.kind``, ``head.direction``, ...) are refused: libcosim 0.0.6 ignores FMI Enumeration
+variables (they keep the values the FMU was built with); ``--omega t:w`` changes the input
 omega_command [rad/s] to ``w`` from time ``t`` [s] on. Bad input is refused before the run with a
 one-line message and exit status 2: an unknown name, a value of the wrong type, a non-finite
 ``--omega``, and start values the FMU itself refuses (checked by initializing the FMU once with
@@ -51,13 +52,16 @@ def parse_start_values(items: list[str], variables: dict[str, Any]) -> dict[str,
             raise UsageError(f"--set {name}: the FMU has no variable of that name{hint}")
         if var.causality not in SETTABLE:
             raise UsageError(f"--set {name}: it is an {var.causality}, not a parameter or input")
+        if var.type == "Enumeration":
+            raise UsageError(
+                f"--set {name}: an Enumeration, and libcosim 0.0.6 ignores FMI Enumeration"
+                " variables (libcosim issue #246): build the FMU with it instead (python -m"
+                f" cbh_exu task=fmu {name}=<value>) or use another host (fmpy, ecospy)")
         try:
             if var.type == "Real":
                 value: Any = float(text)
             elif var.type == "Integer":
                 value = int(text)
-            elif var.type == "Enumeration":  # an item's name or value (an integer to the FMU)
-                value = enumeration_value(var, text)
             elif var.type == "Boolean":
                 low = text.strip().lower()
                 if low not in ("true", "false", "1", "0"):
@@ -66,24 +70,9 @@ def parse_start_values(items: list[str], variables: dict[str, Any]) -> dict[str,
             else:
                 value = text
         except ValueError:
-            hint = ""
-            if var.type == "Enumeration":
-                hint = " (one of " + ", ".join(i.name for i in var.declaredType.items) + ")"
-            raise UsageError(f"--set {name}={text}: not a valid {var.type} value{hint}") from None
+            raise UsageError(f"--set {name}={text}: not a valid {var.type} value") from None
         out[name] = value
     return out
-
-
-def enumeration_value(var: Any, text: str) -> int:
-    """The value of the item of Enumeration variable ``var`` named ``text`` (or ``text`` as an
-    item's value); ValueError for any other text."""
-    items = {i.name: int(i.value) for i in var.declaredType.items}
-    text = text.strip()
-    if text in items:
-        return items[text]
-    if text.lstrip("+-").isdigit() and int(text) in items.values():
-        return int(text)
-    raise ValueError(text)
 
 
 def parse_omega(items: list[str]) -> list[tuple[float, float]]:

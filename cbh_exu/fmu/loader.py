@@ -2,7 +2,7 @@
 
 The FMU's entry points (``CurvedBeamHopper.py``, FMI 2.0; ``CurvedBeamHopperFmi3.py``, FMI 3.0)
 execute this file from the FMU's resources once per process and content (as the module
-``_cbh_fmu_loader_<hash of the file>``) and call :func:`load_package` for every instance.
+``_cbh_loader_<hash of the file>``) and call :func:`load_package` for every instance.
 
 Why the package is loaded this way
 ----------------------------------

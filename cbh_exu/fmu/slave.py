@@ -116,9 +116,10 @@ class SlaveModel:
     without the shim); ``echo``: also log failures to Python's logging (stderr) because the front
     end's messages may never reach the host; ``fmi``: "fmi2" or "fmi3", for the messages.
 
-    The model keeps no reference to the front end's slave object (the slave refers to the model):
-    when the library drops the instance (reset, free) both go at once and the model's solver
-    thread ends (:meth:`close`), with no garbage cycle left for a later collection.
+    The model keeps no reference to the front end's slave object nor to its variables (the slave
+    refers to the model, :meth:`take_variables`): when the library drops the instance (reset,
+    free) both go at once and the model's solver thread ends (:meth:`close`), with no garbage
+    cycle left for a later collection.
     """
 
     def __init__(self, resources: Path | None, *, log_error: Callable[[str], None],
@@ -139,7 +140,7 @@ class SlaveModel:
         self._values: dict[str, object] = {}
         self._kinds: dict[str, type] = {}
         self._items: dict[str, dict[int, object]] = {}  # enumeration: item value -> choice
-        self.variables: list[Variable] = []
+        variables: list[Variable] = []
         for group in GROUPS:
             sub = getattr(self._base, group)
             for f in fields(sub):
@@ -150,11 +151,11 @@ class SlaveModel:
                 if key in OPTIONAL_FLOATS and value is None:
                     value = 0.0
                 self._values[key] = value
-                self.variables.append(self._parameter(key, value))
+                variables.append(self._parameter(key, value))
         self._n_points = int(self._base.contact.points)
         self._omega_input = float(self._base.design.omega)
         self._omega_input_set = False
-        self.variables.append(Variable(
+        variables.append(Variable(
             "omega_command", "Real", "input", "continuous", self._omega_input,
             "commanded rotor speed omega_des [rad/s], signed: in the sense of head.direction"
             " (a negative command turns the rotor the other way and rotor_speed follows it,"
@@ -169,10 +170,14 @@ class SlaveModel:
             if name.startswith("contact"):
                 desc = f"contact point {name[7]} (0 = back): {desc}"
             integer = name.endswith("_state")
-            self.variables.append(Variable(
+            variables.append(Variable(
                 name, "Integer" if integer else "Real", "output",
                 "discrete" if integer else "continuous", self._out[name], desc,
                 getter=lambda n=name: self._out[n], exact=True))
+        # handed over once (take_variables): the front end's variables hold the getters, which
+        # refer to the model; the model holding them too would be a cycle, and a cycle would keep
+        # a freed instance's solver thread alive until the next garbage collection
+        self._variables: list[Variable] | None = variables
         s = self._base.sim
         #: (start [s], stop [s], step [s]) of the DefaultExperiment
         self.default_experiment = (0.0, float(s.t_end), default_step_size(s.dt))
@@ -180,6 +185,13 @@ class SlaveModel:
         self._t0 = 0.0  # [s] the host's start time: model time = host time - _t0
         self._failed = ""  # why the model cannot go on (a solver failure); "" while it can
         self._not_initialized = ""  # why the last initialization was refused
+
+    def take_variables(self) -> list[Variable]:
+        """The FMU's variables, in value-reference order (once: the front end keeps them)."""
+        variables, self._variables = self._variables, None
+        if variables is None:
+            raise RuntimeError("the variables were handed over already")
+        return variables
 
     # ----------------------------------------------------------------------------------------
     def _parameter(self, key: str, value: object) -> Variable:
