@@ -9,6 +9,7 @@ host run in a subprocess.
 
 from __future__ import annotations
 
+import ast
 import json
 import math
 import os
@@ -546,8 +547,9 @@ def test_host_without_exudyn_gets_a_hint(fmu, tmp_path):
     out = subprocess.run([sys.executable, "-c", NO_EXUDYN, fmu], capture_output=True,
                          text=True, timeout=300, cwd=tmp_path)
     assert "Failed to instantiate model" in out.stdout, out.stdout + out.stderr
-    hint = [m for m in out.stdout.split("MESSAGES", 1)[1].split("\\n") if "exudyn" in m]
-    assert hint, out.stdout
+    messages = ast.literal_eval(out.stdout.split("MESSAGES", 1)[1].strip())
+    hint = [m for m in messages if "exudyn" in m]
+    assert len(hint) == 1 and "\n" not in hint[0], messages  # one line
     assert "package exudyn" in hint[0] and "pythonfmu deploy" in hint[0], hint
     assert "pip install exudyn>=1.13" in hint[0], hint
 

@@ -140,6 +140,7 @@ class SlaveModel:
         self._values: dict[str, object] = {}
         self._kinds: dict[str, type] = {}
         self._items: dict[str, dict[int, object]] = {}  # enumeration: item value -> choice
+        self._item_names: dict[str, str] = {}  # enumeration: "1 ellipse, 2 circle, ..."
         variables: list[Variable] = []
         for group in GROUPS:
             sub = getattr(self._base, group)
@@ -203,6 +204,7 @@ class SlaveModel:
         if items is not None:
             self._kinds[key] = type(value)
             self._items[key] = {v: choice for choice, v, _ in items}
+            self._item_names[key] = ", ".join(f"{v} {name}" for _, v, name in items)
             start = next(v for choice, v, _ in items if choice == value)
             return Variable(key, "Enumeration", "parameter", "fixed", start, description,
                             getter=lambda: self._item_value(key),
@@ -229,9 +231,9 @@ class SlaveModel:
             items = self._items[key]
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or int(value) != value or int(value) not in items:
-                named = ", ".join(f"{v} = {c}" for v, c in sorted(items.items()))
-                self.fail(f"{key} must be one of its enumeration's items ({named}); got"
-                          f" {value!r}, the value {self._values[key]!r} is kept")
+                self.fail(f"{key} must be one of its enumeration's items"
+                          f" ({self._item_names[key]}); got {value!r}, the value"
+                          f" {self._values[key]!r} is kept")
                 self._refuse()
                 return
             value = items[int(value)]

@@ -235,15 +235,19 @@ static int wanted(const Shim *s, fmi2Status status, fmi2String category) {
     return 0;
 }
 
-/* Log `message` as it is through the host's logger: the logger takes a printf format (FMI 2.0),
- * and hosts that print it unformatted (fmpy) must not see a lone "%s", so '%' is doubled and the
- * text is the format itself. */
+/* Log `message` through the host's logger as one line: the logger takes a printf format (FMI
+ * 2.0), and hosts that print it unformatted (fmpy) must not see a lone "%s", so '%' is doubled and
+ * the text is the format itself; line breaks (pythonfmu puts one after "Fatal py exception
+ * encountered: [initialize] PyObject_Call") become spaces. */
 static void log_text(const Callbacks *host, fmi2String name, fmi2Status status,
                      fmi2String category, fmi2String message) {
     if (!host->logger) return;
-    size_t n = strlen(message), extra = 0;
-    for (size_t i = 0; i < n; i++) extra += message[i] == '%';
-    if (!extra) {
+    size_t n = strlen(message), extra = 0, breaks = 0;
+    for (size_t i = 0; i < n; i++) {
+        extra += message[i] == '%';
+        breaks += message[i] == '\n' || message[i] == '\r';
+    }
+    if (!extra && !breaks) {
         host->logger(host->componentEnvironment, name, status, category, message);
         return;
     }
@@ -251,8 +255,13 @@ static void log_text(const Callbacks *host, fmi2String name, fmi2Status status,
     if (!text) return;
     char *p = text;
     for (size_t i = 0; i < n; i++) {
-        *p++ = message[i];
-        if (message[i] == '%') *p++ = '%';
+        char c = message[i];
+        if (c == '\n' || c == '\r') {
+            if (p > text && p[-1] != ' ' && i + 1 < n) *p++ = ' ';
+            continue;
+        }
+        *p++ = c;
+        if (c == '%') *p++ = '%';
     }
     *p = 0;
     host->logger(host->componentEnvironment, name, status, category, text);
