@@ -20,7 +20,9 @@ before; the script needs only ``build_fmu`` of the package):
 2. the bound of one fmi2DoStep: the time of a refused absurd step and of the longest accepted
    one (``MAX_STEP_SOLVER_STEPS`` solver steps, default robot);
 3. the state after 40 s simulated (default robot, h = 10 ms): its size (pickled, the Python
-   object pythonfmu keeps) and the time of fmi2SetFMUstate.
+   object pythonfmu keeps) and the time of fmi2SetFMUstate;
+4. what the checkpoints cost: the worst fmi2SetFMUstate, the run's wall time with and without
+   them, and the departure of the checkpointed run from the uninterrupted one.
 """
 
 from __future__ import annotations
@@ -142,6 +144,48 @@ def reliability() -> None:
         print(f"3. 40 s simulated ({n} steps of {h} s) in {run:.1f} s; fmi2GetFMUstate"
               f" {1e3 * t_get:.1f} ms, fmi2SetFMUstate {t_set:.2f} s; the state's journal"
               f" {size[0]} entries, {size[1] / 1e3:.0f} kB pickled")
+    _checkpoint_costs()
+
+
+def _checkpoint_costs() -> None:
+    """4. What the checkpoints cost (default robot, h = 10 ms, 10 s): the worst fmi2SetFMUstate
+    (a state just before a checkpoint: the longest replay), the wall time with and without
+    checkpoints, and how far the checkpointed run departs from the uninterrupted one."""
+    try:
+        from cbh_exu.fmu.checkpoint import CHECKPOINT_STEPS, CheckpointedRun
+    except ImportError:
+        print("4. no checkpoints in this code")
+        return
+    from cbh_exu.params import HopperParams
+
+    p = HopperParams()
+    h, n = 0.01, 1000
+    runs, walls = {}, {}
+    for name, every in (("uninterrupted", 10**12), ("checkpointed", CHECKPOINT_STEPS)):
+        run = CheckpointedRun(p, every=every)
+        xs = []
+        t0 = time.perf_counter()
+        worst = None
+        for k in range(n):
+            if run.steps + 20 >= CHECKPOINT_STEPS and worst is None and name == "checkpointed":
+                worst = run.get_state()  # the last communication point before the checkpoint
+            run.do_step(k * h, h)
+            xs.append(run.outputs()["foot_x"])
+        walls[name] = time.perf_counter() - t0
+        runs[name] = (xs, run.n_checkpoints)
+        if worst is not None:
+            t0 = time.perf_counter()
+            run.set_state(worst)
+            t_worst = time.perf_counter() - t0
+        run.close()
+    (xa, _), (xb, n_cp) = runs["uninterrupted"], runs["checkpointed"]
+    diff = max(abs(a - b) for a, b in zip(xa, xb, strict=True))
+    speed = [(x[-1] - x[199]) / 8.0 for x in (xa, xb)]
+    print(f"4. checkpoint every {CHECKPOINT_STEPS} solver steps: worst fmi2SetFMUstate (replay"
+          f" of {CHECKPOINT_STEPS - 20}+ steps) {t_worst:.2f} s; 10 s simulated in"
+          f" {walls['uninterrupted']:.1f} s without checkpoints, {walls['checkpointed']:.1f} s"
+          f" with {n_cp}; max |foot_x difference| {diff:.2g} m, speed (last 8 s)"
+          f" {speed[0]:.5f} vs {speed[1]:.5f} m/s")
 
 
 def _state_size(p, h: float, n: int, pickle) -> tuple[int, int]:

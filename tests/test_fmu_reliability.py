@@ -371,43 +371,46 @@ def test_checkpointed_run_restores_bitwise_and_stays_bounded():
 
 
 @pytest.mark.slow
-def test_fmu_state_across_a_checkpoint_is_exact_and_fast(tmp_path):
-    """Case 4 through the FMU: states saved before and after the first checkpoint (2000 solver
-    steps) are restored after it and continue bit for bit like the original run; the saved
-    state holds at most CHECKPOINT_STEPS steps of journal."""
+def test_fmu_state_across_a_checkpoint_is_exact_and_bounded(tmp_path):
+    """Case 4 through the FMU: states saved before and after the first checkpoint
+    (CHECKPOINT_STEPS solver steps) are restored after it and continue bit for bit like the
+    original run; the state then holds the journal since that checkpoint only."""
     from cbh_exu.fmu.checkpoint import CHECKPOINT_STEPS
 
-    p = HopperParams().replace(sim={"t_end": 3.0}, beam={"n_elements": 4})
+    p = HopperParams().replace(sim={"t_end": 3.0}, beam={"n_elements": 2})
+    dt_comm = 0.01
+    # where the first checkpoint falls (the run's own count of accepted solver steps)
+    run = CheckpointedRun(p)
+    first = 0
+    while run.n_checkpoints == 0:
+        run.do_step(first * dt_comm, dt_comm)
+        first += 1
+    assert first <= round(CHECKPOINT_STEPS * p.sim.dt / dt_comm)
+    n_steps = first + 40
+    for k in range(first, n_steps):
+        run.do_step(k * dt_comm, dt_comm)
+    assert run.n_checkpoints == 1
+    assert run.journal_length() == n_steps - first  # the journal since the checkpoint only
+    run.close()
     path = str(build_fmu(p, tmp_path))
     h = Host(path, "ckpt")
     h.init()
     names = ["foot_x", "foot_z", "rotor_angle", "contact0_fn", "contact1_ft"]
     refs = [h.refs[n] for n in names]
-    dt_comm = 0.01
-    n_steps = round(2.4 / dt_comm)
+    before, after = first - 30, first + 10
     saved, outputs = {}, {}
-    t = 0.0
     for k in range(n_steps):
-        if k in (150, 210):  # 1.5 s (before the checkpoint at 2 s) and 2.1 s (after)
+        if k in (before, after):
             saved[k] = h.s.getFMUstate()
-        h.s.doStep(t, dt_comm)
-        t = (k + 1) * dt_comm
+        h.s.doStep(k * dt_comm, dt_comm)
         outputs[k + 1] = h.s.getReal(refs)
     for k, state in saved.items():
         h.s.setFMUstate(state)
-        for j in range(k, min(k + 60, n_steps)):
+        for j in range(k, n_steps):
             h.s.doStep(j * dt_comm, dt_comm)
             assert h.s.getReal(refs) == outputs[j + 1], (k, j)
         h.s.freeFMUstate(state)
     h.free()
-    # the journal a state carries is bounded: a run's Python state, measured
-    run = CheckpointedRun(p)
-    t = 0.0
-    for _ in range(n_steps):
-        run.do_step(t, dt_comm)
-        t += dt_comm
-    assert run.n_checkpoints == 1 and run.journal_length() <= CHECKPOINT_STEPS
-    run.close()
 
 
 # ------------------------------------------------------------------ 5. a full disk

@@ -13,13 +13,14 @@ pythonfmu 0.7's native wrapper executes this file's source once more for *every*
 (``findClass``: it compiles the file and evaluates it with the module's globals and fresh locals,
 to find the Fmi2Slave subclass among the locals), and keeps a reference to every class it finds
 there (a list of each class's ``__mro__`` that it never releases): the classes defined by that
-evaluation, with their functions, were never freed (+3.4 MB per 100 instances). It also releases
+evaluation, with their functions, were never freed (memory grew with every instance,
+bench/RESULTS.md). It also releases
 one reference to the module's globals too many per evaluation (it decrefs the borrowed result of
 ``PyModule_GetDict``). So the evaluation (recognized by ``locals() is not globals()``) defines
 nothing: it only binds the class of the first import to a local name for ``findClass`` to find,
 and gives the globals back the reference that ``findClass`` takes away. The locals of the
 evaluation are modules and that one class: what pythonfmu keeps of it per instance is one list of
-four entries (tests/test_fmu_reliability.py: 500 instances, < 2 MB).
+four entries (tests/test_fmu_reliability.py bounds 500 instances).
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """Exact FMU states in bounded memory: a :class:`~cbh_exu.stepper.Stepper` run cut into checkpoints.
 
 The stepper's own state (:meth:`cbh_exu.stepper.Stepper.get_state`) is the journal of every step
-and command since t = 0, and restoring it replays the whole run: ~120 B per communication step and
-~0.3 ms per replayed solver step (40 000 steps: 4.8 MB, 12 s for one fmi2SetFMUstate). A
-:class:`CheckpointedRun` bounds both. Every :data:`CHECKPOINT_STEPS` accepted solver steps (at the
+and command since t = 0, and restoring it replays the whole run: its size and the time of one
+fmi2SetFMUstate grew with the simulated time (bench/RESULTS.md, section "FMU reliability and FMI
+3.0"). A :class:`CheckpointedRun` bounds both. Every :data:`CHECKPOINT_STEPS` accepted solver steps (at the
 first communication point after them) it takes a :class:`Snapshot` of the whole integrator state
 and **restarts the run from it** (:func:`resume`): a new stepper whose solver starts from the
 snapshot. A saved FMU state is then the last snapshot plus the journal since it (at most
@@ -14,13 +14,13 @@ Why the live run restarts too
 -----------------------------
 Exudyn's solver state cannot be read and written completely from Python: the modified-Newton
 Jacobian lives inside the solver, and ``SolveSteps`` restarts every step-size recovery. A restored
-run that only copied the state would part from the original within the Newton tolerance (~1e-12 in
-q), which the hopping dynamics amplifies (the stepper's module doc). Because the original run
+run that only copied the state would part from the original within the Newton tolerance, which
+the hopping dynamics amplifies (the stepper's module doc). Because the original run
 restarts from the same snapshot in the same way, the two are the same computation: a restored
 state continues **bit for bit** like the original (tests/test_fmu_reliability.py). The price: at
 each checkpoint the live run itself departs from an uninterrupted
 :func:`cbh_exu.simulation.simulate` run by a fresh Jacobian (within the Newton tolerance), as a
-change of ``omega_command`` does; up to the first checkpoint (2 s at the default ``sim.dt``) the
+change of ``omega_command`` does; up to the first checkpoint (5 s at the default ``sim.dt``) the
 FMU's run is ``simulate``'s to round-off.
 
 What a snapshot holds
@@ -53,12 +53,13 @@ from ..stepper import Stepper
 
 log = logging.getLogger(__name__)
 
-#: accepted solver steps between checkpoints (2 s at sim.dt = 1 ms): what one fmi2SetFMUstate
-#: replays at most (measured 0.3 ms per step for the default robot: bench/RESULTS.md)
-CHECKPOINT_STEPS = 2000
-#: journal entries (communication steps and command changes) between checkpoints at most: bounds
-#: the journal of a host whose communication steps are much shorter than sim.dt
-CHECKPOINT_ENTRIES = 4000
+#: accepted solver steps between checkpoints (5 s at sim.dt = 1 ms): what one fmi2SetFMUstate
+#: replays at most. A checkpoint rebuilds the robot, so a shorter interval slows every run down
+#: (both costs: bench/RESULTS.md, section "FMU reliability and FMI 3.0")
+CHECKPOINT_STEPS = 5000
+#: journal entries (communication steps and command changes) between checkpoints at most (a
+#: safety bound: every communication step is at least one solver step)
+CHECKPOINT_ENTRIES = 10000
 
 
 @dataclass(frozen=True)
