@@ -3,9 +3,9 @@
 The stepper's own state (:meth:`cbh_exu.stepper.Stepper.get_state`) is the journal of every step
 and command since t = 0, and restoring it replays the whole run: its size and the time of one
 fmi2SetFMUstate grew with the simulated time (bench/RESULTS.md, section "FMU reliability and FMI
-3.0"). A :class:`CheckpointedRun` bounds both. Every :data:`CHECKPOINT_STEPS` accepted solver steps (at the
-first communication point after them) it takes a :class:`Snapshot` of the whole integrator state
-and **restarts the run from it** (:func:`resume`): a new stepper whose solver starts from the
+3.0"). A :class:`CheckpointedRun` bounds both. Every :data:`CHECKPOINT_STEPS` accepted solver steps
+(at the first communication point after them) it takes a :class:`Snapshot` of the whole integrator
+state and **restarts the run from it** (:func:`resume`): a new stepper whose solver starts from the
 snapshot. A saved FMU state is then the last snapshot plus the journal since it (at most
 :data:`CHECKPOINT_STEPS` solver steps and :data:`CHECKPOINT_ENTRIES` journal entries), and
 restoring it is :func:`resume` of that snapshot plus a replay of that journal.
