@@ -421,15 +421,22 @@ def run_continuation(cfg: Any, params: HopperParams, outdir: Path) -> int:
 
 
 def run_fmu(cfg: Any, params: HopperParams, outdir: Path) -> int:
-    """``kind: fmu``: build ``CurvedBeamHopper.fmu`` into ``outdir`` (or ``task.dest``) and
-    validate it with fmpy (``task.validate``)."""
-    from ..fmu.build import build_fmu
+    """``kind: fmu``: build the FMU (``task.fmi``: 2 or 3) into ``outdir`` (or ``task.dest``)
+    and validate it with fmpy; a file-system error is one line on stderr (exit status 1)."""
+    from ..fmu.build import FmuWriteError, build_fmu
 
     task = task_dict(cfg)
     dest = task.get("dest") or outdir
     state = bool(task.get("can_get_and_set_state", True))
-    path = build_fmu(params, dest, can_get_and_set_state=state)
-    say(f"FMU: {path}")
+    fmi = task.get("fmi", 2)
+    if fmi not in (2, 3) or isinstance(fmi, bool):
+        raise StudyConfigError(f"task.fmi must be 2 or 3 (FMI 2.0 or 3.0), got {fmi!r}")
+    try:
+        path = build_fmu(params, dest, fmi=fmi, can_get_and_set_state=state)
+    except FmuWriteError as exc:
+        say(f"error: {exc.strerror}", error=True)
+        return 1
+    say(f"FMU: {path} (FMI {fmi}.0)")
     if task.get("validate", True):
         from fmpy.validation import validate_fmu
 

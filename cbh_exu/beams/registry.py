@@ -5,7 +5,8 @@ plots and tables; for a **chain** (rigid bodies joined by torsional springs) the
 ``HopperParams -> ChainBeam`` (its own module under :mod:`cbh_exu.beams`; both chain
 formulations, tree and bodies, assemble it); for a beam that is not a chain, the robot class
 that assembles it (``"module:Class"``, the module named within the package, e.g.
-``"robots.ancf:AncfRobot"``: the FMU loads the package under another name; a :class:`~cbh_exu.robots.protocol.HopperModel` with the
+``"robots.ancf:AncfRobot"``: the FMU loads the package under another name; a
+:class:`~cbh_exu.robots.protocol.HopperModel` with the
 :class:`~cbh_exu.robots.protocol.ClampedModel` hooks, like ANCF's); whether its robot carries
 index-3 joint constraints whatever ``beam.formulation`` says (generalized-α needs ρ∞ < 1
 then); and the element counts ``task=fidelity`` compares by default.

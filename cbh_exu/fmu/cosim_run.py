@@ -3,8 +3,10 @@
 ``python fmu/cosim_run.py X.fmu --stop 0.5 --step 0.01 [--omega t:w ...] [--set name=value ...]``
 prints one JSON object {"time": [...], "<output>": [...]} with the outputs after every step.
 
-``--set`` takes any parameter or input of the FMU with a value of its type (Real, Integer,
-String, Boolean: ``beam.n_elements=8``, ``beam.kind=ancf``); ``--omega t:w`` changes the input
+``--set`` takes any Real, Integer, String or Boolean parameter or input of the FMU with a value
+of its type (``beam.n_elements=8``, ``design.thickness=1.2e-3``); the Enumeration parameters
+(``beam.kind``, ``head.direction``, ...) are refused: libcosim 0.0.6 ignores FMI Enumeration
+variables (they keep the values the FMU was built with); ``--omega t:w`` changes the input
 omega_command [rad/s] to ``w`` from time ``t`` [s] on. Bad input is refused before the run with a
 one-line message and exit status 2: an unknown name, a value of the wrong type, a non-finite
 ``--omega``, and start values the FMU itself refuses (checked by initializing the FMU once with
@@ -50,6 +52,11 @@ def parse_start_values(items: list[str], variables: dict[str, Any]) -> dict[str,
             raise UsageError(f"--set {name}: the FMU has no variable of that name{hint}")
         if var.causality not in SETTABLE:
             raise UsageError(f"--set {name}: it is an {var.causality}, not a parameter or input")
+        if var.type == "Enumeration":
+            raise UsageError(
+                f"--set {name}: an Enumeration, and libcosim 0.0.6 ignores FMI Enumeration"
+                " variables (libcosim issue #246): build the FMU with it instead (python -m"
+                f" cbh_exu task=fmu {name}=<value>) or use another host (fmpy, ecospy)")
         try:
             if var.type == "Real":
                 value: Any = float(text)

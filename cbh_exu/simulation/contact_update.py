@@ -121,6 +121,11 @@ class ContactUpdate(ABC):
             sym.set_states(self.robot.points)
 
     # -- per step ------------------------------------------------------------------------------
+
+    def restart(self, states: Sequence[cl.ContactState]) -> None:
+        """The run restarts (a checkpoint of the FMU): ``states`` are the contact points' states
+        at the start of the next step."""
+        self.set_states(states)
     def begin_attempt(self, t: float) -> None:  # noqa: B027 -- optional hook
         """An attempt of the step ending at ``t`` starts (every attempt, also after a step
         reduction): only for policies that :attr:`resolves`."""
@@ -191,6 +196,13 @@ class EventUpdate(ContactUpdate):
     def start_states(self) -> list[cl.ContactState]:
         """``s_n`` (a re-solve may have given the points other states meanwhile)."""
         return list(self._accepted)
+
+    def restart(self, states: Sequence[cl.ContactState]) -> None:
+        """As :meth:`ContactUpdate.restart`; ``states`` are also the next step's ``s_n``."""
+        super().restart(states)
+        self._accepted = list(states)
+        self._dirty = False
+        self._tried = None
 
     def begin_attempt(self, t: float) -> None:  # noqa: B027 -- optional hook
         """Every attempt of a step (also after a step reduction) starts from ``s_n``."""

@@ -197,6 +197,11 @@ class Simulation:
         failure (:attr:`failure`: its own if it set one, else "stopped by a step callback")."""
         self._callbacks.append(fn)
 
+    def restart_at(self, t: float) -> None:
+        """The solver restarts at time ``t`` [s] (a checkpoint of the FMU): its first call of
+        the post-step function, at ``t``, is its start, not a step."""
+        self._t_last = float(t)
+
     def detach(self) -> None:
         """Unset the Exudyn user functions this simulation set (no run afterwards)."""
         mbs = self.robot.mbs
