@@ -1,12 +1,17 @@
 """Is this a robot that can be? The checks above the parameters' own facts.
 
-:func:`problems` is the whole check of a parameter set, in three parts (one sentence each, naming
+:func:`problems` is the whole check of a parameter set, in four parts (one sentence each, naming
 the key; [] when fine; :func:`validate` raises :class:`~cbh_exu.params.ParameterError` with all):
 
 1. key by key (:func:`cbh_exu.params.problems`: every field against its facts);
 2. the beam model: ``beam.kind`` is a registered kind (:mod:`cbh_exu.beams.registry`), and a kind
    with index-3 joint constraints needs numerical damping (ρ∞ < 1);
-3. with ``physical`` (the default), a robot that cannot be (:func:`physical_problems`: a design
+3. the size of a run (:func:`size_problems`): at most :data:`MAX_STEPS` time steps and
+   :data:`MAX_ELEMENTS` beam elements, so that a typo (``sim.dt=1e-12``,
+   ``beam.n_elements=20000``) is refused in a line instead of hanging for days;
+   ``CBH_ALLOW_LARGE=1`` in the environment lifts these limits (:func:`allow_large`), and the
+   study-size limit :data:`MAX_RUNS` (:func:`runs_problem`) with them;
+4. with ``physical`` (the default), a robot that cannot be (:func:`physical_problems`: a design
    that starts inside the ground, a ground that cannot carry the robot, no gravity, a speed
    window longer than the run). ``physical=False`` is for analyses of such systems on purpose
    (free flight without ground in tests, the clamped structure without gravity).
@@ -21,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 from collections import OrderedDict
 from typing import Any
 
@@ -32,8 +38,62 @@ from .beams.layout import design_layout, robot_mass
 from .params import BeamModel, Design, HopperParams, ParameterError, Sim
 from .params import problems as key_problems
 
-__all__ = ["FOOT_CORNERS", "GROUND_TOL", "MAX_SINKAGE_FRACTION", "beam_problems",
-           "physical_problems", "problems", "validate"]
+__all__ = ["ALLOW_LARGE_ENV", "FOOT_CORNERS", "GROUND_TOL", "MAX_ELEMENTS", "MAX_RUNS",
+           "MAX_SINKAGE_FRACTION", "MAX_STEPS", "allow_large", "beam_problems",
+           "physical_problems", "problems", "runs_problem", "size_problems", "validate"]
+
+#: the environment variable that lifts the size limits (:data:`MAX_STEPS`, :data:`MAX_ELEMENTS`,
+#: :data:`MAX_RUNS`) for a user who really means a run or study that large
+ALLOW_LARGE_ENV = "CBH_ALLOW_LARGE"
+#: [-] time steps sim.t_end / sim.dt of one run, at most: 1000 times the report's 10 s at 1 ms
+#: (dt = 1e-6 s for 10 s). The limit is hours of one core; 2e12 steps (``sim.dt=1e-12
+#: sim.t_end=2``) would be years (costs per step: bench/RESULTS.md, section "Size guards").
+MAX_STEPS = 10_000_000
+#: [-] beam.n_elements at most: 4 times the finest model any study or test uses (64). A chain's
+#: cost per step grows faster than N (bench/RESULTS.md, section "Size guards"): at 256 a 10 s
+#: run takes minutes, 20000 elements would hang in the build.
+MAX_ELEMENTS = 256
+#: [-] simulations of one study (points x starts), at most: hours on a few cores (the default
+#: sensitivity study makes 896 runs); a typo like n=1000000000 (7.45 GiB for its eps values
+#: alone) is refused before any planning.
+MAX_RUNS = 10_000
+
+
+def allow_large() -> bool:
+    """True when ``CBH_ALLOW_LARGE`` is set (to anything but "" or "0"): no size limits."""
+    return os.environ.get(ALLOW_LARGE_ENV, "") not in ("", "0")
+
+
+def _lift() -> str:
+    return f"set {ALLOW_LARGE_ENV}=1 in the environment to run it anyway"
+
+
+def size_problems(p: HopperParams) -> list[str]:
+    """A run too large to be meant (one sentence each, naming the key and the limit): more than
+    :data:`MAX_STEPS` time steps or :data:`MAX_ELEMENTS` beam elements; [] with
+    :func:`allow_large`. Called by :func:`problems` once every key is valid on its own."""
+    if allow_large():
+        return []
+    out: list[str] = []
+    s, n = p.sim, p.beam.n_elements
+    steps = s.t_end / s.dt
+    if steps > MAX_STEPS:
+        out.append(f"sim.t_end / sim.dt = {s.t_end:g} s / {s.dt:g} s = {steps:.3g} time steps,"
+                   f" more than the limit {MAX_STEPS:.0e} of one run (a larger sim.dt or a"
+                   f" shorter sim.t_end; {_lift()})")
+    if n > MAX_ELEMENTS:
+        out.append(f"beam.n_elements = {n} is more than the limit {MAX_ELEMENTS} (4 times the"
+                   f" finest model studied, 64; {_lift()})")
+    return out
+
+
+def runs_problem(n_runs: int, what: str) -> str:
+    """"" or one sentence when a study of ``n_runs`` simulations exceeds :data:`MAX_RUNS`
+    (``what`` names the keys that make the count, e.g. ``"n = 1000000 points"``)."""
+    if n_runs <= MAX_RUNS or allow_large():
+        return ""
+    return (f"{what} make {n_runs:.3g} simulations, more than the limit {MAX_RUNS} of one study"
+            f" ({_lift()})")
 
 
 def beam_problems(p: HopperParams) -> list[str]:
@@ -60,7 +120,7 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
     # keyed by the parameters' repr: 16 and 16.0 are equal (and hash alike) but only one is an
     # integer; a beam kind registered at run time changes the answers
     key = (repr(p), physical, beam_registry.beam_kinds(),
-           beam_registry.constrained_kinds())
+           beam_registry.constrained_kinds(), allow_large())
     found = _CACHE.get(key)
     if found is None:
         found = _CACHE[key] = tuple(_problems(p, physical))
@@ -77,6 +137,8 @@ def _problems(p: HopperParams, physical: bool) -> list[str]:
     out = key_problems(p)
     if not out:
         out += beam_problems(p)
+    if not out:
+        out += size_problems(p)
     if physical and not out:  # the physics of a set that is valid key by key
         out += physical_problems(p)
     return out

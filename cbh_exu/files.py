@@ -8,7 +8,10 @@ result gets the mode a plain ``open()`` would have given it (0666 minus the umas
 collaborators on a shared file system can read a study's files as they read everything else.
 
 :func:`disk_problem` turns the errors of a full or read-only disk (ENOSPC, EFBIG from a file
-size limit, EROFS, EDQUOT, EACCES) into one line that says what they are.
+size limit, EROFS, EDQUOT, EACCES, EIO) into one line that says what they are;
+:func:`check_writable` asks before a study computes anything whether its folder can take files
+(a read-only file system, a folder or file without write permission), so that no computed result
+is lost to a write that was bound to fail.
 """
 
 from __future__ import annotations
@@ -19,7 +22,8 @@ import tempfile
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["DISK_ERRNOS", "atomic_open", "atomic_write", "disk_problem", "file_mode"]
+__all__ = ["DISK_ERRNOS", "atomic_open", "atomic_write", "check_writable", "disk_problem",
+           "file_mode"]
 
 #: errno → what it means for a result file
 DISK_ERRNOS: dict[int, str] = {
@@ -29,6 +33,7 @@ DISK_ERRNOS: dict[int, str] = {
     errno.EDQUOT: "the disk quota is exceeded",
     errno.EACCES: "permission denied",
     errno.EPERM: "operation not permitted",
+    errno.EIO: "an input/output error of the disk",
 }
 
 
@@ -79,9 +84,49 @@ class atomic_open:  # noqa: N801 -- used like open()
             self._fh.close()
             if exc_type is None:
                 os.replace(self._tmp, self.path)
+        except OSError as err:  # a full disk shows at close (the buffer's last write)
+            raise _named(err, self.path) from None
         finally:
             if exc_type is not None or Path(self._tmp).exists():
                 Path(self._tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError) and not exc.filename:  # a write in the block: name the file
+            raise _named(exc, self.path) from None
+
+
+def _named(err: OSError, path: Path) -> OSError:
+    """``err`` with ``path`` as its file name (a failed ``write`` names no file)."""
+    if err.filename or err.errno is None:
+        return err
+    return type(err)(err.errno, err.strerror or os.strerror(err.errno), str(path))
+
+
+def _read_only_fs(path: Path) -> bool:
+    try:
+        return bool(os.statvfs(path).f_flag & os.ST_RDONLY)
+    except OSError:
+        return False
+
+
+def check_writable(folder: str | Path, *files: str | Path) -> None:
+    """Raise :class:`OSError` (EROFS, EACCES or ENOTDIR, naming the path) when new files cannot
+    be made in ``folder`` (or, when it does not exist yet, in its nearest existing parent: a
+    file there is ENOTDIR) or when one of ``files`` that exists cannot be written. Asked before
+    a study computes anything; a full disk is not foreseen here (:func:`disk_problem` names it
+    when a write meets it)."""
+    folder = Path(folder)
+    here = folder
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    if not here.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(folder))
+    for path in (here, *(Path(f) for f in files)):
+        if path is not here and not path.exists():
+            continue
+        if _read_only_fs(path):
+            raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(path))
+        if path.is_dir() and not os.access(path, os.W_OK | os.X_OK) or (
+                not path.is_dir() and not os.access(path, os.W_OK)):
+            raise OSError(errno.EACCES, os.strerror(errno.EACCES), str(path))
 
 
 def disk_problem(exc: BaseException, *, resume: str = "") -> str | None:

@@ -85,14 +85,18 @@ def start(args: Sequence[str], *, cwd: Path, env: dict[str, str] | None = None
 
 
 def reap(proc: subprocess.Popen, timeout: float) -> tuple[int, str, str]:
-    """Wait (bounded) for ``proc`` alone; kill its session if it hangs. (code, stdout, stderr)."""
+    """Wait (bounded) for ``proc`` alone; kill its session if it hangs. (code, stdout, stderr);
+    the temporary folder of its output files is removed."""
+    import shutil
+
     try:
         proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
         kill_session(proc.pid)
         proc.wait(timeout=30)
-    return (proc.returncode, proc.out_path.read_text(),  # type: ignore[attr-defined]
-            proc.err_path.read_text())  # type: ignore[attr-defined]
+    out, err = proc.out_path.read_text(), proc.err_path.read_text()  # type: ignore[attr-defined]
+    shutil.rmtree(proc.out_path.parent, ignore_errors=True)  # type: ignore[attr-defined]
+    return proc.returncode, out, err
 
 
 def kill_session(sid: int) -> None:

@@ -180,7 +180,7 @@ def test_absurd_run_size_is_refused_with_the_way_out() -> None:
 
 
 def test_run_size_is_checked_before_the_run() -> None:
-    p = BASE.replace(sim={"dt": 1e-7})
+    p = BASE.replace(sim={"dt": 1e-7, "t_end": 0.5})  # 5e6 steps: within MAX_STEPS
     with pytest.raises(ParameterError, match="record_every"):
         check_run_size(p)
     with pytest.raises(ParameterError, match="record_every"):

@@ -20,8 +20,10 @@ def test_built_in_kinds_come_from_the_one_table():
     assert resolve_task("optimize") is runners.run_optimize
     # the lists the CLI reads are views of the table
     assert set(task_registry.RESUMABLE) == {k for k, t in TASKS.items() if t.resumable}
-    assert "robustness" in task_registry.RECORDING_KINDS and "search" not in \
-        task_registry.RECORDING_KINDS
+    # every kind whose runs record at the config's sim settings (their run size is refused up
+    # front); the FMU records nothing, fidelity checks its own task.t_end
+    assert {"robustness", "search", "sensitivity"} <= set(task_registry.RECORDING_KINDS)
+    assert not {"fmu", "fidelity"} & set(task_registry.RECORDING_KINDS)
     text = task_registry.help_text()
     for kind in TASKS:  # --help lists every kind (robustness too)
         assert f"  {kind} " in text, kind

@@ -6,14 +6,25 @@
   ``cbh_exu.studies.<kind>``); runners are imported lazily and have the signature
   ``f(cfg: DictConfig, params: HopperParams, outdir: pathlib.Path) -> int`` (exit code),
   ``outdir`` being Hydra's run directory.
+- Everything a run refuses is refused before anything is written (:func:`check_job`: the task
+  and its runner, the folder's owner (:mod:`cbh_exu.app.folders`) and whether it can be written,
+  the parameters, the run's size and the runner's own input check ``runner.check``): for a
+  single run by the callback :class:`Precheck` (``on_run_start``), before Hydra makes the run
+  folder or writes ``.hydra/`` and the log, so a refused run leaves no folder and never rewrites
+  another run's ``.hydra/``; a multirun job checks at its start.
 - User errors (bad overrides, unknown keys or options, invalid parameters, a runner's
   ``ValueError``) end as one line ``error: ...`` on stderr and exit status 2, without a traceback.
-  ``HYDRA_FULL_ERROR=1`` in the environment shows the full traceback instead.
+  ``HYDRA_FULL_ERROR=1`` in the environment shows the full traceback instead. A full or
+  read-only disk met while working is one line saying so (:func:`cbh_exu.files.disk_problem`),
+  with the command that resumes a resumable task, exit status 1.
 - Without ``-m/--multirun`` a bare comma list for a list-valued key (``eps=0.8,1.2``, ``task.*``) is
   read as a list (``eps=[0.8,1.2]``); with ``-m`` Hydra sweeps over it.
-- Ctrl-C ends a run with one line ``interrupted`` and exit status 130 (SIGTERM during a sweep:
-  143), without partial output; an interrupted sweep or optimize keeps its finished points and
-  prints the exact command that resumes it (with ``hydra.run.dir=``/``hydra.sweep.dir=``).
+- Ctrl-C ends a run with one line ``interrupted`` and exit status 130 (SIGTERM: 143, SIGHUP:
+  129), without partial output; an interrupted sweep or optimize keeps its finished points and
+  prints the exact command that resumes it (with ``hydra.run.dir=``/``hydra.sweep.dir=``, quoted
+  for Hydra's override grammar and for the shell: :func:`resume_command`), as does one that
+  lost points with their workers (exit status 3). A signal while the process ends (the pools'
+  workers being joined) ends it at once and quietly, with the status it had.
 - A multirun exits with the largest exit status of its jobs, whatever the launcher (the jobs of
   joblib/Ray/Slurm report theirs through :class:`cbh_exu.app.collect.JobExitStatus`).
 """
@@ -24,19 +35,30 @@ import logging
 import os
 import re
 import shlex
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any, NoReturn
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
+from ..files import check_writable, disk_problem
+from ..params import HopperParams
 from ..signals import as_interrupts, exit_code
 from .config import CONF_DIR, GROUPS, SCHEMAS, register_configs, to_params
 from .console import say
 from .exit_status import EXIT_CODES as _EXIT_CODES
+from .exit_status import SWEEP_DIRS as _SWEEP_DIRS
 from .exit_status import record_exit_codes  # noqa: F401 -- public name, kept here
+from .folders import claim_problem, write_claim
 from .runners import INCOMPLETE
-from .tasks import RECORDING_KINDS, RESUMABLE, continuation_runner, resolve_task
+from .tasks import RECORDING_KINDS, RESUMABLE, TASKS, continuation_runner, resolve_task
+
+try:  # hydra is a dependency of the CLI
+    from hydra.experimental.callback import Callback
+except ImportError:  # pragma: no cover
+    Callback = object  # type: ignore[assignment,misc]
 
 log = logging.getLogger(__name__)
 
@@ -54,18 +76,134 @@ _FULL_ERROR_ENV = "CBH_EXU_FULL_ERROR"  # HYDRA_FULL_ERROR as the user set it (m
 
 
 # ------------------------------------------------------------------------------------------------
-# tasks
+# the resume command
+
+#: a value Hydra's override grammar reads as this very string without quotes
+_PLAIN = re.compile(r"[A-Za-z0-9_/.+\-]+")
+#: ... unless it reads as a number, a boolean or null
+_NOT_A_STRING = re.compile(r"[-+]?[0-9._]*([eE][-+]?[0-9]+)?|(?i:true|false|null|[-+]?inf|"
+                           r"[-+]?nan)")
+
+
+def hydra_quote(value: str) -> str:
+    """``value`` as a Hydra override's value that gives back exactly this string: unchanged when
+    plain, else quoted (``'...'``, or ``"..."`` when it holds a ``'``): the quote char and the
+    backslashes before a quote or at the end escaped, ``${`` escaped as ``\\${`` (no
+    interpolation; backslashes before it doubled)."""
+    if _PLAIN.fullmatch(value) and not _NOT_A_STRING.fullmatch(value):
+        return value
+    q = '"' if "'" in value and '"' not in value else "'"
+    out: list[str] = []
+    i = 0
+    while i < len(value):
+        j = i
+        while j < len(value) and value[j] == "\\":
+            j += 1
+        if j > i:  # a run of backslashes: doubled where Hydra or OmegaConf would read them
+            doubled = j == len(value) or value[j] == q or value.startswith("${", j)
+            out.append("\\" * ((j - i) * (2 if doubled else 1)))
+            i = j
+            continue
+        if value[i] == q:
+            out.append("\\" + q)
+        elif value.startswith("${", i):
+            out.append("\\$")
+        else:
+            out.append(value[i])
+        i += 1
+    return q + "".join(out) + q
 
 
 def resume_command(run_dir: Path, *, multirun: bool = False) -> str:
-    """The command line of this run with its run (or sweep) folder: it resumes the run."""
+    """The command line of this run with its run (or sweep) folder: it resumes the run.
+
+    Pasted into bash it runs as given, whatever the folder's name (spaces, non-ASCII letters,
+    ``,``, ``=``, ``[``, ``$``, quotes): the folder is quoted for Hydra's override grammar
+    (:func:`hydra_quote`) and every argument for the shell (:func:`shlex.join`).
+    """
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     args = [a for a in _ARGV if not a.lstrip("+").startswith(f"{key}=")]
-    return shlex.join(["python", "-m", "cbh_exu", *args, f"{key}={Path(run_dir).resolve()}"])
+    folder = hydra_quote(str(Path(run_dir).resolve()))
+    return shlex.join(["python", "-m", "cbh_exu", *args, f"{key}={folder}"])
 
 
 #: exit statuses of an interrupted job: 128 + SIGHUP, SIGINT, SIGTERM
 INTERRUPTED_CODES = (129, 130, 143)
+
+
+# ------------------------------------------------------------------------------------------------
+# the checks before a job, and the job
+
+
+class FolderError(ValueError):
+    """The run folder belongs to another task or config (one line)."""
+
+
+class _Refused(BaseException):  # noqa: N818 -- Hydra turns a callback's Exception into a warning
+    """A job refused by :class:`Precheck` (carries the error; :func:`main` says it)."""
+
+    def __init__(self, error: Exception, resume: str = "") -> None:
+        super().__init__(str(error))
+        self.error, self.resume = error, resume
+
+
+def _records(kind: Any, cfg: DictConfig) -> bool:
+    """Whether the job's runs record trajectories at the config's sim settings (an unknown
+    kind, a study of ``cbh_exu.studies``, is taken to)."""
+    return (kind in RECORDING_KINDS or kind not in TASKS
+            or cfg.get("continuation") is not None)
+
+
+def check_job(cfg: DictConfig, outdir: Path) -> tuple[Callable[..., int], HopperParams]:
+    """Everything a job refuses, before anything is written: the runner of its task kind, the
+    run folder (its owner: :func:`cbh_exu.app.folders.claim_problem`; whether it can be
+    written), the parameters (:func:`cbh_exu.app.config.to_params`: keys, physics, size), the
+    size of its runs' trajectories, and the runner's own check of its inputs (``runner.check(cfg,
+    params, outdir)``, when it has one). Returns the runner and the parameters."""
+    kind = cfg.task.get("kind")
+    runner = resolve_task(kind)
+    if cfg.get("continuation") is not None:  # a sweep carried from point to point
+        runner = continuation_runner()
+    problem = claim_problem(outdir, OmegaConf.to_container(cfg, resolve=True),
+                            resumable=kind in RESUMABLE and cfg.get("continuation") is None)
+    if problem:
+        raise FolderError(problem)
+    check_writable(outdir)
+    params = to_params(cfg)
+    if _records(kind, cfg):
+        from ..simulation.run import check_run_size
+
+        check_run_size(params)  # an absurd trajectory is refused before the run
+    check = getattr(runner, "check", None)
+    if check is not None:
+        check(cfg, params, outdir)
+    return runner, params
+
+
+_CHECKED: dict[str, tuple[Callable[..., int], HopperParams]] = {}  # run folder -> check_job's
+
+
+class Precheck(Callback):
+    """Hydra callback: :func:`check_job` at ``on_run_start``, before Hydra makes the run folder
+    and writes ``.hydra/`` and the log into it (a single run; a multirun's jobs check
+    themselves). A refusal leaves the process as :class:`_Refused` (Hydra would turn an
+    Exception of a callback into a warning)."""
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        from hydra.core.hydra_config import HydraConfig
+
+        HydraConfig.instance().set_config(config)  # as the job will see it (task files compose)
+        # Hydra's own reading of the folder (``${now:...}`` is cached: the job's same folder)
+        outdir = os.path.abspath(str(OmegaConf.select(config, "hydra.run.dir")))
+        job_cfg = config.copy()
+        with read_write(job_cfg), open_dict(job_cfg):
+            del job_cfg["hydra"]
+        try:
+            _CHECKED[outdir] = check_job(job_cfg, Path(outdir))
+        except Exception as exc:  # noqa: BLE001 -- main() says it (or shows its traceback)
+            resumable = (job_cfg.task.get("kind") in RESUMABLE
+                         and job_cfg.get("continuation") is None)
+            raise _Refused(exc, resume_command(Path(outdir)) if resumable else "") from exc
 
 
 def _job(cfg: DictConfig) -> int:
@@ -76,26 +214,28 @@ def _job(cfg: DictConfig) -> int:
     outdir = Path(hc.runtime.output_dir)
     multirun = hc.mode == RunMode.MULTIRUN
     kind = cfg.task.get("kind")
+    resumable = kind in RESUMABLE and cfg.get("continuation") is None
     try:
-        runner = resolve_task(kind)
-        if cfg.get("continuation") is not None:  # a sweep carried from point to point
-            runner = continuation_runner()
-        params = to_params(cfg)
-        if kind in RECORDING_KINDS:
-            from ..simulation.run import check_run_size
-
-            check_run_size(params)  # an absurd trajectory is refused before the run
+        checked = _CHECKED.pop(os.path.abspath(outdir), None)
+        runner, params = checked or check_job(cfg, outdir)
+        write_claim(outdir, OmegaConf.to_yaml(cfg, resolve=True))
         with as_interrupts():  # SIGTERM, SIGHUP end a job as Ctrl-C does
             code = int(runner(cfg, params, outdir) or 0)
     except KeyboardInterrupt as exc:
         say("interrupted", error=True)
         code = exit_code(exc)
     except Exception as exc:
-        # a user error of this job: one line, status 2 (a multirun goes on with its other jobs)
-        if _full_error() or not _is_user_error(exc):
+        disk = None if _full_error() else disk_problem(
+            exc, resume=(resume_command(Path(hc.sweep.dir), multirun=True) if multirun
+                         else resume_command(outdir)) if resumable else "")
+        if disk:  # a full or read-only disk: what it is, and how to go on
+            say(f"error: {disk}", error=True)
+            code = 1
+        elif _full_error() or not _is_user_error(exc):
             raise
-        say(f"error: {one_line(exc)}", error=True)
-        code = 2
+        else:  # a user error of this job: one line, status 2 (a multirun goes on)
+            say(f"error: {one_line(exc)}", error=True)
+            code = 2
     _EXIT_CODES.append(code)
     interrupted = code in INTERRUPTED_CODES
     if multirun:
@@ -106,7 +246,7 @@ def _job(cfg: DictConfig) -> int:
             # the basic launcher runs the jobs in this process: end the multirun here
             _INTERRUPTED.append(resume_command(Path(hc.sweep.dir), multirun=True))
             raise KeyboardInterrupt
-    elif (interrupted or code == INCOMPLETE) and kind in RESUMABLE:
+    elif (interrupted or code == INCOMPLETE) and resumable:
         say(f"resume with: {resume_command(outdir)}", error=True)
     return code
 
@@ -299,6 +439,8 @@ def main(argv: Sequence[str] | None = None) -> None:
                             config_name="config")(_job)
     _EXIT_CODES.clear()
     _INTERRUPTED.clear()
+    _SWEEP_DIRS.clear()
+    _CHECKED.clear()
     _ARGV[:] = list(sys.argv[1:] if argv is None else argv)
     _MAIN_PID[:] = [os.getpid()]
     sys.argv = [sys.argv[0], *args]
@@ -310,13 +452,49 @@ def main(argv: Sequence[str] | None = None) -> None:
         else:
             print("interrupted", file=sys.stderr)
         codes = [c for c in _EXIT_CODES if c in INTERRUPTED_CODES]
-        sys.exit(codes[-1] if codes else exit_code(exc))
+        _exit(codes[-1] if codes else exit_code(exc))
     except BrokenPipeError:  # e.g. `python -m cbh_exu --help | head`
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        sys.exit(1)
+        _exit(1)
+    except _Refused as refused:  # Precheck: nothing was written
+        exc = refused.error
+        disk = None if _full_error() else disk_problem(exc, resume=refused.resume)
+        if disk:  # a full or read-only disk: status 1, as when met while working
+            print(f"error: {disk}", file=sys.stderr)
+            _exit(1)
+        if _full_error() or not _is_user_error(exc):
+            raise exc from None
+        print(f"error: {one_line(exc)}", file=sys.stderr)
+        _exit(2)
     except Exception as exc:
         if _full_error() or not _is_user_error(exc):
             raise
         print(f"error: {one_line(exc)}", file=sys.stderr)
-        sys.exit(2)
-    sys.exit(max(_EXIT_CODES, default=0))
+        _exit(2)
+    status = max(_EXIT_CODES, default=0)
+    if status == INCOMPLETE and _SWEEP_DIRS:  # a multirun whose jobs lost points
+        print(f"resume with: {resume_command(Path(_SWEEP_DIRS[-1]), multirun=True)}",
+              file=sys.stderr)
+    _exit(status)
+
+
+def _exit(status: int) -> NoReturn:
+    """End the process with ``status``, quietly.
+
+    The worker pools kept for a next study are ended here, not left to the interpreter's exit,
+    where concurrent.futures' exit handler joins them inside ``threading._shutdown`` and a Ctrl-C
+    prints a traceback (or one "Exception ignored" per finalizer it hits). While they end, a
+    Ctrl-C kills their workers at once (their results were all delivered) instead of raising;
+    after that, when this process is the CLI's own (not a test calling :func:`main`), Ctrl-C is
+    ignored for the moment the interpreter takes to end.
+    """
+    pool = sys.modules.get("cbh_exu.studies.pool")
+    if pool is not None:  # (no import just to end nothing)
+        old = signal.signal(signal.SIGINT, lambda _s, _f: pool.kill_workers())
+        try:
+            pool.shutdown_pools()
+        finally:
+            signal.signal(signal.SIGINT, old)
+    if getattr(sys.modules.get("__main__"), "main", None) is main:  # python -m cbh_exu, cbh_exu
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(status)

@@ -18,14 +18,25 @@ Ray or Slurm launchers run in other processes, where the CLI's in-process list d
 this callback removes old ones when the multirun starts and hands the new ones to
 :mod:`cbh_exu.app.cli` when it ends.
 
-Both are enabled from the primary config (``conf/config.yaml`` → ``conf/hydra/callbacks/
+:class:`RayTempDir` -- with ``hydra/launcher=ray_local`` the local Ray instance keeps its session
+folders (``session_*``: logs, sockets) in a temporary folder of this multirun instead of
+``/tmp/ray``, and the callback removes that folder, Ray shut down, when the multirun ends (or the
+process exits): nothing is left behind. A folder the user chose (``+hydra.launcher.ray.init.
+_temp_dir=...``, ``RAY_TMPDIR``) and a cluster's (``hydra.launcher.ray.init.address``) are left
+alone.
+
+All are enabled from the primary config (``conf/config.yaml`` → ``conf/hydra/callbacks/
 collect.yaml``). They do nothing for single runs; :func:`collect` ignores jobs that are not sweeps.
 """
 
 from __future__ import annotations
 
+import atexit
 import json
 import logging
+import os
+import shutil
+import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,8 +60,8 @@ try:  # hydra is a dependency of the CLI; the module still imports without it (f
 except ImportError:  # pragma: no cover
     Callback = object  # type: ignore[assignment,misc]
 
-__all__ = ["STATUS_FILE", "CollectSweep", "JobExitStatus", "collect", "job_exit_codes",
-           "write_job_exit_code"]
+__all__ = ["STATUS_FILE", "CollectSweep", "JobExitStatus", "RayTempDir", "collect",
+           "job_exit_codes", "write_job_exit_code"]
 
 #: file in a multirun job's folder with the job's exit status
 STATUS_FILE = ".exit_status"
@@ -230,4 +241,48 @@ class JobExitStatus(Callback):
             f.unlink(missing_ok=True)
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
-        record_exit_codes(job_exit_codes(Path(str(config.hydra.sweep.dir))).values())
+        sweep_dir = Path(str(config.hydra.sweep.dir))
+        record_exit_codes(job_exit_codes(sweep_dir).values(), str(sweep_dir))
+
+
+# ------------------------------------------------------------------------------------------------
+# Ray's temporary files
+
+
+class RayTempDir(Callback):
+    """Ray's session folders in a temporary folder of the multirun, removed at its end (module
+    docstring). The folder is short (``/tmp/cbh_ray_XXXX``): Ray's socket paths must stay
+    below ~107 characters."""
+
+    def __init__(self) -> None:
+        self.made: str | None = None
+
+    def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
+        from omegaconf import open_dict, read_write
+
+        launcher = config.hydra.get("launcher") or {}
+        if "hydra_ray_launcher" not in str(launcher.get("_target_", "")):
+            return
+        init = (launcher.get("ray") or {}).get("init") or {}
+        if init.get("address") or init.get("_temp_dir") or os.environ.get("RAY_TMPDIR"):
+            return  # a cluster's, or a folder the user chose: theirs
+        self.made = tempfile.mkdtemp(prefix="cbh_ray_")
+        atexit.register(self._clean)  # after Ray's own exit handler (registered later)
+        with read_write(config), open_dict(config):
+            config.hydra.launcher.ray.init._temp_dir = self.made
+
+    def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
+        self._clean()
+
+    def _clean(self) -> None:
+        if self.made is None:
+            return
+        try:
+            import ray
+
+            if ray.is_initialized():
+                ray.shutdown()  # the local instance's processes end before their folder goes
+        except Exception as exc:  # noqa: BLE001 -- never fail a finished multirun on cleanup
+            log.warning("could not shut Ray down: %s", exc)
+        shutil.rmtree(self.made, ignore_errors=True)
+        self.made = None

@@ -5,22 +5,34 @@ A runner is ``f(cfg: DictConfig, params: HopperParams, outdir: Path) -> exit cod
 (``eps``, ``n``, ``workers``, ``robust``, ``continuation``), refuses a bad value in one line
 (a ``ValueError``: the CLI prints ``error: ...`` and exits 2) before any work starts, calls the
 study with plain values (the studies never see Hydra or OmegaConf), and says the result on the
-console (:func:`cbh_exu.app.console.say`). Exit codes: 0 done, 1 a single run failed,
-:data:`INCOMPLETE` some points were lost with their workers (the same command computes them),
-128 + the signal after Ctrl-C/SIGTERM/SIGHUP (the finished results are kept; the CLI prints the
-command that resumes).
+console (:func:`cbh_exu.app.console.say`).
+
+**Input checks before anything is written**: a runner's refusals are its ``check(cfg, params,
+outdir)`` (:func:`checked_by`), which the CLI calls before Hydra makes the run folder
+(:func:`cbh_exu.app.cli.check_job`) and the runner calls again itself; it writes nothing and
+also refuses a study of more than :data:`cbh_exu.checks.MAX_RUNS` simulations
+(``CBH_ALLOW_LARGE=1`` lifts it) and, for the kinds with a results store, a folder of another
+config or one that cannot be written (:func:`cbh_exu.studies.store.check_folder`).
+
+**Exit codes**: 0 done; 1 a single run failed, or every run of a study failed (its summary says
+so instead of a figure computed from failed runs); :data:`INCOMPLETE` some points were lost with
+their workers (the summary says how many; for a resumable task the CLI prints the command that
+computes them, for the others the same command runs the study again); 128 + the signal after
+Ctrl-C/SIGTERM/SIGHUP (the finished results are kept; the CLI prints the command that resumes).
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from ..checks import runs_problem
 from ..params import HopperParams
 from .config import to_plain
 from .console import say
@@ -29,6 +41,20 @@ log = logging.getLogger(__name__)
 
 #: exit status of a study that finished with points missing (lost with their workers)
 INCOMPLETE = 3
+#: exit status of a single run that failed, or of a study none of whose runs ran
+FAILED = 1
+#: how the studies mark a row whose worker died twice (``reason`` = "lost: ...")
+LOST_PREFIX = "lost:"
+
+Check = Callable[[Any, HopperParams, Path], Any]
+
+
+def checked_by(check: Check) -> Callable[[Callable[..., int]], Callable[..., int]]:
+    """Give a runner its input check (module docstring): ``runner.check = check``."""
+    def mark(runner: Callable[..., int]) -> Callable[..., int]:
+        runner.check = check  # type: ignore[attr-defined]
+        return runner
+    return mark
 
 
 class StudyConfigError(ValueError):
@@ -103,6 +129,24 @@ def robust_of(cfg: Any, task: Mapping[str, Any] | None = None) -> int | None:
     return r
 
 
+def refuse_size(n_runs: int, what: str) -> None:
+    """Refuse a study of more than :data:`cbh_exu.checks.MAX_RUNS` simulations (one line)."""
+    problem = runs_problem(n_runs, what)
+    if problem:
+        raise StudyConfigError(problem)
+
+
+def lost_rows(rows: Sequence[Mapping[str, Any]]) -> int:
+    """Rows of a study whose worker died twice (``reason`` "lost: ..." ; not computed)."""
+    return sum(1 for r in rows if str(r.get("reason", "")).startswith(LOST_PREFIX))
+
+
+def lost_note(n: int, total: int, rerun: str = "run the same command again") -> str:
+    """``; 2 of 8 point(s) LOST with their workers (...)`` or ''."""
+    return (f"; {n} of {total} LOST with their workers (each crashed twice, not computed):"
+            f" {rerun} to compute them" if n else "")
+
+
 def config_text(cfg: Any) -> str | None:
     """The resolved config as YAML (the run folder's ``config.yaml``)."""
     try:
@@ -147,30 +191,74 @@ def run_simulate(cfg: Any, params: HopperParams, outdir: Path) -> int:
     return 0
 
 
-def run_sweep(cfg: Any, params: HopperParams, outdir: Path) -> int:
-    """``kind: sweep``: the sweep of ``cfg.task`` over ``cfg.eps``/``cfg.n`` from ``params``."""
-    from ..studies.pool import Interrupted
-    from ..studies.sweep import run_sweep as sweep
-    from ..studies.sweep import summary_line
-    from ..studies.task_points import eps_values, range_warning
+def planned_points(task: Any, eps: Any, n: Any) -> int:
+    """How many points ``eps``/``n`` give a sweep task, counted without making them (the rules
+    of :func:`cbh_exu.studies.task_points.eps_values`, which refuses what is malformed)."""
+    count = n if isinstance(n, int) and not isinstance(n, bool) else task.n_points
+    if eps is None:
+        return count
+    if isinstance(eps, (list, tuple)):
+        return count if len(eps) == 2 and n != 2 else len(eps)
+    if isinstance(eps, str) and "," in eps:
+        parts = [x for x in eps.strip("[]").split(",") if x.strip()]
+        return count if len(parts) == 2 and n != 2 else len(parts)
+    return 1
+
+
+def _starts(robust: int | None) -> str:
+    return f" x robust = {robust} starts" if robust else ""
+
+
+def sweep_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[Any, Any, int | None]:
+    """A sweep's task, ε values and K from ``cfg``, refused in one line before anything is
+    written: the task, ``eps``/``n`` (the point count first: ``n=1000000000`` allocates
+    nothing), ``workers``, ``robust``, couplings that the design cannot take, and the folder
+    (another config's results, not writable: :func:`cbh_exu.studies.store.check_folder`)."""
+    from ..studies.store import check_folder
+    from ..studies.sweep import sweep_study
+    from ..studies.task_points import check_applicable, eps_values
     from ..studies.task_spec import TaskError
     from .task_files import load_task
 
     task = load_task(cfg_value(cfg, "task"))
     if task.kind != "sweep":
         raise TaskError(f"task '{task.name}' has kind '{task.kind}', not sweep")
-    eps = eps_values(task, cfg_value(cfg, "eps"), cfg_value(cfg, "n"))
+    robust, eps, n = robust_of(cfg), cfg_value(cfg, "eps"), cfg_value(cfg, "n")
+    workers_of(cfg)
+    count = planned_points(task, eps, n)
+    refuse_size(count * (robust or 1), f"{count} points of task={task.name} (n, eps,"
+                f" task.n_points){_starts(robust)}")
+    values = eps_values(task, eps, n)
+    check_applicable(task, params)
+    check_folder(outdir, sweep_study(task, params, robust))
+    return task, values, robust
+
+
+@checked_by(sweep_inputs)
+def run_sweep(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: sweep``: the sweep of ``cfg.task`` over ``cfg.eps``/``cfg.n`` from ``params``."""
+    from ..studies.pool import Interrupted
+    from ..studies.sweep import run_sweep as sweep
+    from ..studies.sweep import summary_line
+    from ..studies.task_points import range_warning
+
+    task, eps, robust = sweep_inputs(cfg, params, outdir)
     note = range_warning(task, eps)
     if note:
         say(f"warning: {note}", error=True)
     try:
         res = sweep(task, params, eps, outdir, workers=workers_of(cfg),
-                    progress=progress_enabled(), config_text=config_text(cfg),
-                    robust=robust_of(cfg))
+                    progress=progress_enabled(), config_text=config_text(cfg), robust=robust)
     except Interrupted as exc:
         return _interrupted("sweep", Path(outdir) / "results.csv", exc)
     say(summary_line(res))
-    return INCOMPLETE if res.lost else 0
+    if res.lost:
+        return INCOMPLETE
+    if res.rows and all(r.get("success") == -1 for r in res.rows):
+        say(f"error: {task.name}: every one of the {len(res.rows)} points failed"
+            f" ({res.rows[0].get('reason')}); no result to report", error=True)
+        return FAILED
+    return 0
 
 
 def optimize_stages(spec: Mapping[str, Any]) -> tuple[Any, int, str]:
@@ -182,10 +270,12 @@ def optimize_stages(spec: Mapping[str, Any]) -> tuple[Any, int, str]:
     return parse_stages(spec, load_task)
 
 
-def run_optimize(cfg: Any, params: HopperParams, outdir: Path) -> int:
-    """``kind: optimize``: the stages of ``cfg.task`` from ``params`` (``n`` = points)."""
-    from ..studies.optimize import run_optimize as optimize
-    from ..studies.pool import Interrupted
+def optimize_inputs(cfg: Any, params: HopperParams, outdir: Path) -> dict[str, Any]:
+    """An optimize run's stages and settings from ``cfg``, refused in one line before anything
+    is written (the stages, ``n``, ``eps``, ``workers``, ``robust``, the study's size, the
+    folder)."""
+    from ..studies.optimize import optimize_config, planned_runs
+    from ..studies.store import check_folder
     from ..studies.task_spec import TaskError
 
     stages, rounds, accept = optimize_stages(cfg_value(cfg, "task"))
@@ -195,17 +285,64 @@ def run_optimize(cfg: Any, params: HopperParams, outdir: Path) -> int:
     if cfg_value(cfg, "eps") is not None:
         raise TaskError("task=optimize takes no eps (set the stages' eps_range in"
                         " conf/task/optimize.yaml or task.stages=...)")
+    robust = robust_of(cfg)
+    workers_of(cfg)
+    runs = planned_runs(stages, rounds, n)
+    refuse_size(runs * (robust or 1), f"{runs} points of {len(stages)} stages x task.rounds ="
+                f" {rounds} (n, the stages' n_points){_starts(robust)}")
+    check_folder(outdir, optimize_config(params, stages, rounds, accept, n, robust),
+                 csv_name=None)
+    return {"stages": stages, "rounds": rounds, "accept": accept, "n": n, "robust": robust}
+
+
+@checked_by(optimize_inputs)
+def run_optimize(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: optimize``: the stages of ``cfg.task`` from ``params`` (``n`` = points)."""
+    from ..studies.optimize import run_optimize as optimize
+    from ..studies.pool import Interrupted
+
+    args = optimize_inputs(cfg, params, outdir)
     try:
-        res = optimize(params, stages, outdir, rounds=rounds, accept=accept, n=n,
-                       workers=workers_of(cfg), progress=progress_enabled(),
-                       config_text=config_text(cfg), robust=robust_of(cfg))
+        res = optimize(params, args.pop("stages"), outdir, **args, workers=workers_of(cfg),
+                       progress=progress_enabled(), config_text=config_text(cfg))
     except Interrupted as exc:
         return _interrupted("optimize", Path(outdir), exc)
+    lost = sum(sw.lost for sw in res.sweeps)
+    if not math.isfinite(res.final_speed):
+        say(f"error: optimize: no design of {1 + sum(len(sw.rows) for sw in res.sweeps)}"
+            f" succeeded (the initial one: {res.stages[0].get('success')}); no speed to report;"
+            f" stages in {Path(outdir) / 'optimize_stages.csv'}"
+            + lost_note(lost, sum(len(sw.rows) + sw.lost for sw in res.sweeps),
+                        "the resume"), error=True)
+        return INCOMPLETE if lost else FAILED
     say(f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
-        f" summary in {Path(outdir) / 'optimize_summary.csv'}")
-    return INCOMPLETE if any(sw.lost for sw in res.sweeps) else 0
+        f" summary in {Path(outdir) / 'optimize_summary.csv'}"
+        + lost_note(lost, sum(len(sw.rows) + sw.lost for sw in res.sweeps), "the resume"))
+    return INCOMPLETE if lost else 0
 
 
+def robustness_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[int, list[float]]:
+    """``task.n_phases`` and ``task.omega_deltas``, refused in one line before any run."""
+    from ..evaluate import starts
+
+    refuse_sweep_keys(cfg, "robustness")
+    task = task_dict(cfg)
+    check_keys(task, ("n_phases", "omega_deltas"))
+    n_phases = integer(task, "n_phases", 8, 1)
+    deltas = task.get("omega_deltas", None) or [0.0]
+    if not isinstance(deltas, (list, tuple)) or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+            for x in deltas):
+        raise StudyConfigError(f"task.omega_deltas must be a list of finite numbers [rad/s]"
+                               f" (got {deltas!r})")
+    workers_of(cfg)
+    refuse_size(n_phases * len(deltas), f"task.n_phases = {n_phases} x {len(deltas)}"
+                " task.omega_deltas")
+    starts(params, 1, [float(x) for x in deltas])  # omega + delta > 0, or one line
+    return n_phases, [float(x) for x in deltas]
+
+
+@checked_by(robustness_inputs)
 def run_robustness(cfg: Any, params: HopperParams, outdir: Path) -> int:
     """``kind: robustness``: ``robustness.csv``, ``robustness.png``, ``metrics.json``."""
     from ..analysis.metrics import METRICS
@@ -215,49 +352,71 @@ def run_robustness(cfg: Any, params: HopperParams, outdir: Path) -> int:
     from ..studies.store import write_csv
     from .outputs import write_metrics
 
-    task = task_dict(cfg)
-    check_keys(task, ("n_phases", "omega_deltas"))
-    n_phases = integer(task, "n_phases", 8, 1)
-    deltas = list(task.get("omega_deltas", None) or [0.0])
+    n_phases, deltas = robustness_inputs(cfg, params, outdir)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     log.info("robustness: %d starts of %s", n_phases * len(deltas), design_label(params))
-    rows = run_starts(params, n_phases, [float(x) for x in deltas], workers_of(cfg))
+    rows = run_starts(params, n_phases, deltas, workers_of(cfg))
     summary = summarize(rows)
     write_csv(outdir / "robustness.csv", rows, [*CSV_HEAD, *METRICS])
     write_metrics({**summary, "n_phases": n_phases, "omega_deltas": deltas},
                   outdir / "metrics.json")
     plot_starts(rows, summary, design_label(params), outdir / "robustness.png")
-    if not any(r.get("ok") for r in rows):
-        say(f"error: robustness: none of the {len(rows)} starts ran ({rows[0].get('reason')});"
-            f" no speed to report; rows in {outdir / 'robustness.csv'}", error=True)
-        return 1
+    lost = lost_rows(rows)
+    note = lost_note(lost, len(rows))
+    ran = sum(1 for r in rows if r.get("ok"))
+    good = sum(1 for r in rows if r.get("success"))
+    if not good:  # a median over fallen or failed runs is not this design's speed
+        first = next((r.get("reason") for r in rows if r.get("reason")), "")
+        say(f"error: robustness: none of the {len(rows)} starts succeeded ({ran} ran to the"
+            f" end, {sum(1 for r in rows if r.get('fallen'))} fell"
+            + (f"; {first}" if first else "") + f"); no speed to report; rows in"
+            f" {outdir / 'robustness.csv'}{note}", error=True)
+        return INCOMPLETE if lost else FAILED
     say(f"robustness: speed median {summary['speed_median']:.4g} m/s (min"
-        f" {summary['speed_min']:.4g}, max {summary['speed_max']:.4g}), 1:1 hop from"
-        f" {summary['hop_fraction']:.0%} of {summary['n_starts']} starts; {outdir}")
-    return 0
+        f" {summary['speed_min']:.4g}, max {summary['speed_max']:.4g}; {good} of"
+        f" {len(rows)} starts succeeded), 1:1 hop from {summary['hop_fraction']:.0%} of"
+        f" {summary['n_starts']} starts; {outdir}{note}")
+    return INCOMPLETE if lost else 0
 
 
+def search_inputs(cfg: Any, params: HopperParams, outdir: Path) -> Any:
+    """A search's settings (:func:`cbh_exu.studies.search.settings_from_task`), its size and
+    ``workers``, refused in one line before anything is written."""
+    from ..studies.search import settings_from_task
+
+    refuse_sweep_keys(cfg, "search")
+    s = settings_from_task(task_dict(cfg), params)
+    workers_of(cfg)
+    refuse_size(s.n_trials * (s.robust or 1), f"task.n_trials = {s.n_trials}"
+                + (f" x task.robust = {s.robust} starts" if s.robust else ""))
+    return s
+
+
+@checked_by(search_inputs)
 def run_search(cfg: Any, params: HopperParams, outdir: Path) -> int:
     """``kind: search``: the study of ``cfg.task`` from ``params``; 128 + signal after an
     interruption (the CLI prints how to resume)."""
     from ..studies.search import run_search as search
-    from ..studies.search import settings_from_task, summary_line
+    from ..studies.search import summary_line
 
-    refuse_sweep_keys(cfg, "search")
-    s = settings_from_task(task_dict(cfg), params)
+    s = search_inputs(cfg, params, outdir)
     res = search(params, s, outdir, workers=workers_of(cfg), progress=progress_enabled(),
                  config_text=config_text(cfg))
     say(summary_line(res))
-    return 128 + res.interrupted if res.interrupted else 0
+    if res.interrupted:
+        return 128 + res.interrupted
+    if res.rows and not any(r.get("ok") for r in res.rows):
+        say(f"error: search: none of the {len(res.rows)} trials ran"
+            f" ({res.rows[0].get('reason')}); no design to report", error=True)
+        return FAILED
+    return 0
 
 
-def run_compare(cfg: Any, params: HopperParams, outdir: Path) -> int:
-    """``kind: compare_methods``: the comparison of ``cfg.task`` from ``params``."""
-    from ..files import atomic_write
+def compare_inputs(cfg: Any, params: HopperParams, outdir: Path) -> dict[str, Any]:
+    """A comparison's settings, refused in one line before anything is written."""
     from ..studies.compare import TASK_KEYS
-    from ..studies.compare import run_compare as compare
-    from ..studies.pool import Interrupted
+    from ..studies.search import settings_from_task
     from ..studies.study import SAMPLERS
     from .task_files import compose_task
 
@@ -274,18 +433,35 @@ def run_compare(cfg: Any, params: HopperParams, outdir: Path) -> int:
     if not isinstance(overrides, Mapping):
         raise StudyConfigError(f"task.search_overrides must be a mapping (got {overrides!r})")
     search = {**_composed(compose_task, str(task.get("search", "search"))), **overrides}
+    settings_from_task(search, params)  # the search's own keys, refused now
     stages, rounds, accept = optimize_stages(
         _composed(compose_task, str(task.get("optimize", "optimize"))))
+    seeds = _ints(task, "seeds", (0, 1, 2), 0)
+    budgets = _ints(task, "budgets", (45, 100, 200), 1)
+    workers_of(cfg)
+    refuse_size(len(samplers) * len(seeds) * max(budgets),
+                f"{len(samplers)} task.samplers x {len(seeds)} task.seeds x task.budgets up to"
+                f" {max(budgets)}")
+    return {"search": search, "stages": stages, "rounds": rounds, "accept": accept,
+            "samplers": samplers, "seeds": seeds, "budgets": budgets, "n_points": n_points}
+
+
+@checked_by(compare_inputs)
+def run_compare(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: compare_methods``: the comparison of ``cfg.task`` from ``params``."""
+    from ..files import atomic_write
+    from ..studies.compare import run_compare as compare
+    from ..studies.pool import Interrupted
+
+    args = compare_inputs(cfg, params, outdir)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     text = config_text(cfg)
     if text:
         atomic_write(outdir / "config.yaml", text)
     try:
-        res = compare(params, outdir, search=search, stages=stages, rounds=rounds,
-                      accept=accept, samplers=samplers, seeds=_ints(task, "seeds", (0, 1, 2), 0),
-                      budgets=_ints(task, "budgets", (45, 100, 200), 1), n_points=n_points,
-                      workers=workers_of(cfg), progress=progress_enabled())
+        res = compare(params, outdir, **args, workers=workers_of(cfg),
+                      progress=progress_enabled())
     except Interrupted as exc:
         return _interrupted("compare_methods", outdir, exc)
     say(str(res["markdown"]).rstrip("\n"))
@@ -318,9 +494,10 @@ def _range(task: Mapping[str, Any], key: str, default: Sequence[float]) -> list[
     return [float(v[0]), float(v[1])]
 
 
-def run_sensitivity(cfg: Any, params: HopperParams, outdir: Path) -> int:
-    """``kind: sensitivity``: Sobol indices (``method: sobol``) or the gait map."""
-    from ..files import atomic_write
+def sensitivity_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[str, dict]:
+    """The method and settings of a sensitivity task (``method: sobol`` or ``gait_map``),
+    refused in one line before anything is written (the sizes too: Sobol makes
+    n_base * (D + 2) runs, the gait map n_omega * n_eps, each times K)."""
     from ..studies import sensitivity as sens
     from ..studies.space import parse_space
     from .task_files import load_task
@@ -329,7 +506,7 @@ def run_sensitivity(cfg: Any, params: HopperParams, outdir: Path) -> int:
     task = task_dict(cfg)
     method = task.get("method", "sobol")
     robust = robust_of(cfg, task)
-    outdir = Path(outdir)
+    workers_of(cfg)
     if method == "sobol":
         check_keys(task, sens.SOBOL_KEYS)
         space = parse_space(task.get("params"), params)
@@ -338,65 +515,98 @@ def run_sensitivity(cfg: Any, params: HopperParams, outdir: Path) -> int:
             raise StudyConfigError(f"task.conf_level must be in (0, 1) (got {conf!r})")
         kwargs = {"n_base": integer(task, "n_base", 64, 2), "seed": integer(task, "seed", 0, 0),
                   "num_resamples": integer(task, "num_resamples", 200, 10)}
-        outdir.mkdir(parents=True, exist_ok=True)
-        text = config_text(cfg)
-        if text:
-            atomic_write(outdir / "config.yaml", text)
-        res = sens.run_sobol(params, space, outdir, conf_level=conf, robust=robust,
-                             workers=workers_of(cfg), progress=progress_enabled(), **kwargs)
+        runs = kwargs["n_base"] * (len(space.names) + 2)
+        refuse_size(runs * (robust or 1), f"task.n_base = {kwargs['n_base']} x"
+                    f" ({len(space.names)} task.params + 2){_starts(robust)}")
+        return method, {"space": space, "conf_level": conf, "robust": robust, **kwargs}
+    if method == "gait_map":
+        check_keys(task, sens.MAP_KEYS)
+        args = {"stiffness_task": load_task(str(task.get("stiffness_task", "stiffness"))),
+                "omega_range": _range(task, "omega_range", (14, 30)),
+                "n_omega": integer(task, "n_omega", 17, 2),
+                "eps_range": _range(task, "eps_range", (0.6, 1.8)),
+                "n_eps": integer(task, "n_eps", 11, 2), "n_modes": integer(task, "n_modes", 3, 1)}
+        refuse_size(args["n_omega"] * args["n_eps"] * (robust or 1),
+                    f"task.n_omega = {args['n_omega']} x task.n_eps = {args['n_eps']}"
+                    f"{_starts(robust)}")
+        return method, {"robust": robust, **args}
+    raise StudyConfigError(f"task.method must be sobol or gait_map (got {method!r})")
+
+
+@checked_by(sensitivity_inputs)
+def run_sensitivity(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: sensitivity``: Sobol indices (``method: sobol``) or the gait map."""
+    from ..files import atomic_write
+    from ..studies import sensitivity as sens
+
+    method, args = sensitivity_inputs(cfg, params, outdir)
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    text = config_text(cfg)
+    if text:
+        atomic_write(outdir / "config.yaml", text)
+    common = {"workers": workers_of(cfg), "progress": progress_enabled()}
+    if method == "sobol":
+        space = args.pop("space")
+        res = sens.run_sobol(params, space, outdir, **args, **common)
+        if res["failed_runs"] >= res["runs"]:  # indices of nothing: say so
+            say(f"error: sensitivity: all {res['runs']} runs failed; no indices to report;"
+                f" the runs in {outdir / 'sensitivity_samples.csv'}", error=True)
+            return FAILED
         top = max((r for r in res["indices"] if r["output"] == "speed"), key=lambda r: r["ST"])
         say(f"sensitivity: {res['runs']} runs ({res['failed_runs']} failed); speed depends"
             f" most on {top['parameter']} (ST = {top['ST']:.2f}); indices in"
             f" {outdir / 'sensitivity.csv'}")
         return 0
-    if method == "gait_map":
-        check_keys(task, sens.MAP_KEYS)
-        stiffness = load_task(str(task.get("stiffness_task", "stiffness")))
-        args = {"omega_range": _range(task, "omega_range", (14, 30)),
-                "n_omega": integer(task, "n_omega", 17, 2),
-                "eps_range": _range(task, "eps_range", (0.6, 1.8)),
-                "n_eps": integer(task, "n_eps", 11, 2), "n_modes": integer(task, "n_modes", 3, 1)}
-        outdir.mkdir(parents=True, exist_ok=True)
-        text = config_text(cfg)
-        if text:
-            atomic_write(outdir / "config.yaml", text)
-        res = sens.run_gait_map(params, outdir, stiffness_task=stiffness, robust=robust,
-                                workers=workers_of(cfg), progress=progress_enabled(), **args)
-        say(f"gait map: {res['points']} runs; map in {outdir / 'gait_map.png'}")
-        return 0
-    raise StudyConfigError(f"task.method must be sobol or gait_map (got {method!r})")
+    res = sens.run_gait_map(params, outdir, **args, **common)
+    say(f"gait map: {res['points']} runs; map in {outdir / 'gait_map.png'}")
+    return 0
 
 
+def fidelity_inputs(cfg: Any, params: HopperParams, outdir: Path) -> dict[str, Any]:
+    """A fidelity task's element counts, ``t_end``, ``simulate`` and K, refused in one line
+    before any model runs (:func:`cbh_exu.studies.fidelity.check_settings`: every model's
+    parameters and run size)."""
+    from ..studies import fidelity
+
+    task = task_dict(cfg)
+    refuse_sweep_keys(cfg, "fidelity")
+    counts = {key: task.get(key) if task.get(key) is not None
+              else list(fidelity.default_counts(kind))
+              for key, kind in fidelity.count_keys().items()}
+    args = {"t_end": task.get("t_end"), "simulate_runs": task.get("simulate", True), **counts}
+    models = fidelity.check_settings(params, **args)
+    robust = robust_of(cfg, task)
+    workers_of(cfg)
+    refuse_size(len(models) * (robust or 1), f"{len(models)} models (task.*_n){_starts(robust)}")
+    return {**args, "robust": robust}
+
+
+@checked_by(fidelity_inputs)
 def run_fidelity(cfg: Any, params: HopperParams, outdir: Path) -> int:
     """``kind: fidelity``: ``cfg.task`` has the element counts of every beam kind (``rigid_n``,
     ``hencky_n``, ``ancf_n``, ...), optional ``t_end`` (null = ``sim.t_end``) and ``simulate``
     (false: structure figures only); ``robust`` = K compares the models' medians over K starts."""
     from ..studies import fidelity
 
-    task = task_dict(cfg)
-    t_end = task.get("t_end")
-    counts = {key: task.get(key) if task.get(key) is not None
-              else list(fidelity.default_counts(kind))
-              for key, kind in fidelity.count_keys().items()}
-    simulate_runs = task.get("simulate", True)
-    fidelity.check_settings(params, t_end=t_end, simulate_runs=simulate_runs, **counts)
+    args = fidelity_inputs(cfg, params, outdir)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    rows = fidelity.compare(params, t_end=t_end, simulate_runs=simulate_runs, progress=True,
-                            robust=robust_of(cfg, task), workers=workers_of(cfg), **counts)
+    rows = fidelity.compare(params, progress=True, workers=workers_of(cfg), **args)
     fidelity.write_csv(rows, outdir / "fidelity.csv")
-    fidelity.plot(rows, outdir, params, t_end)
-    say(f"fidelity: {len(rows)} models -> {outdir / 'fidelity.csv'}")
-    return 0
+    fidelity.plot(rows, outdir, params, args["t_end"])
+    lost = lost_rows(rows)
+    if args["simulate_runs"] and not any(r.get("ok") for r in rows):
+        say(f"error: fidelity: none of the {len(rows)} models ran ({rows[0].get('reason')});"
+            f" rows in {outdir / 'fidelity.csv'}{lost_note(lost, len(rows))}", error=True)
+        return INCOMPLETE if lost else FAILED
+    say(f"fidelity: {len(rows)} models -> {outdir / 'fidelity.csv'}{lost_note(lost, len(rows))}")
+    return INCOMPLETE if lost else 0
 
 
-def run_continuation(cfg: Any, params: HopperParams, outdir: Path) -> int:
-    """``task=frequency continuation=up|down|both``: ``continuation.csv``, ``continuation.png``."""
-    from ..analysis.metrics import METRICS
-    from ..studies.continuation import CSV_HEAD, plot_branches
-    from ..studies.continuation import run_continuation as cont
-    from ..studies.plots import design_label
-    from ..studies.store import write_csv
+def continuation_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[list[float], str]:
+    """The ω values and direction of ``continuation=up|down|both``, refused in one line."""
+    from ..studies.continuation import DIRECTIONS
     from ..studies.task_points import eps_values
     from ..studies.task_spec import TaskError
     from .task_files import load_task
@@ -405,39 +615,85 @@ def run_continuation(cfg: Any, params: HopperParams, outdir: Path) -> int:
     if task.kind != "sweep" or task.coupled != ["design.omega"] or task.mode != "value":
         raise TaskError(f"continuation needs a task that sweeps design.omega alone (value mode,"
                         f" e.g. task=frequency); task '{task.name}' couples {task.coupled}")
-    omegas = eps_values(task, cfg_value(cfg, "eps"), cfg_value(cfg, "n"))
+    direction = str(cfg_value(cfg, "continuation"))
+    if direction not in DIRECTIONS:
+        raise StudyConfigError(f"continuation must be one of {', '.join(DIRECTIONS)} or null"
+                               f" (got {direction!r})")
+    if cfg_value(cfg, "robust") is not None:
+        raise StudyConfigError("continuation takes no robust: its points follow one state from"
+                               " point to point (task=robustness scores starts)")
+    eps, n = cfg_value(cfg, "eps"), cfg_value(cfg, "n")
+    count = planned_points(task, eps, n) * (2 if direction == "both" else 1)
+    refuse_size(count, f"{count} points of the continuation (n, eps, task.n_points; both"
+                " branches)")
+    workers_of(cfg)
+    return [float(w) for w in eps_values(task, eps, n)], direction
+
+
+@checked_by(continuation_inputs)
+def run_continuation(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``task=frequency continuation=up|down|both``: ``continuation.csv``, ``continuation.png``."""
+    from ..analysis.metrics import METRICS
+    from ..studies.continuation import CSV_HEAD, plot_branches
+    from ..studies.continuation import run_continuation as cont
+    from ..studies.plots import design_label
+    from ..studies.store import write_csv
+
+    omegas, direction = continuation_inputs(cfg, params, outdir)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    rows = cont(params, omegas, str(cfg_value(cfg, "continuation")), workers_of(cfg))
+    rows = cont(params, omegas, direction, workers_of(cfg))
     write_csv(outdir / "continuation.csv", rows, [*CSV_HEAD, *METRICS])
     plot_branches(rows, design_label(params), outdir / "continuation.png")
+    lost = lost_rows(rows)
+    note = lost_note(lost, len(rows), "run the same command again") if lost else ""
+    if not any(r.get("ok") for r in rows):
+        say(f"error: continuation: none of its {len(rows)} points ran ({rows[0].get('reason')});"
+            f" rows in {outdir / 'continuation.csv'}{note}", error=True)
+        return INCOMPLETE if lost else FAILED
     hops = {b: [r["omega"] for r in rows if r["branch"] == b and r.get("hop_1to1")]
             for b in ("up", "down")}
     span = "; ".join(f"{b}: 1:1 hop at {len(v)} of the points"
                      + (f" ({min(v):.4g}-{max(v):.4g} rad/s)" if v else "")
                      for b, v in hops.items() if any(r["branch"] == b for r in rows))
-    say(f"continuation: {span}; {outdir / 'continuation.csv'}")
-    return 0
+    say(f"continuation: {span}; {outdir / 'continuation.csv'}{note}")
+    return INCOMPLETE if lost else 0
 
 
+def fmu_inputs(cfg: Any, params: HopperParams, outdir: Path) -> dict[str, Any]:
+    """``task.fmi``, ``task.dest`` (writable), ``task.can_get_and_set_state`` and
+    ``task.validate``, refused in one line before the build."""
+    from ..files import check_writable
+
+    task = task_dict(cfg)
+    refuse_sweep_keys(cfg, "fmu")
+    fmi = task.get("fmi", 2)
+    if fmi not in (2, 3) or isinstance(fmi, bool):
+        raise StudyConfigError(f"task.fmi must be 2 or 3 (FMI 2.0 or 3.0), got {fmi!r}")
+    for key in ("can_get_and_set_state", "validate"):
+        if not isinstance(task.get(key, True), bool):
+            raise StudyConfigError(f"task.{key} must be true or false (got {task.get(key)!r})")
+    dest = task.get("dest") or outdir
+    check_writable(dest)
+    return {"dest": dest, "fmi": fmi, "state": task.get("can_get_and_set_state", True),
+            "validate": task.get("validate", True)}
+
+
+@checked_by(fmu_inputs)
 def run_fmu(cfg: Any, params: HopperParams, outdir: Path) -> int:
     """``kind: fmu``: build the FMU (``task.fmi``: 2 or 3) into ``outdir`` (or ``task.dest``)
     and validate it with fmpy; a file-system error is one line on stderr (exit status 1)."""
     from ..fmu.build import FmuWriteError, build_fmu
 
-    task = task_dict(cfg)
-    dest = task.get("dest") or outdir
-    state = bool(task.get("can_get_and_set_state", True))
-    fmi = task.get("fmi", 2)
-    if fmi not in (2, 3) or isinstance(fmi, bool):
-        raise StudyConfigError(f"task.fmi must be 2 or 3 (FMI 2.0 or 3.0), got {fmi!r}")
+    args = fmu_inputs(cfg, params, outdir)
     try:
-        path = build_fmu(params, dest, fmi=fmi, can_get_and_set_state=state)
+        path = build_fmu(params, args["dest"], fmi=args["fmi"],
+                         can_get_and_set_state=args["state"])
     except FmuWriteError as exc:
         say(f"error: {exc.strerror}", error=True)
         return 1
-    say(f"FMU: {path} (FMI {fmi}.0)")
-    if task.get("validate", True):
+    say(f"FMU: {path} (FMI {args['fmi']}.0)")
+    if args["validate"]:
         from fmpy.validation import validate_fmu
 
         found = validate_fmu(str(path))

@@ -33,7 +33,8 @@ class TaskKind:
     runner: str  # "module:function"
     summary: str  # one line for --help
     resumable: bool = False  # an interrupted run continues in the same folder
-    recording: bool = False  # runs record a trajectory at the config's sim settings
+    recording: bool = False  # runs record a trajectory at the config's sim settings (fidelity
+    # checks its own: its task.t_end replaces sim.t_end)
 
 
 _R = "cbh_exu.app.runners"
@@ -52,11 +53,13 @@ TASKS: dict[str, TaskKind] = {
                            " robustness.csv, the speed's median and spread", recording=True),
     "search": TaskKind(f"{_R}:run_search", "all design parameters at once with Optuna"
                        " (CMA-ES, TPE, random): trials.csv, best_design.yaml, study.db",
-                       resumable=True),
+                       resumable=True, recording=True),
     "compare_methods": TaskKind(f"{_R}:run_compare", "the report's procedure against CMA-ES, TPE"
-                                " and random search at equal budgets", resumable=True),
+                                " and random search at equal budgets", resumable=True,
+                                recording=True),
     "sensitivity": TaskKind(f"{_R}:run_sensitivity", "Sobol indices of speed, hop height, CoT"
-                            " (task=gait_map: speed over omega x stiffness with the modes)"),
+                            " (task=gait_map: speed over omega x stiffness with the modes)",
+                            recording=True),
     "fidelity": TaskKind(f"{_R}:run_fidelity", "one design with every beam model at several N:"
                          " stiffness, modes, speed (fidelity.csv)"),
     "fmu": TaskKind(f"{_R}:run_fmu", "build the co-simulation FMU"

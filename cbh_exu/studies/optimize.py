@@ -44,7 +44,7 @@ from .task_points import eps_values, follow_range, get_value
 from .task_spec import TaskError, TaskSpec, task_from_dict
 
 __all__ = ["DEFAULT_STAGES", "SUMMARY_PARAMS", "OptimizeResult", "Stage", "TaskLoader",
-           "optimize_config", "parse_stages", "run_optimize", "stage_line",
+           "optimize_config", "parse_stages", "planned_runs", "run_optimize", "stage_line",
            "write_optimize_outputs"]
 
 #: ``load(name_or_mapping, overrides=())``: a stage's task from its name (with Hydra overrides)
@@ -128,12 +128,20 @@ def parse_stages(spec: Mapping[str, Any] | None, load_task: TaskLoader
 
 
 def optimize_config(base: HopperParams, stages: Sequence[Stage], rounds: int, accept: str,
-                    n: int | None) -> dict[str, Any]:
-    """What a task=optimize folder belongs to: the base design and everything that picks points."""
-    return {"kind": "optimize", "base": base.to_dict(), "rounds": rounds, "accept": accept,
-            "n": n, "stages": [{**st.task.to_dict(), "description": None,
-                                "eps": None if st.eps is None else [float(e) for e in st.eps]}
-                               for st in stages]}
+                    n: int | None, robust: int | None = None) -> dict[str, Any]:
+    """What a task=optimize folder belongs to: the base design and everything that picks points
+    (and K, when given)."""
+    config = {"kind": "optimize", "base": base.to_dict(), "rounds": rounds, "accept": accept,
+              "n": n, "stages": [{**st.task.to_dict(), "description": None,
+                                  "eps": None if st.eps is None else [float(e) for e in st.eps]}
+                                 for st in stages]}
+    return config if robust is None else {**config, "robust": robust}
+
+
+def planned_runs(stages: Sequence[Stage], rounds: int, n: int | None) -> int:
+    """The points an optimize run computes at most: the initial design and every stage's."""
+    return 1 + rounds * sum(len(st.eps) if st.eps is not None else (n or st.task.n_points)
+                            for st in stages)
 
 
 @dataclass
@@ -164,9 +172,7 @@ def run_optimize(base: HopperParams, stages: Sequence[Stage], outdir: str | Path
     resumes every stage. A line per stage is logged as it ends.
     """
     outdir = Path(outdir)
-    config = optimize_config(base, stages, rounds, accept, n)
-    if robust is not None:
-        config = {**config, "robust": robust}
+    config = optimize_config(base, stages, rounds, accept, n, robust)
     with ResultsStore(outdir, config, csv_name=None):
         if config_text is not None:
             atomic_write(outdir / "config.yaml", config_text)
@@ -227,8 +233,9 @@ def stage_line(k: int, total: int, res: SweepResult, taken: bool, current_speed:
                    f"not faster than the current design ({current_speed:.4g} m/s): kept it")
         best = (f"best {eps_text(res.task, _float(b['eps']))} speed {_float(b['speed']):.4g}"
                 f" m/s, {verdict}{edge_note(res)}")
+    lost = f", {res.lost} LOST with their workers (the resume computes them)" if res.lost else ""
     return (f"optimize stage {k}/{total} {res.task.name}: {best}; {res.failed} failed of"
-            f" {len(res.rows)}")
+            f" {len(res.rows)}{lost}")
 
 
 def _identity_task() -> TaskSpec:

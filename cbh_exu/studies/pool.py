@@ -56,8 +56,8 @@ from typing import Any
 
 from ..signals import as_interrupts, deferred, interrupt_signal
 
-__all__ = ["Interrupted", "Lost", "WorkerPool", "cores", "get_pool", "map", "n_workers",
-           "preload_exudyn", "shutdown_pools"]
+__all__ = ["Interrupted", "Lost", "WorkerPool", "cores", "get_pool", "kill_workers", "map",
+           "n_workers", "preload_exudyn", "shutdown_pools"]
 
 log = logging.getLogger(__name__)
 
@@ -96,13 +96,19 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
+_CAPPED: set[tuple[int, int]] = set()  # (workers asked, cores) already noted in the log
+
+
 def n_workers(workers: int | None, n_items: int | None = None) -> int:
     """Processes for ``n_items`` items: ``workers`` (None = all cores), at most the cores (a
-    note in the log when capped) and the items, at least 1."""
+    note in the log when capped, once per process: task=optimize maps many sweeps) and the
+    items, at least 1."""
     have = cores()
     n = have if workers is None else int(workers)
     if n > have:
-        log.info("workers=%d capped at the %d cores of this machine", n, have)
+        if (n, have) not in _CAPPED:
+            _CAPPED.add((n, have))
+            log.info("workers=%d capped at the %d cores of this machine", n, have)
         n = have
     if n_items is not None:
         n = min(n, n_items)
@@ -251,9 +257,20 @@ def drop(pool: WorkerPool) -> None:
 @atexit.register
 def shutdown_pools() -> None:
     """End every kept pool (at exit, and whenever a caller wants no worker left)."""
-    for pool in list(_POOLS.values()):
+    for key, pool in list(_POOLS.items()):
         pool.shutdown()
-    _POOLS.clear()
+        _POOLS.pop(key, None)
+
+
+def kill_workers() -> None:
+    """SIGKILL the workers of every kept pool now (no exception: safe in a signal handler while
+    :func:`shutdown_pools` waits for them; the pools then end as broken ones)."""
+    for pool in list(_POOLS.values()):
+        for pid in pool.pids():
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:  # already gone
+                pass
 
 
 # ------------------------------------------------------------------------------------------------

@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..analysis.metrics import metric_label
-from ..evaluate import evaluate, starts
+from ..evaluate import evaluate, failed_metrics, starts
 from ..params import HopperParams
 from . import pool
 
@@ -30,11 +30,13 @@ CSV_HEAD = ("start", "initial_angle", "omega")
 
 def run_starts(p: HopperParams, n_phases: int, omega_deltas: Sequence[float] = (0.0,),
                workers: int | None = None) -> list[dict[str, Any]]:
-    """Every start of ``p`` on the pool (:func:`cbh_exu.studies.pool.map`): a row per start."""
+    """Every start of ``p`` on the pool (:func:`cbh_exu.studies.pool.map`): a row per start (a
+    start whose worker died twice: a failed row with the reason "lost: ...")."""
     qs = starts(p, n_phases, omega_deltas)
     results = pool.map(evaluate, qs, workers=workers)
     return [{"start": j, "initial_angle": q.head.initial_angle, "omega": q.design.omega,
-             **ev.metrics} for j, (q, ev) in enumerate(zip(qs, results, strict=True))]
+             **(failed_metrics(f"lost: {ev.reason}") if isinstance(ev, pool.Lost)
+                else ev.metrics)} for j, (q, ev) in enumerate(zip(qs, results, strict=True))]
 
 
 def plot_starts(rows: Sequence[Mapping[str, Any]], summary: Mapping[str, Any], title: str,

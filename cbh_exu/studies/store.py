@@ -36,14 +36,15 @@ checks; about a fifth of the file is this docstring.
 from __future__ import annotations
 
 import csv
+import errno
 import hashlib
 import json
 import logging
 import math
 import os
+import resource
 import socket
 import sqlite3
-import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -52,10 +53,13 @@ from typing import Any
 
 import numpy as np
 
+from ..files import atomic_open, check_writable
+
 __all__ = [
     "DB_NAME",
     "ResultsStore",
     "StoreError",
+    "check_folder",
     "config_hash",
     "format_value",
     "read_csv",
@@ -98,6 +102,74 @@ class StoreError(ValueError):
     """A run folder cannot be used as asked (another config, a damaged file); one line."""
 
 
+#: SQLite's words for a database that is fine but cannot be written (a full disk, a file-size
+#: limit, a read-only file or folder): such an error is the disk's (an OSError), not the file's
+_DISK_WORDS = ("database or disk is full", "disk i/o error", "readonly database",
+               "unable to open database file")
+
+
+def disk_error(exc: BaseException, path: Path) -> OSError | None:
+    """The :class:`OSError` (with its errno, naming ``path``) behind an SQLite error of a full
+    or read-only disk, for :func:`cbh_exu.files.disk_problem`; None for other errors.
+
+    SQLite does not pass the system's errno on: it says "database or disk is full" for a full
+    disk and "disk I/O error" when a write of its journal fails (a file-size limit gives that
+    too). So: EFBIG when this process has a file-size limit (``ulimit -f``) that the database or
+    its journal reaches, ENOSPC when the disk has less than :data:`LOW_SPACE_B` free, else
+    EIO ("full" without either: ENOSPC); EROFS or EACCES for a read-only database."""
+    text = str(exc).lower()
+    if not isinstance(exc, sqlite3.Error) or not any(w in text for w in _DISK_WORDS):
+        return None
+    if "full" in text or "i/o" in text:
+        if _at_size_limit(path):
+            code = errno.EFBIG
+        elif "full" in text or _free_bytes(path.parent) < LOW_SPACE_B:
+            code = errno.ENOSPC
+        else:
+            code = errno.EIO
+    else:  # read-only database or a folder where its journal cannot be made
+        try:
+            ro = bool(os.statvfs(path.parent).f_flag & os.ST_RDONLY)
+        except OSError:
+            ro = False
+        code = errno.EROFS if ro else errno.EACCES
+    return OSError(code, os.strerror(code), str(path))
+
+
+#: [B] free space below which a failed database write is taken for a full disk
+LOW_SPACE_B = 1 << 20
+
+
+def _free_bytes(folder: Path) -> float:
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return math.inf
+    return float(st.f_bavail * st.f_frsize)
+
+
+def _at_size_limit(path: Path) -> bool:
+    """True when this process may not write files as large as the database or its journal
+    (plus a page of slack: the failed write would have grown them)."""
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    if limit == resource.RLIM_INFINITY:
+        return False
+    sizes = []
+    for p in (path, path.with_name(path.name + "-wal")):
+        try:
+            sizes.append(p.stat().st_size)
+        except OSError:
+            pass
+    return max(sizes, default=0) + 65536 >= limit
+
+
+def _raise_disk(exc: sqlite3.Error, path: Path) -> None:
+    """Raise the disk's OSError for ``exc`` when it is one (else return: the caller re-raises)."""
+    err = disk_error(exc, path)
+    if err is not None:
+        raise err from None
+
+
 # ------------------------------------------------------------------------------------------------
 # values, hashes, CSV files
 
@@ -122,24 +194,19 @@ def format_value(v: Any) -> str:
 
 
 def write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> Path:
-    """Write ``rows`` atomically: a temporary file in the same folder, then ``os.replace``.
+    """Write ``rows`` atomically (:func:`cbh_exu.files.atomic_open`: a temporary file in the same
+    folder, then ``os.replace``; a disk error names ``path``).
 
     Columns: ``columns`` first, then any other key of the rows (sorted). A reader sees the old
     file or the new one, never a part; concurrent writers each use their own temporary file.
     """
     path = Path(path)
     cols = list(columns) + sorted({k for r in rows for k in r} - set(columns))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
-            w = csv.DictWriter(fh, fieldnames=cols, restval="", extrasaction="ignore")
-            w.writeheader()
-            for r in rows:
-                w.writerow({k: format_value(v) for k, v in r.items()})
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, restval="", extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: format_value(v) for k, v in r.items()})
     return path
 
 
@@ -232,6 +299,53 @@ def describe_difference(old: Any, new: Any, limit: int = 3) -> str:
     return "; ".join(parts) or "the stored config cannot be compared"
 
 
+def check_folder(folder: str | Path, study: Mapping[str, Any],
+                 csv_name: str | None = "results.csv") -> None:
+    """What opening a :class:`ResultsStore` of ``study`` in ``folder`` would refuse, asked
+    without writing anything (before a run folder is made, before any computing): a store of
+    another config or of an older schema, a damaged file (:class:`StoreError`), a folder, store
+    or export that cannot be written (:class:`OSError`: :func:`cbh_exu.files.check_writable`).
+    A full disk shows only when a write meets it."""
+    folder = Path(folder)
+    path = folder / DB_NAME
+    check_writable(folder, path, *(path.with_name(path.name + x) for x in ("-wal", "-shm")),
+                   *((folder / csv_name,) if csv_name else ()))
+    if not path.exists():
+        return
+    try:
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True,
+                              timeout=BUSY_TIMEOUT_S)
+        try:
+            got = con.execute("SELECT schema, config_hash, config FROM study").fetchone()
+        finally:
+            con.close()
+    except sqlite3.Error as exc:
+        if "no such table" in str(exc).lower():  # an empty file: the store creates its tables
+            return
+        _raise_disk(exc, path)
+        raise StoreError(f"{path} is not a readable results database ({exc}); move it away or"
+                         " use a new hydra.run.dir") from None
+    if got is None:
+        return
+    schema, stored_hash, stored_config = got
+    plain = json.loads(json.dumps(study, default=repr))
+    _check_claim(folder, schema, stored_hash, stored_config, plain, csv_name)
+
+
+def _check_claim(folder: Path, schema: int, stored_hash: str, stored_config: str,
+                 study: Any, csv_name: str | None) -> None:
+    """StoreError when a folder's stored study (schema, hash, config JSON) is not ``study``."""
+    if schema != SCHEMA_VERSION:
+        raise StoreError(f"{folder / DB_NAME} was written by an older cbh_exu (store schema"
+                         f" {schema}; this version reads {SCHEMA_VERSION}): its results.csv"
+                         " stays readable; use a new hydra.run.dir")
+    if stored_hash != config_hash(study):
+        diff = describe_difference(json.loads(stored_config), study)
+        raise StoreError(f"{folder} holds results of another config ({diff}); use a new"
+                         f" hydra.run.dir, or delete {DB_NAME}"
+                         + (f" and {csv_name}" if csv_name else "") + " there to start over")
+
+
 class ResultsStore:
     """The finished points of one study in ``folder/results.db``, exported to ``results.csv``.
 
@@ -257,11 +371,13 @@ class ResultsStore:
             self._con = sqlite3.connect(self.db_path, timeout=BUSY_TIMEOUT_S,
                                         isolation_level=None)
         except sqlite3.Error as exc:
+            _raise_disk(exc, self.db_path)
             raise StoreError(f"cannot open {self.db_path} ({exc})") from None
         try:
             self._open()
         except sqlite3.DatabaseError as exc:
             self._con.close()
+            _raise_disk(exc, self.db_path)  # a healthy file on a full or read-only disk
             raise StoreError(f"{self.db_path} is not a readable results database ({exc});"
                              " move it away or use a new hydra.run.dir") from None
         except BaseException:
@@ -282,17 +398,11 @@ class ResultsStore:
                 self._create()
                 return
             schema, stored_hash, stored_config, stored_columns = row
-            if schema != SCHEMA_VERSION:
-                raise StoreError(f"{self.db_path} was written by an older cbh_exu (store schema"
-                                 f" {schema}; this version reads {SCHEMA_VERSION}): its"
-                                 " results.csv stays readable; use a new hydra.run.dir")
-            if stored_hash != self.study_hash:
-                diff = describe_difference(json.loads(stored_config), self.study)
-                raise StoreError(
-                    f"{self.folder} holds results of another config ({diff}); use a new"
-                    f" hydra.run.dir, or delete {self.db_path.name}"
-                    + (f" and {self.csv_path.name}" if self.csv_path else "")
-                    + " there to start over")
+            _check_claim(self.folder, schema, stored_hash, stored_config, self.study,
+                         self.csv_path.name if self.csv_path else None)
+            # a write now, before anything is computed: a read-only file fails here, not after
+            # the first point (no computed point is lost to a write that was bound to fail)
+            con.execute("UPDATE study SET created = created WHERE id = 1")
             self.columns = json.loads(stored_columns) or self.columns
 
     def _create(self) -> None:
@@ -304,15 +414,34 @@ class ResultsStore:
 
     @contextmanager
     def _write(self) -> Iterator[sqlite3.Connection]:
-        """One write transaction (BEGIN IMMEDIATE: takes the write lock now, waits for others)."""
+        """One write transaction (BEGIN IMMEDIATE: takes the write lock now, waits for others).
+
+        An SQLite error of a full or read-only disk leaves as the disk's :class:`OSError`
+        (:func:`disk_error`: one line by :func:`cbh_exu.files.disk_problem`), the transaction
+        rolled back: the points committed before it are kept."""
         con = self._con
-        con.execute("BEGIN IMMEDIATE")
         try:
-            yield con
-        except BaseException:
-            con.execute("ROLLBACK")
+            con.execute("BEGIN IMMEDIATE")
+            try:
+                yield con
+            except BaseException:
+                self._rollback()
+                raise
+            try:
+                con.execute("COMMIT")
+            except sqlite3.Error:
+                self._rollback()
+                raise
+        except sqlite3.OperationalError as exc:
+            _raise_disk(exc, self.db_path)
             raise
-        con.execute("COMMIT")
+
+    def _rollback(self) -> None:
+        if self._con.in_transaction:
+            try:
+                self._con.execute("ROLLBACK")
+            except sqlite3.Error:  # SQLite rolled it back itself (a full disk)
+                pass
 
     # -- rows --------------------------------------------------------------------------------
     def _insert(self, row: Mapping[str, Any], row_hash: str, *, final: bool) -> bool:
@@ -380,7 +509,10 @@ class ResultsStore:
         return self.csv_path
 
     def close(self) -> None:
-        self._con.close()
+        try:
+            self._con.close()
+        except sqlite3.Error as exc:  # the last checkpoint of the journal met a full disk
+            log.warning("closing %s: %s (the committed points are kept)", self.db_path, exc)
 
     def __enter__(self) -> ResultsStore:
         return self

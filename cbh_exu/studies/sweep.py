@@ -56,7 +56,7 @@ from .sweep_points import (
 from .task_spec import TaskError, TaskSpec
 
 __all__ = ["EXPORT_EVERY_S", "SweepResult", "edge_note", "read_store_rows", "read_table",
-           "run_sweep", "summary_line", "write_best", "write_table"]
+           "run_sweep", "summary_line", "sweep_study", "write_best", "write_table"]
 
 log = logging.getLogger(__name__)
 
@@ -114,6 +114,13 @@ class SweepResult:
         return edge_of_range(self.rows, self.best)
 
 
+def sweep_study(task: TaskSpec, base: HopperParams, robust: int | None = None) -> dict[str, Any]:
+    """What a sweep folder belongs to (its store's study config): the task's ε map, the base
+    parameters and K (:func:`~cbh_exu.studies.sweep_points.study_config`)."""
+    config = study_config(task, base)
+    return config if robust is None else {**config, "robust": robust}
+
+
 def _progress(total: int, initial: int, enabled: bool, desc: str) -> Any:
     """A tqdm bar on stderr (points of a sweep), disabled when ``enabled`` is false."""
     from tqdm.auto import tqdm
@@ -143,9 +150,7 @@ def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: 
                                or robust < 1):
         raise TaskError(f"robust must be an integer >= 1 (got {robust!r})")
     points = plan_points(task, base, eps)
-    columns, config = columns_for(task), study_config(task, base)
-    if robust is not None:
-        config = {**config, "robust": robust}
+    columns, config = columns_for(task), sweep_study(task, base, robust)
     fn = evaluate_fn or functools.partial(evaluate, robust=robust)
     with ResultsStore(outdir, config, columns) as store:
         if config_text is not None:
@@ -198,9 +203,16 @@ def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: 
         try:
             pool.map(_evaluate_point(fn), runnable(), workers=workers, ordered=False,
                      on_result=finished)
-        finally:
+        except BaseException:
             bar.close()
-            store.export_csv()
+            try:  # the table of what was stored; the store itself keeps every point
+                store.export_csv()
+            except OSError as exc:  # the disk that failed the sweep fails this too
+                log.warning("results.csv not rewritten (%s); %s keeps every finished point",
+                            exc, store.db_path)
+            raise
+        bar.close()
+        store.export_csv()
         keys = {pt.key for pt in points}
         rows = [r for r in store.rows() if r["key"] in keys]
     by_key = {pt.key: pt for pt in points}
@@ -255,7 +267,7 @@ def summary_line(res: SweepResult) -> str:
     b = res.best
     best = (f"best {eps_text(res.task, _float(b['eps']))} speed={_float(b['speed']):.4g} m/s"
             f"{edge_note(res)}" if b else "no successful point")
-    lost = (f"; {res.lost} point(s) LOST with their workers (crashed twice): run the same"
-            " command again to compute them" if res.lost else "")
+    lost = (f"; {res.lost} point(s) LOST with their workers (each crashed twice, not stored):"
+            " the resume computes them" if res.lost else "")
     return (f"{res.task.name}: {len(res.rows)} points ({res.computed} computed, {res.failed}"
             f" failed) in {res.wall_time:.1f} s; {best}; results in {res.outdir}{lost}")

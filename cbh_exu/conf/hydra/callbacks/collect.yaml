@@ -7,3 +7,9 @@ collect_sweep:
   _target_: cbh_exu.app.collect.CollectSweep
 exit_status:
   _target_: cbh_exu.app.collect.JobExitStatus
+# every refusal of a single run before Hydra makes its folder or writes .hydra/ and the log
+precheck:
+  _target_: cbh_exu.app.cli.Precheck
+# hydra/launcher=ray_local: Ray's session_* folders in a temporary folder removed at the end
+ray_temp_dir:
+  _target_: cbh_exu.app.collect.RayTempDir
