@@ -6,15 +6,28 @@ the key; [] when fine; :func:`validate` raises :class:`~cbh_exu.params.Parameter
 1. key by key (:func:`cbh_exu.params.problems`: every field against its facts);
 2. the beam model: ``beam.kind`` is a registered kind (:mod:`cbh_exu.beams.registry`), and a kind
    with index-3 joint constraints needs numerical damping (ρ∞ < 1);
-3. the size of a run (:func:`size_problems`): at most :data:`MAX_STEPS` time steps and
-   :data:`MAX_ELEMENTS` beam elements, so that a typo (``sim.dt=1e-12``,
-   ``beam.n_elements=20000``) is refused in a line instead of hanging for days;
-   ``CBH_ALLOW_LARGE=1`` in the environment lifts these limits (:func:`allow_large`), and the
-   study-size limit :data:`MAX_RUNS` (:func:`runs_problem`) with them;
+3. the size and resolution of a run: at most :data:`MAX_STEPS` time steps, :data:`MAX_ELEMENTS`
+   beam elements (and head chords) and :data:`MAX_NEWTON_ITER` Newton iterations a step
+   (:func:`size_problems`), so that a typo (``sim.dt=1e-12``, ``beam.n_elements=20000``) is
+   refused in a line instead of hanging for days -- ``CBH_ALLOW_LARGE=1`` in the environment
+   lifts these limits (:func:`allow_large`), and the study-size limit :data:`MAX_RUNS`
+   (:func:`runs_problem`) with them; and a step that resolves what drives the run
+   (:func:`resolution_problems`: the rotor's turn, the foot's bounce on the ground, a Newton
+   tolerance below 1), not overridable: beyond them a run's numbers are the step's, not the
+   robot's (``design.omega=2000`` at 1 ms is 3 steps a turn);
 4. with ``physical`` (the default), a robot that cannot be (:func:`physical_problems`: a design
-   that starts inside the ground, a ground that cannot carry the robot, no gravity, a speed
-   window longer than the run). ``physical=False`` is for analyses of such systems on purpose
-   (free flight without ground in tests, the clamped structure without gravity).
+   that starts inside the ground (its beam, its head, its rotor's circle), a ground that cannot
+   carry the robot, static friction below sliding friction, a stance band above the ground as
+   high as a hop, no gravity, a speed window longer than the run, a Newton tolerance as large as
+   the robot's weight). ``physical=False`` is for analyses of such systems on purpose (free
+   flight without ground in tests, the clamped structure without gravity).
+
+What is accepted on purpose (a value that is extreme but defines a robot and a run; the test
+``tests/test_input_surface.py`` lists each with its reason): a value whose run fails honestly (a
+failed run with its reason, exit status 1: ``contact.d_z=1e12``, ``design.youngs_modulus=1e20``,
+``head.gain_k_ctrl=1e9`` are beyond what Newton solves at the step), a robot that falls or does
+not hop (``design.thickness=1e-9``, ``head.rotor_mass_m=0``, ``design.omega=1e-9``), angles
+beyond 2π (periodic), a beam of negligible mass (``design.density=1e-9``: the head dominates).
 
 This module sits above :mod:`cbh_exu.beams` because parts 2 and 3 need the beam registry and the
 undeformed robot (its equal-chord joints); the parameters below know nothing of beams.
@@ -38,9 +51,10 @@ from .beams.layout import design_layout, robot_mass
 from .params import BeamModel, Design, HopperParams, ParameterError, Sim
 from .params import problems as key_problems
 
-__all__ = ["ALLOW_LARGE_ENV", "FOOT_CORNERS", "GROUND_TOL", "MAX_ELEMENTS", "MAX_RUNS",
-           "MAX_SINKAGE_FRACTION", "MAX_STEPS", "allow_large", "beam_problems",
-           "physical_problems", "problems", "runs_problem", "size_problems", "validate"]
+__all__ = ["ALLOW_LARGE_ENV", "FOOT_CORNERS", "GROUND_TOL", "MAX_ELEMENTS", "MAX_NEWTON_ITER",
+           "MAX_RUNS", "MAX_SINKAGE_FRACTION", "MAX_STEPS", "MIN_STEPS_PER_PERIOD", "allow_large",
+           "beam_problems", "physical_problems", "problems", "resolution_problems",
+           "runs_problem", "size_problems", "validate"]
 
 #: the environment variable that lifts the size limits (:data:`MAX_STEPS`, :data:`MAX_ELEMENTS`,
 #: :data:`MAX_RUNS`) for a user who really means a run or study that large
@@ -53,6 +67,9 @@ MAX_STEPS = 10_000_000
 #: cost per step grows faster than N (bench/RESULTS.md, section "Size guards"): at 256 a 10 s
 #: run takes minutes, 20000 elements would hang in the build.
 MAX_ELEMENTS = 256
+#: [-] sim.newton_max_iter at most: 40 times the default 25 (a step that has not converged by
+#: then will not; 1e9 iterations of a failing step would hang the run)
+MAX_NEWTON_ITER = 1000
 #: [-] simulations of one study (points x starts), at most: hours on a few cores (the default
 #: sensitivity study makes 896 runs); a typo like n=1000000000 (7.45 GiB for its eps values
 #: alone) is refused before any planning.
@@ -84,6 +101,52 @@ def size_problems(p: HopperParams) -> list[str]:
     if n > MAX_ELEMENTS:
         out.append(f"beam.n_elements = {n} is more than the limit {MAX_ELEMENTS} (4 times the"
                    f" finest model studied, 64; {_lift()})")
+    if p.design.head_n_chords > MAX_ELEMENTS:  # the curve is cut into that many equal chords
+        out.append(f"design.head_n_chords = {p.design.head_n_chords} is more than the limit"
+                   f" {MAX_ELEMENTS} (the report's 16; {_lift()})")
+    if s.newton_max_iter > MAX_NEWTON_ITER:
+        out.append(f"sim.newton_max_iter = {s.newton_max_iter} is more than the limit"
+                   f" {MAX_NEWTON_ITER} (the default 25; {_lift()})")
+    return out
+
+
+#: [-] time steps per period of the fastest motion a run is driven by, at least: the rotor's turn
+#: (2π/(ω·dt): 323 at the defaults) and the foot's bounce on the ground (2π·sqrt(M_foot/(4·k_z))
+#: / dt: 72 at the defaults, 18 at the 4 ms step of bench/bench_speed.py). Fewer steps cannot
+#: follow the motion: the implicit integrator stays stable and returns numbers of its own
+#: (contact.k_z = 1e12 "walked" backwards at 0.99 m/s, a foot of 1e-9 kg twice as fast).
+MIN_STEPS_PER_PERIOD = 10
+
+
+def resolution_problems(p: HopperParams) -> list[str]:
+    """A time step that cannot resolve what drives the run (one sentence each, naming the keys
+    and the step that would): fewer than :data:`MIN_STEPS_PER_PERIOD` steps per rotor turn
+    (``design.omega`` or ``head.initial_speed``) or per bounce of the foot on its contact springs
+    (``contact.k_z`` with ``foot.mass_M``); a relative Newton tolerance of 1 or more (it accepts
+    any iterate). Called by :func:`problems` once every key is valid on its own."""
+    out: list[str] = []
+    s, d, h, c = p.sim, p.design, p.head, p.contact
+    dt = s.dt
+    key, w = max((("design.omega", abs(d.omega)), ("head.initial_speed", abs(h.initial_speed))),
+                 key=lambda kv: kv[1])
+    if w > 0 and 2 * math.pi / (w * dt) < MIN_STEPS_PER_PERIOD:
+        out.append(f"{key} = {w:g} rad/s turns the rotor {w * dt:.3g} rad per step of sim.dt ="
+                   f" {dt:g} s ({2 * math.pi / (w * dt):.3g} steps a turn, fewer than"
+                   f" {MIN_STEPS_PER_PERIOD}): the step cannot follow the drive; use sim.dt <="
+                   f" {2 * math.pi / (w * MIN_STEPS_PER_PERIOD):.3g} s")
+    if c.k_z > 0 and p.foot.mass_M > 0:
+        period = 2 * math.pi * math.sqrt(p.foot.mass_M / (FOOT_CORNERS * c.k_z))
+        if period / dt < MIN_STEPS_PER_PERIOD:
+            k_max = p.foot.mass_M * FOOT_CORNERS * (2 * math.pi / (MIN_STEPS_PER_PERIOD * dt))**2
+            out.append(f"contact.k_z = {c.k_z:g} N/m with foot.mass_M = {p.foot.mass_M:g} kg: the"
+                       f" foot's bounce on the ground (period 2*pi*sqrt(M_foot/(4*k_z)) ="
+                       f" {period:.3g} s) spans {period / dt:.3g} steps of sim.dt = {dt:g} s,"
+                       f" fewer than {MIN_STEPS_PER_PERIOD}: the step cannot follow it; use"
+                       f" sim.dt <= {period / MIN_STEPS_PER_PERIOD:.3g} s or contact.k_z <="
+                       f" {k_max:.3g} N/m")
+    if s.newton_rel_tol >= 1:
+        out.append(f"sim.newton_rel_tol must be < 1 (got {s.newton_rel_tol:g}): a relative"
+                   " tolerance of 1 or more accepts any Newton iterate (the default 1e-4)")
     return out
 
 
@@ -139,6 +202,8 @@ def _problems(p: HopperParams, physical: bool) -> list[str]:
         out += beam_problems(p)
     if not out:
         out += size_problems(p)
+    if not out:
+        out += resolution_problems(p)
     if physical and not out:  # the physics of a set that is valid key by key
         out += physical_problems(p)
     return out
@@ -218,7 +283,16 @@ def physical_problems(p: HopperParams) -> list[str]:
     - a ground that cannot carry the robot: static sinkage m·g/(4·k_z) above
       :data:`MAX_SINKAGE_FRACTION` of the head's initial height;
     - no gravity: a hopper needs it to land again (and the cost of transport divides by m·g);
-    - a speed window that does not fit the run (the speed would be measured over another one).
+    - a speed window that does not fit the run (the speed would be measured over another one);
+    - static friction below sliding friction (``contact.mu_stick`` < ``contact.mu_slide``: dry
+      friction holds at least what it slides with);
+    - the rotor's circle reaching into the ground (``head.rotor_radius_r`` at least the head's
+      height: the rotor mass, which has no contact, would swing through it);
+    - a stance band (``contact.stickyness``) above :data:`MAX_SINKAGE_FRACTION` of the head's
+      height: the foot's edges would stay on their tangential springs while in the air;
+    - a Newton tolerance ``sim.newton_abs_tol`` [N] as large as the robot's weight on Earth
+      (m · 9.81 m/s², whatever ``sim.gravity_g``: the scale of its forces): it would accept any
+      iterate.
     Called by :func:`problems` once every key is valid on its own.
     """
     out: list[str] = []
@@ -236,6 +310,10 @@ def physical_problems(p: HopperParams) -> list[str]:
     elif s.speed_window < s.dt * s.record_every:
         out.append(f"sim.speed_window ({s.speed_window:g} s) is shorter than one recorded sample"
                    f" (sim.dt * sim.record_every = {s.dt * s.record_every:g} s)")
+    if c.mu_stick < c.mu_slide:
+        out.append(f"contact.mu_stick ({c.mu_stick:g}) must be >= contact.mu_slide"
+                   f" ({c.mu_slide:g}): dry friction holds at least what it slides with"
+                   " (Table 2.5: 0.5 and 0.4)")
     try:
         nodes, elastic_length = _undeformed(d, n)
     except ValueError as exc:
@@ -259,6 +337,21 @@ def physical_problems(p: HopperParams) -> list[str]:
     weight = mass * s.gravity_g
     head_height = 0.5 * float(z[-2] + z[-1])
     bound = MAX_SINKAGE_FRACTION * head_height
+    if p.head.rotor_radius_r >= head_height:
+        out.append(f"head.rotor_radius_r = {p.head.rotor_radius_r:g} m reaches into the ground:"
+                   f" the rotor turns about the head's middle at z = {head_height:.3g} m at t = 0,"
+                   " and its mass (without contact) would swing through the ground; use"
+                   f" head.rotor_radius_r < {head_height:.3g} m")
+    if c.stickyness > bound:
+        out.append(f"contact.stickyness = {c.stickyness:g} m is more than"
+                   f" {MAX_SINKAGE_FRACTION:.0%} of the head's height ({bound * 1e3:.3g} mm): the"
+                   " stance band would hold the foot's edges on their tangential springs while"
+                   " they are in the air (Table 2.5's stickynessVal: 1e-4 m)")
+    earth = mass * Sim.__dataclass_fields__["gravity_g"].default  # the forces of a robot
+    if s.newton_abs_tol >= earth:
+        out.append(f"sim.newton_abs_tol = {s.newton_abs_tol:g} N is not below the robot's weight"
+                   f" m*g = {earth:.3g} N (at g = 9.81 m/s^2): a residual that large accepts any"
+                   " Newton iterate (the default 1e-7 N)")
     sink = weight / (FOOT_CORNERS * c.k_z) if c.k_z > 0 else math.inf
     if c.k_z == 0:
         out.append(f"contact.k_z = 0 N/m cannot carry the robot: nothing holds its"

@@ -90,12 +90,14 @@ def test_schema_fields_carry_the_facts():
 # ------------------------------------------------------------------------------------------------
 # validation: the bounds are what problems() refuses
 
-#: groups to change so that a key is validated alone (its shape; rho_inf = 1 needs the tree)
+#: groups to change so that a key is validated alone (its shape; rho_inf = 1 needs the tree;
+#: mu_stick >= mu_slide)
 CONTEXT = {"design.radius": {"design": {"shape": "circle"}},
            "design.total_length": {"design": {"shape": "triangle"}},
            "design.end_x": {"design": {"shape": "triangle"}},
            "design.end_z": {"design": {"shape": "triangle"}},
-           "sim.spectral_radius": {"beam": {"formulation": "tree"}}}
+           "sim.spectral_radius": {"beam": {"formulation": "tree"}},
+           "contact.mu_stick": {"contact": {"mu_slide": 0.0}}}
 
 
 def _refused(key: str, value) -> list[str]:

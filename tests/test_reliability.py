@@ -444,3 +444,84 @@ def test_ctrl_c_while_the_process_ends_is_quiet(tmp_path):
         kill_session(proc.pid)
     assert "Traceback" not in err, err
     assert code in (0, 130), err
+
+
+# ------------------------------------------------------------------------------------------------
+# a folder belongs to one task and config (case 2); a refused run writes nothing (issue 21)
+
+
+def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
+    """Every file under ``folder``: its bytes and modification time [ns]."""
+    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.slow
+def test_other_tasks_and_configs_are_refused_in_a_sweeps_folder_before_anything_is_written(
+        tmp_path):
+    folder = tmp_path / "sweep"
+    first = run("task=size", "eps=[0.9,1.0,1.1]", *QUICK, "workers=1",
+                f"hydra.run.dir={folder}", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    before = snapshot(folder)
+    for name in (".hydra/config.yaml", ".hydra/overrides.yaml", "cbh_exu.log", "config.yaml",
+                 "best_design.yaml", "conf/design/best.yaml", "results.db"):
+        assert name in before, name
+    others = {
+        "search": (["task=search", "task.n_trials=2"], "belongs to task=size"),
+        "a plain run": ([], "belongs to task=size"),
+        "robustness": (["task=robustness", "task.n_phases=2"], "belongs to task=size"),
+        "another sweep": (["task=shape", "eps=0.9"], "belongs to task=size"),
+        "a continuation": (["task=frequency", "continuation=up", "eps=19"], "belongs to"),
+        "another design": (["task=size", "eps=0.9", "design.omega=20"],
+                           "design.omega: 19.45 there, 20"),
+        "another K": (["task=size", "eps=0.9", "robust=2"], "robust"),
+    }
+    results = {}
+    for what, (args, _) in others.items():
+        results[what] = run(*args, *QUICK, f"hydra.run.dir={folder}", cwd=tmp_path)
+    for what, (_, words) in others.items():
+        res = results[what]
+        assert res.returncode == 2, (what, res.stderr)
+        lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith("error: "), (what, res.stderr)
+        assert words in lines[0] and "hydra.run.dir" in lines[0], (what, lines[0])
+    assert snapshot(folder) == before  # not one byte, not one time stamp (.hydra/ included)
+    # the same sweep with more points resumes there
+    more = run("task=size", "eps=[0.9,1.0,1.1,1.2]", *QUICK, "workers=2",
+               f"hydra.run.dir={folder}", cwd=tmp_path)
+    assert more.returncode == 0, more.stderr
+    assert "(1 computed" in more.stdout
+
+
+@pytest.mark.slow
+def test_a_plain_run_is_refused_in_the_folder_of_another_plain_run(tmp_path):
+    folder = tmp_path / "run"
+    assert run("sim.t_end=0.1", f"hydra.run.dir={folder}", cwd=tmp_path).returncode == 0
+    before = snapshot(folder)
+    res = run("sim.t_end=0.2", f"hydra.run.dir={folder}", cwd=tmp_path)
+    assert res.returncode == 2 and "sim.t_end: 0.1 there, 0.2 here" in res.stderr, res.stderr
+    assert snapshot(folder) == before
+    again = run("sim.t_end=0.1", "workers=3", f"hydra.run.dir={folder}", cwd=tmp_path)
+    assert again.returncode == 0, again.stderr  # the same run (workers do not change it)
+
+
+@pytest.mark.slow
+def test_refused_runs_started_in_the_same_second_leave_no_folder(tmp_path):
+    """Hydra's default folder outputs/DATE/TIME is shared by runs started in the same second; a
+    refused run never makes it (issue 21; removing it afterwards raced with the other run)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    bad = [["sim.t_end=-1"], ["beam.n_elements=15"], ["task=size", "eps=-1"],
+           ["task=size", "n=1000000000"], ["task=robustness", "task.n_phases=0"],
+           ["task=search", "task.sampler=nope"], ["task=fidelity", "task.rigid_n=[7]"],
+           ["task=sensitivity", "task.n_base=1"], ["task=compare_methods", "task.seeds=[]"],
+           ["task=fmu", "task.fmi=4"], ["task=frequency", "continuation=sideways"],
+           ["task=optimize", "eps=1"], ["sim.dt=1e-12"], ["design.omega=2000"]]
+    with ThreadPoolExecutor(max_workers=len(bad)) as ex:
+        results = list(ex.map(lambda a: run(*a, cwd=tmp_path), bad))
+    for args, res in zip(bad, results, strict=True):
+        assert res.returncode == 2, (args, res.stderr)
+        lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith("error: "), (args, res.stderr)
+    assert not (tmp_path / "outputs").exists(), list((tmp_path / "outputs").rglob("*"))

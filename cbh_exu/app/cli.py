@@ -160,10 +160,14 @@ def check_job(cfg: DictConfig, outdir: Path) -> tuple[Callable[..., int], Hopper
     written), the parameters (:func:`cbh_exu.app.config.to_params`: keys, physics, size), the
     size of its runs' trajectories, and the runner's own check of its inputs (``runner.check(cfg,
     params, outdir)``, when it has one). Returns the runner and the parameters."""
+    from .runners import robust_of, workers_of
+
     kind = cfg.task.get("kind")
     runner = resolve_task(kind)
     if cfg.get("continuation") is not None:  # a sweep carried from point to point
         runner = continuation_runner()
+    workers_of(cfg)  # top-level keys every kind reads or ignores: meaningless values refused
+    robust_of(cfg)
     problem = claim_problem(outdir, OmegaConf.to_container(cfg, resolve=True),
                             resumable=kind in RESUMABLE and cfg.get("continuation") is None)
     if problem:

@@ -176,9 +176,10 @@ def run_simulate(cfg: Any, params: HopperParams, outdir: Path) -> int:
     from ..evaluate import evaluate
     from . import outputs
 
-    for key in ("eps", "n"):
+    for key, who in (("eps", "sweep tasks"), ("n", "sweep tasks"),
+                     ("robust", "studies (task=robustness runs K starts of one design)")):
         if cfg.get(key) is not None:
-            log.warning("%s is used by sweep tasks; task=simulate ignores it", key)
+            log.warning("%s is used by %s; task=simulate ignores it", key, who)
     log.info("simulating %.3g s of %s (%s, %d elements), dt = %g s", params.sim.t_end,
              params.design.shape, params.beam.kind, params.beam.n_elements, params.sim.dt)
     ev = evaluate(params, keep=True, progress=progress_enabled())
@@ -230,8 +231,26 @@ def sweep_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[Any, Any
                 f" task.n_points){_starts(robust)}")
     values = eps_values(task, eps, n)
     check_applicable(task, params)
+    bad = [(e, found) for e in values if (found := _point_problems(task, params, float(e)))]
+    if bad and len(bad) == len(values):  # some can be made: those that cannot are failed points
+        e, found = bad[0]
+        raise StudyConfigError(f"no point of task={task.name} can be made: at eps={e:g}"
+                               f" {found}")
     check_folder(outdir, sweep_study(task, params, robust))
     return task, values, robust
+
+
+def _point_problems(task: Any, params: HopperParams, eps: float) -> str:
+    """'' or why the design of one sweep point cannot be made or run (one line)."""
+    from ..checks import problems
+    from ..studies.task_points import coupled_point, element_length
+
+    try:
+        p, _ = coupled_point(task, params, eps, l_elem0=element_length(params)
+                             if task.xi_couplings else None)
+    except ValueError as exc:
+        return str(exc)
+    return "; ".join(problems(p))
 
 
 @checked_by(sweep_inputs)
@@ -338,7 +357,13 @@ def robustness_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[int
     workers_of(cfg)
     refuse_size(n_phases * len(deltas), f"task.n_phases = {n_phases} x {len(deltas)}"
                 " task.omega_deltas")
-    starts(params, 1, [float(x) for x in deltas])  # omega + delta > 0, or one line
+    from ..checks import problems
+
+    for q in starts(params, 1, [float(x) for x in deltas]):  # omega + delta > 0, or one line
+        found = problems(q)
+        if found:
+            raise StudyConfigError(f"task.omega_deltas: the start at design.omega ="
+                                   f" {q.design.omega:g} rad/s cannot run: {'; '.join(found)}")
     return n_phases, [float(x) for x in deltas]
 
 
@@ -611,8 +636,12 @@ def continuation_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[l
     from ..studies.task_spec import TaskError
     from .task_files import load_task
 
+    raw = task_dict(cfg)
+    if raw.get("kind") != "sweep":
+        raise TaskError(f"continuation needs a sweep of design.omega (task=frequency); task"
+                        f" '{raw.get('name')}' is of kind {raw.get('kind')}")
     task = load_task(cfg_value(cfg, "task"))
-    if task.kind != "sweep" or task.coupled != ["design.omega"] or task.mode != "value":
+    if task.coupled != ["design.omega"] or task.mode != "value":
         raise TaskError(f"continuation needs a task that sweeps design.omega alone (value mode,"
                         f" e.g. task=frequency); task '{task.name}' couples {task.coupled}")
     direction = str(cfg_value(cfg, "continuation"))
