@@ -57,15 +57,17 @@ __all__ = ["ALLOW_LARGE_ENV", "FOOT_CORNERS", "GROUND_TOL", "MAX_ELEMENTS", "MAX
            "runs_problem", "size_problems", "validate"]
 
 #: the environment variable that lifts the size limits (:data:`MAX_STEPS`, :data:`MAX_ELEMENTS`,
-#: :data:`MAX_RUNS`) for a user who really means a run or study that large
+#: :data:`MAX_NEWTON_ITER`, :data:`MAX_RUNS`) for a user who really means a run or study that
+#: large
 ALLOW_LARGE_ENV = "CBH_ALLOW_LARGE"
 #: [-] time steps sim.t_end / sim.dt of one run, at most: 1000 times the report's 10 s at 1 ms
 #: (dt = 1e-6 s for 10 s). The limit is hours of one core; 2e12 steps (``sim.dt=1e-12
-#: sim.t_end=2``) would be years (costs per step: bench/RESULTS.md, section "Size guards").
+#: sim.t_end=2``) would be years (costs per step: bench/RESULTS.md, section "Nothing lost,
+#: round two").
 MAX_STEPS = 10_000_000
 #: [-] beam.n_elements at most: 4 times the finest model any study or test uses (64). A chain's
-#: cost per step grows faster than N (bench/RESULTS.md, section "Size guards"): at 256 a 10 s
-#: run takes minutes, 20000 elements would hang in the build.
+#: cost per step grows faster than N (bench/RESULTS.md, section "Nothing lost, round two"): at
+#: 256 a 10 s run takes minutes, 20000 elements would hang in the build.
 MAX_ELEMENTS = 256
 #: [-] sim.newton_max_iter at most: 40 times the default 25 (a step that has not converged by
 #: then will not; 1e9 iterations of a failing step would hang the run)

@@ -53,13 +53,14 @@ def run(*args: str, cwd: Path, env: dict[str, str] | None = None,
 
 
 def stored(folder: Path) -> list[dict]:
-    """The rows of a run folder's results.db, read with sqlite3 itself (not the store)."""
+    """The rows of a run folder's results.db, read with sqlite3 itself (not the store; a
+    read-write connection: a read-only one of a WAL database leaves its -wal/-shm behind)."""
     import json
 
     db = folder / "results.db"
     if not db.exists():
         return []
-    con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
+    con = sqlite3.connect(db, timeout=60)
     try:
         return [json.loads(t) for (t,) in con.execute("SELECT row FROM points WHERE final = 1")]
     except sqlite3.OperationalError:  # its tables are being made
@@ -222,10 +223,15 @@ def test_a_file_size_limit_mid_sweep_is_one_line_with_the_resume_command(tmp_pat
     assert len(stored(folder)) == 30
 
 
-def _as_other_user():
-    """preexec_fn: this process as user nobody (root may write a read-only file)."""
-    os.setgid(65534)
-    os.setuid(65534)
+def _without_override() -> None:
+    """preexec_fn: root without the right to write what it may not (Linux: CAP_DAC_OVERRIDE and
+    CAP_DAC_READ_SEARCH dropped from the bounding set; the files' modes then apply to it)."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    for cap in (1, 2):  # CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH
+        if libc.prctl(24, cap, 0, 0, 0) != 0:  # PR_CAPBSET_DROP
+            raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP)")
 
 
 def _unprivileged(env: dict[str, str], cwd: Path) -> dict | None:
@@ -233,9 +239,18 @@ def _unprivileged(env: dict[str, str], cwd: Path) -> dict | None:
     None when that cannot be had here (then the test is skipped)."""
     if os.geteuid() != 0:
         return {"env": env, "cwd": cwd}
-    probe = subprocess.run([sys.executable, "-c", "import cbh_exu"], env=env, cwd=cwd,
-                           preexec_fn=_as_other_user, capture_output=True, timeout=120)
-    return {"env": env, "cwd": cwd, "preexec_fn": _as_other_user} if probe.returncode == 0 \
+    probe = Path(cwd) / "probe"
+    probe.write_text("")
+    probe.chmod(0o444)
+    try:
+        res = subprocess.run([sys.executable, "-c", f"open({str(probe)!r}, 'a')"], env=env,
+                             cwd=cwd, preexec_fn=_without_override, capture_output=True,
+                             timeout=120)
+    except OSError:
+        return None
+    finally:
+        probe.unlink()
+    return {"env": env, "cwd": cwd, "preexec_fn": _without_override} if res.returncode \
         else None
 
 

@@ -451,10 +451,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     try:
         hydra_main()
     except KeyboardInterrupt as exc:
-        if _INTERRUPTED:
-            print(f"resume with: {_INTERRUPTED[-1]}", file=sys.stderr)
-        else:
-            print("interrupted", file=sys.stderr)
+        _tell(f"resume with: {_INTERRUPTED[-1]}" if _INTERRUPTED else "interrupted")
         codes = [c for c in _EXIT_CODES if c in INTERRUPTED_CODES]
         _exit(codes[-1] if codes else exit_code(exc))
     except BrokenPipeError:  # e.g. `python -m cbh_exu --help | head`
@@ -464,11 +461,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         exc = refused.error
         disk = None if _full_error() else disk_problem(exc, resume=refused.resume)
         if disk:  # a full or read-only disk: status 1, as when met while working
-            print(f"error: {disk}", file=sys.stderr)
+            _tell(f"error: {disk}")
             _exit(1)
         if _full_error() or not _is_user_error(exc):
             raise exc from None
-        print(f"error: {one_line(exc)}", file=sys.stderr)
+        _tell(f"error: {one_line(exc)}")
         _exit(2)
     except Exception as exc:
         if _full_error() or not _is_user_error(exc):
@@ -477,9 +474,16 @@ def main(argv: Sequence[str] | None = None) -> None:
         _exit(2)
     status = max(_EXIT_CODES, default=0)
     if status == INCOMPLETE and _SWEEP_DIRS:  # a multirun whose jobs lost points
-        print(f"resume with: {resume_command(Path(_SWEEP_DIRS[-1]), multirun=True)}",
-              file=sys.stderr)
+        _tell(f"resume with: {resume_command(Path(_SWEEP_DIRS[-1]), multirun=True)}")
     _exit(status)
+
+
+def _tell(text: str) -> None:
+    """One line on stderr; a terminal that is gone (SIGHUP) does not change the exit status."""
+    try:
+        print(text, file=sys.stderr, flush=True)
+    except OSError:
+        pass
 
 
 def _exit(status: int) -> NoReturn:

@@ -19,6 +19,11 @@ _result = logging.getLogger(RESULT_LOGGER)
 
 
 def say(text: str, *, error: bool = False) -> None:
-    """Print ``text`` (stdout; stderr when ``error``) and log it to the run's log file."""
-    print(text, file=sys.stderr if error else sys.stdout, flush=error)
+    """Log ``text`` to the run's log file and print it (stdout; stderr when ``error``). A
+    terminal that is gone (SIGHUP: writes fail with EIO) does not stop the run's ending: the
+    log file has the line (the resume command of an interrupted study, e.g.)."""
     _result.info(text)
+    try:
+        print(text, file=sys.stderr if error else sys.stdout, flush=error)
+    except OSError:
+        pass

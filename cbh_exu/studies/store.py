@@ -258,15 +258,23 @@ def default_sort_key(row: Mapping[str, Any]) -> tuple:
 # the store
 
 
+def _reader(path: Path) -> sqlite3.Connection:
+    """A connection that reads ``path`` and leaves nothing behind: read-write where the folder
+    and file may be written (SQLite makes and removes its -wal/-shm files as for any connection;
+    a read-only connection of a WAL database leaves them), read-only elsewhere."""
+    if os.access(path.parent, os.W_OK | os.X_OK) and os.access(path, os.W_OK):
+        return sqlite3.connect(path, timeout=BUSY_TIMEOUT_S)
+    return sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, timeout=BUSY_TIMEOUT_S)
+
+
 def read_store(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]] | None:
-    """``(study config, typed rows)`` of ``folder/results.db`` read-only, None when there is
+    """``(study config, typed rows)`` of ``folder/results.db`` (read only), None when there is
     none (or when it was written by an older store: its ``results.csv`` is the record then)."""
     path = Path(folder) / DB_NAME
     if not path.exists():
         return None
     try:
-        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True,
-                              timeout=BUSY_TIMEOUT_S)
+        con = _reader(path)
         try:
             got = con.execute("SELECT config, schema FROM study").fetchone()
             rows = [json.loads(t) for (t,) in con.execute("SELECT row FROM points")]
@@ -313,8 +321,7 @@ def check_folder(folder: str | Path, study: Mapping[str, Any],
     if not path.exists():
         return
     try:
-        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True,
-                              timeout=BUSY_TIMEOUT_S)
+        con = _reader(path)
         try:
             got = con.execute("SELECT schema, config_hash, config FROM study").fetchone()
         finally:
