@@ -61,14 +61,15 @@ __all__ = ["ALLOW_LARGE_ENV", "FOOT_CORNERS", "GROUND_TOL", "MAX_ELEMENTS", "MAX
 #: large
 ALLOW_LARGE_ENV = "CBH_ALLOW_LARGE"
 #: [-] time steps sim.t_end / sim.dt of one run, at most: 1000 times the report's 10 s at 1 ms
-#: (dt = 1e-6 s for 10 s). The limit is hours of one core; 2e12 steps (``sim.dt=1e-12
-#: sim.t_end=2``) would be years (costs per step: bench/RESULTS.md, section "Nothing lost,
-#: round two").
+#: (dt = 1e-6 s for 10 s). The limit is about an hour of one core for the default chain; 2e12
+#: steps (``sim.dt=1e-12 sim.t_end=2``) would be years (costs per step: bench/RESULTS.md,
+#: section "Nothing lost, round two").
 MAX_STEPS = 10_000_000
-#: [-] beam.n_elements at most: 4 times the finest model any study or test uses (64). A chain's
-#: cost per step grows faster than N (bench/RESULTS.md, section "Nothing lost, round two"): at
-#: 256 a 10 s run takes minutes, 20000 elements would hang in the build.
-MAX_ELEMENTS = 256
+#: [-] beam.n_elements (and design.head_n_chords) at most: 16 times the finest model any study or
+#: test uses (64). At 1024 a 10 s run takes a minute or a few (the build seconds); beyond, the
+#: build's time grows with the square of N (bench/RESULTS.md, section "Nothing lost, round
+#: two"): 20000 elements would build for the better part of an hour, silently.
+MAX_ELEMENTS = 1024
 #: [-] sim.newton_max_iter at most: 40 times the default 25 (a step that has not converged by
 #: then will not; 1e9 iterations of a failing step would hang the run)
 MAX_NEWTON_ITER = 1000
@@ -101,7 +102,7 @@ def size_problems(p: HopperParams) -> list[str]:
                    f" more than the limit {MAX_STEPS:.0e} of one run (a larger sim.dt or a"
                    f" shorter sim.t_end; {_lift()})")
     if n > MAX_ELEMENTS:
-        out.append(f"beam.n_elements = {n} is more than the limit {MAX_ELEMENTS} (4 times the"
+        out.append(f"beam.n_elements = {n} is more than the limit {MAX_ELEMENTS} (16 times the"
                    f" finest model studied, 64; {_lift()})")
     if p.design.head_n_chords > MAX_ELEMENTS:  # the curve is cut into that many equal chords
         out.append(f"design.head_n_chords = {p.design.head_n_chords} is more than the limit"

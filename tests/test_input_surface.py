@@ -44,7 +44,7 @@ REFUSED = {
     "design.shape=triangle design.total_length=0.1": ["design.total_length", "chord"],
     "design.shape=polyline design.points=[[0,0]] beam.n_elements=8": ["design.points"],
     "design.head_n_chords=1": ["design.head_n_chords"],
-    "design.head_n_chords=1000000000": ["design.head_n_chords", "256", "CBH_ALLOW_LARGE"],
+    "design.head_n_chords=1000000000": ["design.head_n_chords", "1024", "CBH_ALLOW_LARGE"],
     # foot, head
     "foot.length_L=0": ["foot.length_L", "> 0"],
     "foot.mass_M=1e9": ["contact.k_z", "cannot carry"],
@@ -69,7 +69,7 @@ REFUSED = {
     # beam
     "beam.kind=spaghetti": ["beam.kind", "rigid_chain"],
     "beam.n_elements=15": ["beam.n_elements", "even"],
-    "beam.n_elements=20000": ["beam.n_elements", "256", "CBH_ALLOW_LARGE"],
+    "beam.n_elements=20000": ["beam.n_elements", "1024", "CBH_ALLOW_LARGE"],
     "beam.joint_damping_d=-1": ["beam.joint_damping_d"],
     "beam.formulation=soup": ["beam.formulation"],
     # sim
@@ -135,7 +135,7 @@ REFUSED = {
     "task=robustness task.omega_deltas=[nan]": ["task.omega_deltas", "finite"],
     "task=robustness n=3": ["task=robustness takes no n"],
     "task=fidelity task.rigid_n=[7]": ["task.rigid_n", "even"],
-    "task=fidelity task.rigid_n=[100000]": ["task.rigid_n", "256"],
+    "task=fidelity task.rigid_n=[100000]": ["task.rigid_n", "1024"],
     "task=fidelity task.t_end=-1": ["task.t_end"],
     "task=fidelity task.t_end=1e9": ["task.t_end", "time steps"],
     "task=fidelity task.simulate=maybe": ["task.simulate"],

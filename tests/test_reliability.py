@@ -298,7 +298,7 @@ SIZE = {
     "explicit points": (["task=size", "task.n_points=20000"], ["task.n_points", "10000"]),
     "steps": (["sim.dt=1e-12", "sim.t_end=2", "sim.record_every=1000000000"],
               ["sim.t_end / sim.dt", "2e+12", "1e+07", "CBH_ALLOW_LARGE=1"]),
-    "elements": (["beam.n_elements=20000"], ["beam.n_elements", "256", "CBH_ALLOW_LARGE=1"]),
+    "elements": (["beam.n_elements=20000"], ["beam.n_elements", "1024", "CBH_ALLOW_LARGE=1"]),
     "search trials": (["task=search", "task.n_trials=1000000"], ["task.n_trials", "10000"]),
     "sobol": (["task=sensitivity", "task.n_base=100000"], ["task.n_base", "10000"]),
     "robust starts": (["task=robustness", "task.n_phases=100000"], ["task.n_phases", "10000"]),
@@ -321,17 +321,24 @@ def test_a_run_or_study_too_large_to_be_meant_is_refused_in_one_line(tmp_path, n
 
 
 def test_the_size_limits_are_lifted_by_the_environment(monkeypatch):
-    from cbh_exu.checks import ALLOW_LARGE_ENV, MAX_ELEMENTS, MAX_RUNS, problems, runs_problem
+    from cbh_exu.checks import (
+        ALLOW_LARGE_ENV,
+        MAX_ELEMENTS,
+        MAX_RUNS,
+        problems,
+        runs_problem,
+        size_problems,
+    )
     from cbh_exu.params import HopperParams
 
-    big = HopperParams().replace(beam={"n_elements": 2 * MAX_ELEMENTS})
+    big = HopperParams().replace(beam={"n_elements": MAX_ELEMENTS + 2})
     long = HopperParams().replace(sim={"dt": 1e-9, "t_end": 1.0})
     monkeypatch.delenv(ALLOW_LARGE_ENV, raising=False)
     assert len(problems(big)) == 1 and "beam.n_elements" in problems(big)[0]
     assert len(problems(long)) == 1 and "1e+09 time steps" in problems(long)[0]
     assert runs_problem(MAX_RUNS + 1, "n") and not runs_problem(MAX_RUNS, "n")
     monkeypatch.setenv(ALLOW_LARGE_ENV, "1")
-    assert problems(big) == [] and problems(long) == []
+    assert size_problems(big) == [] and problems(long) == []
     assert not runs_problem(10 * MAX_RUNS, "n")
 
 

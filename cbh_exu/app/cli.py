@@ -51,7 +51,7 @@ from .console import say
 from .exit_status import EXIT_CODES as _EXIT_CODES
 from .exit_status import SWEEP_DIRS as _SWEEP_DIRS
 from .exit_status import record_exit_codes  # noqa: F401 -- public name, kept here
-from .folders import claim_problem, write_claim
+from .folders import claim_problem, recorded, write_claim
 from .runners import INCOMPLETE
 from .tasks import RECORDING_KINDS, RESUMABLE, TASKS, continuation_runner, resolve_task
 
@@ -219,10 +219,15 @@ def _job(cfg: DictConfig) -> int:
     multirun = hc.mode == RunMode.MULTIRUN
     kind = cfg.task.get("kind")
     resumable = kind in RESUMABLE and cfg.get("continuation") is None
+    claim: Path | None = None  # the claim this job made on a folder nobody owned
+    text = ""
     try:
         checked = _CHECKED.pop(os.path.abspath(outdir), None)
         runner, params = checked or check_job(cfg, outdir)
-        write_claim(outdir, OmegaConf.to_yaml(cfg, resolve=True))
+        text = OmegaConf.to_yaml(cfg, resolve=True)
+        new = recorded(outdir) is None
+        path = write_claim(outdir, text)
+        claim = path if new else None
         with as_interrupts():  # SIGTERM, SIGHUP end a job as Ctrl-C does
             code = int(runner(cfg, params, outdir) or 0)
     except KeyboardInterrupt as exc:
@@ -240,6 +245,7 @@ def _job(cfg: DictConfig) -> int:
         else:  # a user error of this job: one line, status 2 (a multirun goes on)
             say(f"error: {one_line(exc)}", error=True)
             code = 2
+            _unclaim(claim, text)  # a run refused by its study does not own the folder
     _EXIT_CODES.append(code)
     interrupted = code in INTERRUPTED_CODES
     if multirun:
@@ -253,6 +259,17 @@ def _job(cfg: DictConfig) -> int:
     elif (interrupted or code == INCOMPLETE) and resumable:
         say(f"resume with: {resume_command(outdir)}", error=True)
     return code
+
+
+def _unclaim(path: Path | None, text: str) -> None:
+    """Remove the claim ``path`` this job wrote (``text``), when it is still that one."""
+    if path is None:
+        return
+    try:
+        if path.read_text(encoding="utf-8") == text:
+            path.unlink()
+    except OSError:
+        pass
 
 
 # ------------------------------------------------------------------------------------------------

@@ -141,10 +141,11 @@ def lost_rows(rows: Sequence[Mapping[str, Any]]) -> int:
     return sum(1 for r in rows if str(r.get("reason", "")).startswith(LOST_PREFIX))
 
 
-def lost_note(n: int, total: int, rerun: str = "run the same command again") -> str:
-    """``; 2 of 8 point(s) LOST with their workers (...)`` or ''."""
+def lost_note(n: int, total: int,
+              rerun: str = "the same command runs the study again") -> str:
+    """``; 2 of 8 LOST with their workers (...)`` or ''; ``rerun`` says how to get them."""
     return (f"; {n} of {total} LOST with their workers (each crashed twice, not computed):"
-            f" {rerun} to compute them" if n else "")
+            f" {rerun}" if n else "")
 
 
 def config_text(cfg: Any) -> str | None:
@@ -332,11 +333,12 @@ def run_optimize(cfg: Any, params: HopperParams, outdir: Path) -> int:
             f" succeeded (the initial one: {res.stages[0].get('success')}); no speed to report;"
             f" stages in {Path(outdir) / 'optimize_stages.csv'}"
             + lost_note(lost, sum(len(sw.rows) + sw.lost for sw in res.sweeps),
-                        "the resume"), error=True)
+                        "the resume computes them"), error=True)
         return INCOMPLETE if lost else FAILED
     say(f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
         f" summary in {Path(outdir) / 'optimize_summary.csv'}"
-        + lost_note(lost, sum(len(sw.rows) + sw.lost for sw in res.sweeps), "the resume"))
+        + lost_note(lost, sum(len(sw.rows) + sw.lost for sw in res.sweeps),
+                    "the resume computes them"))
     return INCOMPLETE if lost else 0
 
 
@@ -675,7 +677,7 @@ def run_continuation(cfg: Any, params: HopperParams, outdir: Path) -> int:
     write_csv(outdir / "continuation.csv", rows, [*CSV_HEAD, *METRICS])
     plot_branches(rows, design_label(params), outdir / "continuation.png")
     lost = lost_rows(rows)
-    note = lost_note(lost, len(rows), "run the same command again") if lost else ""
+    note = lost_note(lost, len(rows))
     if not any(r.get("ok") for r in rows):
         say(f"error: continuation: none of its {len(rows)} points ran ({rows[0].get('reason')});"
             f" rows in {outdir / 'continuation.csv'}{note}", error=True)
