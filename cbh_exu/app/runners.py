@@ -232,11 +232,15 @@ def sweep_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[Any, Any
                 f" task.n_points){_starts(robust)}")
     values = eps_values(task, eps, n)
     check_applicable(task, params)
-    bad = [(e, found) for e in values if (found := _point_problems(task, params, float(e)))]
-    if bad and len(bad) == len(values):  # some can be made: those that cannot are failed points
-        e, found = bad[0]
-        raise StudyConfigError(f"no point of task={task.name} can be made: at eps={e:g}"
-                               f" {found}")
+    first = ""  # refused when no point can be made (those that cannot are failed points)
+    for e in values:  # (stops at the first point that can: the common case checks one)
+        found = _point_problems(task, params, float(e))
+        if not found:
+            break
+        first = first or f"at eps={e:g} {found}"
+    else:
+        if first:
+            raise StudyConfigError(f"no point of task={task.name} can be made: {first}")
     check_folder(outdir, sweep_study(task, params, robust))
     return task, values, robust
 
