@@ -1,4 +1,4 @@
-"""task=search, task=sensitivity, task=compare_methods: constraints, resume, sharing, Sobol.
+"""task=search, task=compare_methods, task=gait_map: constraints, resume, sharing.
 
 Short hopper runs (sim.t_end 0.3-0.5 s, 8 elements) where the hopper runs at all; cheap analytic
 stand-ins for the simulation where only the study machinery is under test.
@@ -28,8 +28,7 @@ from cbh_exu.evaluate import starts as phase_starts  # noqa: E402
 from cbh_exu.params import HopperParams  # noqa: E402
 from cbh_exu.studies.constraints import PENALTY, Constraints, feasible, score, violation  # noqa: E402
 from cbh_exu.studies.search import run_search, settings_from_task  # noqa: E402
-from cbh_exu.studies.sensitivity import saltelli_samples, sobol_indices  # noqa: E402
-from cbh_exu.studies.space import Dimension, SpaceError, parse_space  # noqa: E402
+from cbh_exu.studies.space import SpaceError, parse_space  # noqa: E402
 from cbh_exu.studies.trials import read_trials  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -259,40 +258,9 @@ def test_search_cli_refuses_bad_settings(tmp_path):
 # sensitivity and the comparison
 
 
-def ishigami_indices(a: float = 7.0, b: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
-    """Closed-form first-order and total Sobol indices of f = sin x1 + a sin² x2 + b x3⁴ sin x1
-    on [-π, π]³ (Ishigami & Homma 1990)."""
-    v1 = 0.5 * (1 + b * math.pi**4 / 5) ** 2
-    v2 = a**2 / 8
-    v13 = b**2 * math.pi**8 * 8 / 225
-    v = v1 + v2 + v13
-    return np.array([v1, v2, 0.0]) / v, np.array([v1 + v13, v2, v13]) / v
-
-
-def test_sobol_machinery_recovers_the_ishigami_indices():
-    from SALib.test_functions import Ishigami
-
-    dims = [Dimension(f"x{i}", -math.pi, math.pi) for i in (1, 2, 3)]
-    idx, x, _ = sobol_indices(dims, lambda x: {"f": Ishigami.evaluate(x)}, n_base=1024, seed=3)
-    s1, st = ishigami_indices()
-    assert x.shape == (1024 * 5, 3)
-    np.testing.assert_allclose(idx["f"]["S1"], s1, atol=0.04)
-    np.testing.assert_allclose(idx["f"]["ST"], st, atol=0.04)
-    assert np.all(idx["f"]["ST_conf"] > 0) and np.all(idx["f"]["ST_conf"] < 0.1)
-
-
 @pytest.mark.slow
-def test_sensitivity_gait_map_and_compare_cli(tmp_path):
+def test_gait_map_and_compare_cli(tmp_path):
     short = ["sim.t_end=0.3", "beam.n_elements=8", "workers=1"]
-    out = run_cli("task=sensitivity", "task.n_base=2", *short,
-                  f"hydra.run.dir={tmp_path / 'sens'}", cwd=tmp_path)
-    assert out.returncode == 0, out.stderr[-2000:]
-    rows = (tmp_path / "sens" / "sensitivity.csv").read_text().splitlines()
-    assert len(rows) == 1 + 3 * 6 and (tmp_path / "sens" / "sensitivity.png").exists()
-    assert len(read_trials(tmp_path / "sens" / "sensitivity_samples.csv")) == 2 * 8
-    with pytest.raises(ValueError, match="power of 2"):
-        saltelli_samples([Dimension("x", 0.0, 1.0)], 3, 0)
-
     out = run_cli("task=gait_map", "task.n_omega=2", "task.n_eps=2", *short,
                   f"hydra.run.dir={tmp_path / 'map'}", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]

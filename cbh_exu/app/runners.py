@@ -319,7 +319,8 @@ def _range(task: Mapping[str, Any], key: str, default: Sequence[float]) -> list[
 
 
 def run_sensitivity(cfg: Any, params: HopperParams, outdir: Path) -> int:
-    """``kind: sensitivity``: Sobol indices (``method: sobol``) or the gait map."""
+    """``kind: sensitivity``: Morris screening (``method: morris``), Sobol indices (``sobol``)
+    or the gait map (``gait_map``); exit 1 with one line when no run succeeded."""
     from ..files import atomic_write
     from ..studies import sensitivity as sens
     from ..studies.space import parse_space
@@ -327,44 +328,62 @@ def run_sensitivity(cfg: Any, params: HopperParams, outdir: Path) -> int:
 
     refuse_sweep_keys(cfg, "sensitivity")
     task = task_dict(cfg)
-    method = task.get("method", "sobol")
+    method = task.get("method", "morris")
     robust = robust_of(cfg, task)
     outdir = Path(outdir)
-    if method == "sobol":
-        check_keys(task, sens.SOBOL_KEYS)
-        space = parse_space(task.get("params"), params)
-        conf = task.get("conf_level", 0.95)
-        if isinstance(conf, bool) or not isinstance(conf, float) or not 0 < conf < 1:
-            raise StudyConfigError(f"task.conf_level must be in (0, 1) (got {conf!r})")
-        kwargs = {"n_base": integer(task, "n_base", 64, 2), "seed": integer(task, "seed", 0, 0),
-                  "num_resamples": integer(task, "num_resamples", 200, 10)}
-        outdir.mkdir(parents=True, exist_ok=True)
-        text = config_text(cfg)
-        if text:
-            atomic_write(outdir / "config.yaml", text)
-        res = sens.run_sobol(params, space, outdir, conf_level=conf, robust=robust,
-                             workers=workers_of(cfg), progress=progress_enabled(), **kwargs)
-        top = max((r for r in res["indices"] if r["output"] == "speed"), key=lambda r: r["ST"])
-        say(f"sensitivity: {res['runs']} runs ({res['failed_runs']} failed); speed depends"
-            f" most on {top['parameter']} (ST = {top['ST']:.2f}); indices in"
-            f" {outdir / 'sensitivity.csv'}")
-        return 0
     if method == "gait_map":
-        check_keys(task, sens.MAP_KEYS)
+        from ..studies import gait_map
+
+        check_keys(task, gait_map.MAP_KEYS)
         stiffness = load_task(str(task.get("stiffness_task", "stiffness")))
         args = {"omega_range": _range(task, "omega_range", (14, 30)),
                 "n_omega": integer(task, "n_omega", 17, 2),
                 "eps_range": _range(task, "eps_range", (0.6, 1.8)),
                 "n_eps": integer(task, "n_eps", 11, 2), "n_modes": integer(task, "n_modes", 3, 1)}
+        say(f"gait map: {args['n_omega'] * args['n_eps']} designs x {robust or 1} start(s)",
+            error=True)
         outdir.mkdir(parents=True, exist_ok=True)
         text = config_text(cfg)
         if text:
             atomic_write(outdir / "config.yaml", text)
-        res = sens.run_gait_map(params, outdir, stiffness_task=stiffness, robust=robust,
-                                workers=workers_of(cfg), progress=progress_enabled(), **args)
+        res = gait_map.run_gait_map(params, outdir, stiffness_task=stiffness, robust=robust,
+                                    workers=workers_of(cfg), progress=progress_enabled(), **args)
         say(f"gait map: {res['points']} runs; map in {outdir / 'gait_map.png'}")
         return 0
-    raise StudyConfigError(f"task.method must be sobol or gait_map (got {method!r})")
+    if method not in sens.METHODS:
+        raise StudyConfigError(f"task.method must be morris, sobol or gait_map (got {method!r})")
+    check_keys(task, sens.KEYS[method])
+    space = parse_space(task.get("params"), params)
+    conf = task.get("conf_level", 0.95)
+    if isinstance(conf, bool) or not isinstance(conf, float) or not 0 < conf < 1:
+        raise StudyConfigError(f"task.conf_level must be in (0, 1) (got {conf!r})")
+    kwargs: dict[str, Any] = {"seed": integer(task, "seed", 0, 0),
+                              "num_resamples": integer(task, "num_resamples", 200, 10)}
+    d = len(space.dims)
+    if method == "morris":
+        kwargs["n_trajectories"] = integer(task, "n_trajectories", 20, 2)
+        kwargs["num_levels"] = integer(task, "num_levels", 4, 2)
+        n_runs = kwargs["n_trajectories"] * (d + 1)
+    else:
+        kwargs["n_base"] = integer(task, "n_base", 64, 2)
+        n_runs = kwargs["n_base"] * (d + 2)
+    say(f"sensitivity ({method}): {n_runs} designs x {robust or 1} start(s) over {d}"
+        " parameters", error=True)
+    outdir.mkdir(parents=True, exist_ok=True)
+    text = config_text(cfg)
+    try:
+        res = sens.run_sensitivity(params, space, outdir, method=method, conf_level=conf,
+                                   robust=robust, workers=workers_of(cfg),
+                                   progress=progress_enabled(), **kwargs)
+    except sens.SensitivityError as exc:
+        say(f"error: sensitivity: {exc}", error=True)
+        return 1
+    if text:
+        atomic_write(outdir / "config.yaml", text)
+    lines = [r["text"] for r in res["resolution"].values()]
+    say(f"sensitivity ({method}): {res['runs']} runs ({res['failed_runs']} failed); "
+        + "; ".join(lines) + f"; indices in {outdir / 'sensitivity.csv'}")
+    return 0
 
 
 def run_fidelity(cfg: Any, params: HopperParams, outdir: Path) -> int:
@@ -422,7 +441,8 @@ def run_continuation(cfg: Any, params: HopperParams, outdir: Path) -> int:
 
 def run_fmu(cfg: Any, params: HopperParams, outdir: Path) -> int:
     """``kind: fmu``: build the FMU (``task.fmi``: 2 or 3) into ``outdir`` (or ``task.dest``)
-    and validate it with fmpy; a file-system error is one line on stderr (exit status 1)."""
+    and validate it with fmpy; a file-system error is one line on stderr (exit status 1 for a
+    full disk or a file-size limit, 2 for a path that cannot be written: a bad ``task.dest``)."""
     from ..fmu.build import FmuWriteError, build_fmu
 
     task = task_dict(cfg)
@@ -434,8 +454,10 @@ def run_fmu(cfg: Any, params: HopperParams, outdir: Path) -> int:
     try:
         path = build_fmu(params, dest, fmi=fmi, can_get_and_set_state=state)
     except FmuWriteError as exc:
+        import errno
+
         say(f"error: {exc.strerror}", error=True)
-        return 1
+        return 1 if exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT) else 2
     say(f"FMU: {path} (FMI {fmi}.0)")
     if task.get("validate", True):
         from fmpy.validation import validate_fmu

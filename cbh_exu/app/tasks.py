@@ -55,8 +55,10 @@ TASKS: dict[str, TaskKind] = {
                        resumable=True),
     "compare_methods": TaskKind(f"{_R}:run_compare", "the report's procedure against CMA-ES, TPE"
                                 " and random search at equal budgets", resumable=True),
-    "sensitivity": TaskKind(f"{_R}:run_sensitivity", "Sobol indices of speed, hop height, CoT"
-                            " (task=gait_map: speed over omega x stiffness with the modes)"),
+    "sensitivity": TaskKind(f"{_R}:run_sensitivity", "which design parameters the speed and"
+                            " the gait depend on: Morris screening (task=sensitivity), Sobol"
+                            " indices (task=sobol), each index with its interval; task=gait_map:"
+                            " speed over omega x stiffness with the modes", resumable=True),
     "fidelity": TaskKind(f"{_R}:run_fidelity", "one design with every beam model at several N:"
                          " stiffness, modes, speed (fidelity.csv)"),
     "fmu": TaskKind(f"{_R}:run_fmu", "build the co-simulation FMU"

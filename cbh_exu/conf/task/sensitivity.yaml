@@ -1,15 +1,19 @@
-# Global sensitivity of the speed, hop height and cost of transport to the design parameters over
-# a box around the composed design (cbh_exu/studies/sensitivity.py): Saltelli sampling and Sobol
-# indices with SALib, n_base*(D+2) runs. Writes sensitivity.csv, sensitivity.png (S1 and ST with
-# confidence intervals), sensitivity_samples.csv, sensitivity_summary.json.
-#   python -m cbh_exu task=sensitivity sim=fast               # 512 runs around Table 4.1
-#   python -m cbh_exu task=sensitivity sim=fast -cd RUN/conf design=best task.n_base=32
-# The gait map (speed over omega x stiffness with the structure's modes): task=gait_map.
+# Which design parameters the speed, the gait (the 1:1-hop indicator), the hop height and the
+# cost of transport depend on, over a box around the composed design
+# (cbh_exu/studies/sensitivity.py): Morris screening with SALib, n_trajectories*(D+1) runs; every
+# index with its bootstrap interval, and the summary names a most influential parameter only
+# where the intervals separate it from the next (else: "not resolved at this budget", with the
+# budget that would). Writes sensitivity.csv, sensitivity.png, sensitivity_samples.csv,
+# sensitivity_summary.json; resumable (run the same command into the same folder).
+#   python -m cbh_exu task=sensitivity sim=fast               # 20 x 7 = 140 runs around Table 4.1
+#   python -m cbh_exu task=sensitivity sim=fast -cd RUN/conf design=best task.n_trajectories=40
+# Sobol indices (dearer): task=sobol. The gait map: task=gait_map.
 name: sensitivity
 kind: sensitivity
-method: sobol
-n_base: 64              # [-] N of Saltelli's scheme (a power of 2): N*(D+2) runs
-seed: 0                 # [-] scrambling of the Sobol' sequence and the bootstrap
+method: morris
+n_trajectories: 20      # [-] r Morris trajectories: r*(D+1) runs
+num_levels: 4           # [-] grid levels of each parameter (even)
+seed: 0                 # [-] the trajectories and the bootstrap
 conf_level: 0.95        # [-] confidence level of the bootstrap intervals
 num_resamples: 200      # [-] bootstrap resamples
 robust: null            # [-] K initial rotor phases per run (median speed), null = one start
