@@ -149,7 +149,7 @@ def test_integers_are_integers():
 # ------------------------------------------------------------------------------------------------
 # YAML files: every key is a field, its comment states the field's unit
 
-UNIT_GROUPS = ("design", "beam", "contact", "sim", "foot", "head")
+UNIT_GROUPS = ("design", "beam", "contact", "sim", "foot", "head", "start")
 KEY_LINE = re.compile(r"^([A-Za-z_]\w*):\s*(.*?)\s*(?:#\s*(.*))?$")
 
 

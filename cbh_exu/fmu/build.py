@@ -40,7 +40,7 @@ from . import SOURCES
 
 #: the parameter groups, in HopperParams' order (the FMU's variable order)
 GROUPS = tuple(GROUP_CLASSES)
-assert GROUPS == ("design", "foot", "head", "contact", "beam", "sim")  # value references
+assert GROUPS == ("design", "foot", "head", "contact", "beam", "sim", "start")  # value references
 
 #: parameters that may be None in cbh_exu.params: 0 in the FMU means None
 OPTIONAL_FLOATS = ("design.youngs_modulus", "design.density", "design.yield_strength")

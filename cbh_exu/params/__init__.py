@@ -7,7 +7,7 @@ design files' comments and the FMU's variables read them there. Configs (Hydra, 
 notebooks) are turned into these objects at the edge; the physics modules only ever see them.
 
 - :mod:`.groups`: the frozen dataclasses ``Design``, ``Foot``, ``Head``, ``Contact``,
-  ``BeamModel``, ``Sim`` and ``HopperParams`` (defaults and facts);
+  ``BeamModel``, ``Sim``, ``Start`` and ``HopperParams`` (defaults and facts);
 - :mod:`.validation`: :func:`problems` (fmpy's style: a list of human-readable problems, empty when
   the parameters are fine), :func:`physical_problems` and :func:`validate` (raises
   :class:`ParameterError` with all of them);
@@ -43,6 +43,7 @@ from .groups import (
     GROUP_CLASSES,
     MATERIALS,
     SHAPES,
+    START_KINDS,
     BeamModel,
     Contact,
     Design,
@@ -52,7 +53,9 @@ from .groups import (
     Material,
     ParameterError,
     Sim,
+    Start,
     parameter_facts,
+    window_start,
 )
 from .validation import (
     FOOT_CORNERS,
@@ -60,13 +63,16 @@ from .validation import (
     MAX_SINKAGE_FRACTION,
     physical_problems,
     problems,
+    start_warnings,
     validate,
 )
 
 __all__ = [
     "CONTACT_BACKENDS", "CONTACT_UPDATES", "FACT_KEY", "FOOT_CORNERS", "FOOT_INERTIA_MODELS",
     "FORMULATIONS", "GROUND_TOL", "GROUP_CLASSES", "MATERIALS", "MAX_SINKAGE_FRACTION", "SHAPES",
+    "START_KINDS",
     "BeamModel", "Contact", "Design", "Fact", "Foot", "Head", "HopperParams", "Material",
-    "ParameterError", "Sim", "fact", "fact_of", "field_facts", "fmi_unit", "param",
-    "parameter_facts", "physical_problems", "problems", "validate",
+    "ParameterError", "Sim", "Start", "fact", "fact_of", "field_facts", "fmi_unit", "param",
+    "parameter_facts", "physical_problems", "problems", "start_warnings", "validate",
+    "window_start",
 ]

@@ -18,6 +18,7 @@ CONTACT_BACKENDS = ("python", "symbolic")
 FORMULATIONS = ("tree", "bodies")
 CONTACT_UPDATES = ("auto", "step", "event")
 FOOT_INERTIA_MODELS = ("report_simulation", "thin_plate")
+START_KINDS = ("stress_free", "static")
 
 #: x > 0 and x >= 0 (the bounds of most parameters)
 POSITIVE = {"bounds": (0.0, None), "above": True}
@@ -26,6 +27,12 @@ NON_NEGATIVE = {"bounds": (0.0, None)}
 
 class ParameterError(ValueError):
     """Raised for invalid parameters; the message lists every problem, one per line."""
+
+
+def window_start(t_end: float, window: float) -> float:
+    """Start [s] of a run's measurement window (speed, gait, stress: :mod:`cbh_exu.metrics`):
+    ``t_end − window``, or ``t_end/5`` for runs shorter than the window (their last 80 %)."""
+    return t_end - window if t_end > window else 0.2 * t_end
 
 
 @dataclass(frozen=True)
@@ -279,6 +286,34 @@ class Sim:
 
 
 @dataclass(frozen=True)
+class Start:
+    """Where a run starts (:mod:`cbh_exu.start`): the robot's state at t = 0 and the rotor command.
+
+    ``kind``:
+
+    - ``"stress_free"`` (default, the report's start): the undeformed (stress-free) shape at rest
+      with the foot plate on the ground (z = 0, not yet carrying the weight), contact airborne,
+      the rotor at ``head.initial_speed``. The shape is 38 mm above the static equilibrium (Table
+      4.1), so the first second is a fall onto the ground and into the beam.
+    - ``"static"``: the robot placed in static equilibrium on the ground (gravity on, the foot's
+      contact points in stick at their initial x, the rotor held at ``head.initial_angle`` relative
+      to the head and at rest), solved by Exudyn's static solver; the run starts from there, every
+      velocity zero, the contact points in stick where the static solve held them.
+
+    ``spin_up_time``: the rotor command ω_des ramps from 0 to ``design.omega`` over this time
+    with the C¹ smoothstep 3u² − 2u³ (u = t/spin_up_time; zero slope at both ends), set once
+    per step for the step's end time; 0 is the step command of the report (full ω_des from t = 0).
+    """
+
+    kind: str = param("stress_free", choices=START_KINDS,
+                      doc="initial state: stress_free (the report's: undeformed shape on the"
+                          " ground) or static (static equilibrium on the ground, at rest)")
+    spin_up_time: float = param(0.0, unit="s", **NON_NEGATIVE,
+                                doc="the rotor command ramps from 0 to design.omega over this time"
+                                    " (smoothstep); 0 = full command from t = 0 (the report's)")
+
+
+@dataclass(frozen=True)
 class HopperParams:
     """Everything a single simulation needs."""
 
@@ -288,6 +323,7 @@ class HopperParams:
     contact: Contact = field(default_factory=Contact)
     beam: BeamModel = field(default_factory=BeamModel)
     sim: Sim = field(default_factory=Sim)
+    start: Start = field(default_factory=Start)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (YAML/JSON friendly)."""
@@ -301,13 +337,11 @@ class HopperParams:
         groups = {f.name: f.type for f in fields(cls)}
         kwargs: dict[str, Any] = {}
         problems_: list[str] = []
-        sub_classes = {"design": Design, "foot": Foot, "head": Head, "contact": Contact,
-                       "beam": BeamModel, "sim": Sim}
         for key, value in (data or {}).items():
             if key not in groups:
                 problems_.append(f"unknown group '{key}' (allowed: {', '.join(groups)})")
                 continue
-            sub = sub_classes[key]
+            sub = GROUP_CLASSES[key]
             allowed = {f.name for f in fields(sub)}
             unknown = set(value) - allowed
             for u in sorted(unknown):

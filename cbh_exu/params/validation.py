@@ -21,6 +21,7 @@ from .groups import (
     FORMULATIONS,
     MATERIALS,
     SHAPES,
+    START_KINDS,
     BeamModel,
     Contact,
     Design,
@@ -28,6 +29,7 @@ from .groups import (
     HopperParams,
     ParameterError,
     Sim,
+    window_start,
 )
 
 
@@ -151,9 +153,33 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
     if s.contact_update not in CONTACT_UPDATES:
         out.append(f"sim.contact_update {s.contact_update!r} is unknown"
                    f" (allowed: {', '.join(CONTACT_UPDATES)})")
+    st = p.start
+    if st.kind not in START_KINDS:
+        out.append(f"start.kind '{st.kind}' is unknown (allowed: {', '.join(START_KINDS)})")
+    _check(out, "start", st, "spin_up_time")
+    if st.kind == "static" and isinstance(h.initial_speed, (int, float)) \
+            and h.initial_speed != 0:
+        out.append(f"head.initial_speed must be 0 with start.kind=static (got"
+                   f" {h.initial_speed!r} rad/s): the static start places the robot at rest;"
+                   " start.spin_up_time brings the rotor up to speed")
     if physical and not out:  # the physics of a set that is valid key by key
         out += physical_problems(p)
     return out
+
+
+def start_warnings(p: HopperParams) -> list[str]:
+    """Start settings that are valid but make the run's steady metrics measure the start: a
+    rotor spin-up that has not ended when the measurement window opens (speed, gait and stress
+    would include the ramp). A warning, not a refusal: short trial runs and FMU runs (which have
+    no window) may spin up for longer on purpose. [] when there is nothing to say."""
+    s, st = p.sim, p.start
+    t0 = window_start(s.t_end, s.speed_window)
+    if st.spin_up_time > t0:
+        return [f"start.spin_up_time ({st.spin_up_time:g} s) ends after the measurement window"
+                f" opens at t = {t0:.3g} s (sim.t_end {s.t_end:g} s, sim.speed_window"
+                f" {s.speed_window:g} s): speed, gait and stress would measure the spin-up; use"
+                f" start.spin_up_time <= {t0:.3g} s or a longer sim.t_end"]
+    return []
 
 
 def validate(p: HopperParams, *, physical: bool = True) -> HopperParams:
