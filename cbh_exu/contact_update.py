@@ -31,7 +31,8 @@ The interface (what :class:`~cbh_exu.simulation.Simulation` calls, in this order
    Exudyn's pre-step and PostNewton user functions that call :meth:`ContactUpdate.begin_attempt`
    and :meth:`ContactUpdate.after_solve`; :meth:`ContactUpdate.adjust_settings` adds the solver
    settings the policy needs (:func:`cbh_exu.simulation.solver_settings`).
-2. :meth:`ContactUpdate.attach` (robot, initial ``q``) once, after the system is assembled.
+2. :meth:`ContactUpdate.attach` (robot, initial ``q``, the start's contact states or None)
+   once, after the system is assembled and placed at its start (:mod:`cbh_exu.start`).
 3. Per step: :meth:`begin_attempt` at every attempt, :meth:`after_solve` after every converged
    Newton solve (its first return value > 0 re-solves the step), and :meth:`step` once for the
    accepted step: it sets the states of the next step and returns what the recorder stores.
@@ -99,13 +100,18 @@ class ContactUpdate(ABC):
     def adjust_settings(self, ss: exu.SimulationSettings) -> None:  # noqa: B027 -- optional hook
         """Solver settings the policy needs (called by ``solver_settings``; default none)."""
 
-    def attach(self, robot: HopperModel, q0: np.ndarray) -> None:
+    def attach(self, robot: HopperModel, q0: np.ndarray,
+               states: Sequence[cl.ContactState] | None = None) -> None:
         """Take ``robot`` (assembled) and set its initial contact states at ``q0``: airborne,
-        anchored where each point is."""
+        anchored where each point is, or ``states`` (a start that stands on the ground,
+        :func:`cbh_exu.start.place`)."""
         if self.robot is not None:
             raise RuntimeError(f"{type(self).__name__} already serves a simulation")
         self.robot = robot
-        robot.reset_contact_states(q0)
+        if states is None:
+            robot.reset_contact_states(q0)
+        else:
+            self.set_states(states)
 
     @property
     def start_states(self) -> list[cl.ContactState]:
@@ -182,9 +188,10 @@ class EventUpdate(ContactUpdate):
         dc.ignoreMaxIterations = True
         dc.useRecommendedStepSize = True
 
-    def attach(self, robot: HopperModel, q0: np.ndarray) -> None:
+    def attach(self, robot: HopperModel, q0: np.ndarray,
+               states: Sequence[cl.ContactState] | None = None) -> None:
         """As :meth:`ContactUpdate.attach`; the initial states are the first ``s_n``."""
-        super().attach(robot, q0)
+        super().attach(robot, q0, states)
         self._accepted = [pt.state for pt in robot.points]
 
     @property

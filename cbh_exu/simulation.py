@@ -13,6 +13,10 @@ Integration settings that matter (measured, see ``bench/``):
   (``sim.contact_update``: ``"step"`` after every step, or ``"event"``, event-consistent steps
   re-solved at a contact switch; ``"auto"``, the default, is ``"event"`` for every beam kind).
 
+Where the run starts (``start.kind``: the stress-free shape or the static equilibrium) and the
+rotor's spin-up (``start.spin_up_time``) are :mod:`cbh_exu.start`'s: one call at construction
+and a step callback.
+
 Hooks for drivers, tests and benches (no private member needed): ``Simulation(p, update=...)``
 takes another :class:`~cbh_exu.contact_update.ContactUpdate`; :meth:`Simulation.add_step_callback`
 calls a function after every accepted step; :meth:`Simulation.post_step` is the post-step
@@ -42,6 +46,7 @@ from typing import Any
 import exudyn as exu
 import numpy as np
 
+from . import start
 from .contact_update import (  # noqa: F401 -- EVENT_*: re-exported (their old home)
     EVENT_FORCE_TOL,
     EVENT_MAX_SOLVES,
@@ -185,10 +190,14 @@ class Simulation:
             mbs.SetPreStepUserFunction(self._pre_step)
             mbs.SetPostNewtonUserFunction(self._post_newton)
         self.robot.mbs.Assemble()
+        states = start.place(self.robot, self.p)  # start.kind: the state at t = 0 (start.py)
         q0 = np.array(self.robot.mbs.systemData.GetODE2Coordinates())
-        self.update.attach(self.robot, q0)
+        self.update.attach(self.robot, q0, states)
         self._record(0.0, q0, np.array(self.robot.mbs.systemData.GetODE2Coordinates_t()))
         self._t_last = 0.0
+        self.spin_up = start.spin_up(self.robot, self.p)  # start.spin_up_time > 0: the ramp
+        if self.spin_up is not None:
+            self.add_step_callback(self.spin_up)
 
     # -- public hooks -------------------------------------------------------------------------
     @property
@@ -216,6 +225,14 @@ class Simulation:
         recorder, in the order added). ``fn`` returning False ends the run at that step as a
         failure (:attr:`failure`: its own if it set one, else "stopped by a step callback")."""
         self._callbacks.append(fn)
+
+    def set_omega_command(self, omega: float) -> None:
+        """Commanded rotor speed ω_des [rad/s] from the next step on (magnitude); ramped while a
+        spin-up (``start.spin_up_time``) lasts."""
+        if self.spin_up is not None:
+            self.spin_up.set_command(omega, self._t_last)
+        else:
+            self.robot.set_omega_command(omega)
 
     def detach(self) -> None:
         """Unset the Exudyn user functions this simulation set (no run afterwards)."""

@@ -326,7 +326,7 @@ class Stepper:
         self._pending_omega = w  # applied in the solver thread when it resumes
 
     def _apply_omega(self, w: float) -> None:
-        self.robot.set_omega_command(w)
+        self.sim.set_omega_command(w)  # through the spin-up while it lasts
 
     # ----------------------------------------------------------------------------------------
     def state_vectors(self) -> tuple[np.ndarray, np.ndarray]:

@@ -152,6 +152,17 @@ class Robot(FootContactRobot):
             objectNumber=self.tree, linkNumber=FOOT_LINK, localPosition=[local_x, 0.0, 0.0],
             visualization=eii.VMarkerKinematicTreeRigid(show=False)))
 
+    def hold_rotor(self) -> int:
+        """Hold the rotor's coordinate (its angle relative to the head) at its initial value: a
+        coordinate constraint to a ground node (static solve with the rotor at rest,
+        :func:`cbh_exu.start.static_equilibrium`); returns the constraint."""
+        mbs = self.mbs
+        ground = mbs.AddNode(eii.NodePointGround(visualization=eii.VNodePointGround(show=False)))
+        mg = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=ground, coordinate=0))
+        m = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.node, coordinate=self.i_rotor))
+        return mbs.AddObject(eii.CoordinateConstraint(
+            markerNumbers=[mg, m], visualization=eii.VCoordinateConstraint(show=False)))
+
     def set_omega_command(self, omega: float) -> None:
         """Commanded rotor speed ω_des [rad/s] (magnitude; ``head.direction`` gives the sense)."""
         mbs = self.mbs

@@ -194,6 +194,18 @@ class FootContact:
                 float(np.ravel(kin["rotor_rel_angle"])[0]),
                 float(np.ravel(kin["rotor_rel_omega"])[0]))
 
+    def hold_rotor(self) -> int:
+        """Hold the rotor at its angle relative to the head (a coordinate constraint between the
+        head's and the rotor's rotation; both measure displacements from the reference, so the
+        initial relative angle ``head.initial_angle`` is kept): for a static solve with the
+        rotor at rest (:func:`cbh_exu.start.static_equilibrium`). Here for robots whose head
+        and rotor are rigid-body nodes ``head_node``, ``rotor_node``; returns the constraint."""
+        mbs = self.mbs
+        m0 = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.head_node, coordinate=2))
+        m1 = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.rotor_node, coordinate=2))
+        return mbs.AddObject(eii.CoordinateConstraint(
+            markerNumbers=[m0, m1], visualization=eii.VCoordinateConstraint(show=False)))
+
     def _head_rotor_at(self, ih: int, ir: int, q: np.ndarray, qt: np.ndarray
                        ) -> tuple[float, float, float, float]:
         """:meth:`head_rotor` for robots whose head and rotor are rigid-body nodes (x, z, φ) at

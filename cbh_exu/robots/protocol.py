@@ -69,6 +69,11 @@ class HopperModel(Protocol):
         """Head centre x, z [m], rotor angle [rad] and speed [rad/s] relative to the head."""
         ...
 
+    def hold_rotor(self) -> int:
+        """Add a constraint that holds the rotor at its initial angle relative to the head (a
+        static solve with the rotor at rest); returns its object number."""
+        ...
+
     def set_omega_command(self, omega: float) -> None:
         """Commanded rotor speed ω_des [rad/s] (magnitude; ``head.direction`` gives the sense)."""
         ...
