@@ -4,7 +4,13 @@
 (the one place of these facts: ``outputs.METRIC_UNITS`` and the metrics table on stdout read it).
 
 Runs shorter than the default 8 s window use their last 80 % (:func:`window_start`); a window
-set longer than the run is refused by :func:`cbh_exu.params.physical_problems`.
+set longer than the run is refused by :func:`cbh_exu.params.physical_problems`. The metrics of
+the steady motion come from that window: speed, gait, rotor tracking, power and the bending
+stress (``max_bending_stress``, ``stress_ratio``, ``yielded``, ``t_max_stress``,
+``max_stress_position``; a start is not the design's steady load: the stress-free start's fall
+peaks at 23-190 MPa depending on the beam model where the hop of the same design peaks at
+82 MPa). ``success`` uses the window's yield. The whole run's peak, the start included, is
+``max_bending_stress_run`` (and ``t_max_stress_run``).
 
 Gait detection uses the contact states the simulation recorded (the report's contact law decides
 stance per point): the CBH hops on one foot edge (Table 4.1: the back edge lifts 2-3 cm once per
@@ -21,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .analysis.stress import stress_metrics
+from .params import window_start  # noqa: F401 -- the window rule (with the parameters: one place)
 
 if TYPE_CHECKING:
     from .simulation import Result
@@ -38,8 +45,8 @@ HOP_MIN_HEIGHT = 5e-3
 METRICS: dict[str, tuple[str, str]] = {
     "ok": ("", "solver status: false when the run failed (see reason)"),
     "reason": ("", "why the run failed ('' when ok)"),
-    "success": ("", "ran to the end, did not fall and the beam did not yield (false for every"
-                    " failed run)"),
+    "success": ("", "ran to the end, did not fall and the beam did not yield in the window"
+                    " (false for every failed run)"),
     "speed": ("m/s", "forward (+x) distance of the foot's middle over the window divided by the"
                      " window; for a fallen run up to the fall (the report's MATLAB); NaN when the"
                      " run failed (the report's -1 with NaN performance) or fell before the window"
@@ -70,12 +77,17 @@ METRICS: dict[str, tuple[str, str]] = {
                      " apex >= 5 mm (gait_metrics)"),
     "gait": ("", "hop_1to1; hop_other (lifts >= 5 mm, not one per turn, e.g. every other turn);"
                  " shuffle (no lift of 5 mm)"),
-    "max_bending_stress": ("Pa", "largest bending stress E*(t/2)*|dkappa| in the beam over the run"
-                                 " (up to a fall; cbh_exu.analysis.stress)"),
+    "max_bending_stress": ("Pa", "largest bending stress E*(t/2)*|dkappa| in the beam in the"
+                                 " window (up to a fall; cbh_exu.analysis.stress); NaN when the"
+                                 " run ended before the window"),
     "stress_ratio": ("", "max_bending_stress / design.yield_strength (>= 1: yields)"),
-    "yielded": ("", "stress_ratio >= 1 (the run is then not a success)"),
-    "t_max_stress": ("s", "when the peak stress occurred"),
+    "yielded": ("", "stress_ratio >= 1: the beam yields in the window (the run is then not a"
+                    " success)"),
+    "t_max_stress": ("s", "when the window's peak stress occurred"),
     "max_stress_position": ("", "where: arc length from the foot / elastic beam length"),
+    "max_bending_stress_run": ("Pa", "largest bending stress over the whole run from t = 0 (up to"
+                                     " a fall), the start included"),
+    "t_max_stress_run": ("s", "when the whole run's peak stress occurred"),
     "wall_time": ("s", "wall-clock time of the run"),
     "steps": ("", "time steps taken"),
     "newton_iterations": ("", "Newton iterations over the run"),
@@ -122,11 +134,6 @@ def gait_metrics(contact_state: np.ndarray, z_points: np.ndarray,
             "slide_share": slide, "hop_1to1": hop, "gait": gait}
 
 
-def window_start(t_end: float, window: float) -> float:
-    """Start of the speed window: t_end − window, or t_end/5 for runs shorter than the window."""
-    return t_end - window if t_end > window else 0.2 * t_end
-
-
 def compute_metrics(res: Result) -> dict[str, Any]:
     """All metrics of the table above (NaN where undefined)."""
     p = res.params
@@ -150,8 +157,10 @@ def compute_metrics(res: Result) -> dict[str, Any]:
     window = p.sim.t_end - t0
     # a failed run (the report's -1) or a fall before the window: no speed was measured
     distance = float(x[i1] - x[i0]) if i1 > i0 and res.ok else math.nan
+    # stress: the window's (steady metrics, the yield check) and the whole run's (the start)
     out.update(stress_metrics(p, robot, t[:i1 + 1], q[:i1 + 1],
-                              {"foot": kin["foot"][:i1 + 1], "angles": kin["angles"][:i1 + 1]}))
+                              {"foot": kin["foot"][:i1 + 1], "angles": kin["angles"][:i1 + 1]},
+                              window_from=i0 if i1 > i0 else i1 + 1))
     yielded = bool(out["stress_ratio"] >= 1.0)
     out.update(fallen=bool(fallen), t_fall=float(t[fallen_idx[0]]) if fallen else math.nan,
                speed=distance / window, distance=distance, yielded=yielded,

@@ -385,3 +385,21 @@ def test_stress_of_the_head_joint_and_yield() -> None:
     m = compute_metrics(synthetic(p, joint_dev=dev_yield))
     assert m["stress_ratio"] == pytest.approx(1.5, rel=1e-9)
     assert m["yielded"] is True and m["success"] is False
+
+
+def test_stress_metrics_are_the_windows_and_the_start_has_its_own() -> None:
+    """A start-up peak (t = 0.5 s, before the 8 s window opens at 2 s) three times the steady one
+    (t = 5 s) is the run's peak, not the window's: the window's stress decides the yield."""
+    p = params()
+    k, dev = 2.0, 0.01
+    res = synthetic(p, joint_dev=dev)
+    tr = res.trajectory
+    dev_start = 1.5 * p.design.sigma_y / _sigma(p, k, 1.0)  # the start bends it past yield
+    tr.q[:, 4] += dev_start * np.exp(-((tr.t - 0.5) / 0.05) ** 2)
+    m = compute_metrics(res)
+    assert m["max_bending_stress"] == pytest.approx(_sigma(p, k, dev), rel=1e-9)
+    assert m["t_max_stress"] == pytest.approx(5.0, abs=1e-12)
+    assert m["max_bending_stress_run"] == pytest.approx(_sigma(p, k, dev_start), rel=1e-6)
+    assert m["t_max_stress_run"] == pytest.approx(0.5, abs=1e-12)
+    assert m["yielded"] is False and m["success"] is True
+    assert m["stress_ratio"] == pytest.approx(_sigma(p, k, dev) / p.design.sigma_y, rel=1e-9)

@@ -23,10 +23,13 @@ shape. Per beam model:
 Left out: the joint dampers' moments (the report's d_elem = 0.003 N·m·s/rad against k_elem of
 order 10 N·m/rad) and the axial stress N/(w·t) (newtons over ~3e-5 m²: well below 1 MPa).
 
-:func:`stress_metrics` gives ``max_bending_stress`` [Pa] (the largest σ over the samples and the
-beam), ``stress_ratio`` [-] (that over ``design.yield_strength``, the material's σ_y by default;
-≥ 1: the beam yields), ``t_max_stress`` [s] and ``max_stress_position`` [-] (arc length of the
-peak from the foot over the elastic beam's length: 0 foot, 1 head base).
+:func:`stress_metrics` gives ``max_bending_stress`` [Pa] (the largest σ over the samples of the
+measurement window and the beam), ``stress_ratio`` [-] (that over ``design.yield_strength``, the
+material's σ_y by default; ≥ 1: the beam yields), ``t_max_stress`` [s] and
+``max_stress_position`` [-] (arc length of the peak from the foot over the elastic beam's
+length: 0 foot, 1 head base), and ``max_bending_stress_run`` [Pa], ``t_max_stress_run`` [s]
+over all samples (the start included: the stress-free start's fall is a model-dependent
+transient, not the design's steady load).
 """
 
 from __future__ import annotations
@@ -41,8 +44,10 @@ from ..params import HopperParams
 
 #: Gauss points per ANCF element at which the curvature is evaluated
 ANCF_GAUSS_POINTS = 5
-#: keys :func:`stress_metrics` returns (units: Pa, -, s, -)
+#: the window's keys :func:`stress_metrics` returns (units: Pa, -, s, -)
 STRESS_KEYS = ("max_bending_stress", "stress_ratio", "t_max_stress", "max_stress_position")
+#: the whole run's keys :func:`stress_metrics` returns (units: Pa, s)
+RUN_STRESS_KEYS = ("max_bending_stress_run", "t_max_stress_run")
 
 
 @dataclass(frozen=True)
@@ -129,20 +134,38 @@ def beam_stress(robot: Any, q: np.ndarray, kin: dict[str, np.ndarray] | None = N
 
 
 def stress_metrics(p: HopperParams, robot: Any, t: np.ndarray, q: np.ndarray,
-                   kin: dict[str, np.ndarray] | None = None) -> dict[str, float]:
+                   kin: dict[str, np.ndarray] | None = None, *, window_from: int = 0
+                   ) -> dict[str, float]:
     """``max_bending_stress`` [Pa], ``stress_ratio`` [-], ``t_max_stress`` [s] and
-    ``max_stress_position`` [-] over the samples ``t`` (T,), ``q`` (T, n) (module doc);
-    non-finite samples (a run that broke down) are skipped, NaN when none is left."""
-    nan = {"max_bending_stress": math.nan, "stress_ratio": math.nan, "t_max_stress": math.nan,
-           "max_stress_position": math.nan}
+    ``max_stress_position`` [-] over the samples ``t[window_from:]``, ``q[window_from:]`` of
+    ``t`` (T,), ``q`` (T, n) (module doc), and ``max_bending_stress_run`` [Pa] and
+    ``t_max_stress_run`` [s] over all samples (the start included; the stress is evaluated once).
+    Non-finite samples (a run that broke down) are skipped, NaN when none is left (the window
+    keys also when ``window_from`` leaves no sample)."""
+    nan = math.nan
+    out = {k: nan for k in STRESS_KEYS}
+    out.update(max_bending_stress_run=nan, t_max_stress_run=nan)
     if len(t) == 0:
-        return nan
+        return out
     st = beam_stress(robot, q, kin)
     sigma = np.where(np.isfinite(st.sigma), st.sigma, -1.0)
-    k = int(np.argmax(sigma))
-    i, j = divmod(k, sigma.shape[1])
+    run = _peak(sigma, st.position, t)
+    if run is not None:
+        out.update(max_bending_stress_run=run[0], t_max_stress_run=run[1])
+    window = _peak(sigma[window_from:], st.position, t[window_from:])
+    if window is not None:
+        out.update(max_bending_stress=window[0], stress_ratio=window[0] / p.design.sigma_y,
+                   t_max_stress=window[1], max_stress_position=window[2])
+    return out
+
+
+def _peak(sigma: np.ndarray, position: np.ndarray, t: np.ndarray
+          ) -> tuple[float, float, float] | None:
+    """(σ [Pa], t [s], position [-]) of the largest entry of ``sigma`` (T, P) (non-finite ones
+    are −1), None when there is none."""
+    if sigma.size == 0:
+        return None
+    i, j = divmod(int(np.argmax(sigma)), sigma.shape[1])
     if sigma[i, j] < 0:
-        return nan
-    peak = float(sigma[i, j])
-    return {"max_bending_stress": peak, "stress_ratio": peak / p.design.sigma_y,
-            "t_max_stress": float(t[i]), "max_stress_position": float(st.position[j])}
+        return None
+    return float(sigma[i, j]), float(t[i]), float(position[j])
