@@ -10,7 +10,8 @@ units against the facts. ``--help``'s parameter table is generated from the fact
 (:func:`help_table`, called by the help template through the resolver ``cbh_exu_parameters``).
 
 Config tree (``conf/config.yaml``): groups ``design``, ``beam``, ``contact``, ``sim``, ``foot``,
-``head`` (↔ ``Design``, ``BeamModel``, ``Contact``, ``Sim``, ``Foot``, ``Head``), a free-form
+``head``, ``start`` (↔ ``Design``, ``BeamModel``, ``Contact``, ``Sim``, ``Foot``, ``Head``,
+``Start``), a free-form
 ``task`` group (``name``, ``kind`` and any task-specific keys), and the top-level keys ``eps``
 (float or list of floats), ``n`` (int), ``animate`` (bool) and ``workers`` (int, null = all cores).
 

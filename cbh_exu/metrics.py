@@ -7,10 +7,10 @@ Runs shorter than the default 8 s window use their last 80 % (:func:`window_star
 set longer than the run is refused by :func:`cbh_exu.params.physical_problems`. The metrics of
 the steady motion come from that window: speed, gait, rotor tracking, power and the bending
 stress (``max_bending_stress``, ``stress_ratio``, ``yielded``, ``t_max_stress``,
-``max_stress_position``; a start is not the design's steady load: the stress-free start's fall
-peaks at 23-190 MPa depending on the beam model where the hop of the same design peaks at
-82 MPa). ``success`` uses the window's yield. The whole run's peak, the start included, is
-``max_bending_stress_run`` (and ``t_max_stress_run``).
+``max_stress_position``): a start is not the design's steady load (the stress-free start's fall
+peaks far above or below the hop's, depending on the beam model: bench/RESULTS.md, section
+"The converged model (issue 17)"). ``success`` uses the window's yield. The whole run's peak,
+the start included, is ``max_bending_stress_run`` (and ``t_max_stress_run``).
 
 Gait detection uses the contact states the simulation recorded (the report's contact law decides
 stance per point): the CBH hops on one foot edge (Table 4.1: the back edge lifts 2-3 cm once per

@@ -5,9 +5,9 @@ Two starts (``start.kind``, :class:`cbh_exu.params.Start`):
 - ``"stress_free"`` (the report's, the default): the robot as built, i.e. the undeformed shape at
   rest with the foot plate touching z = 0 and its contact points airborne, the rotor at
   ``head.initial_speed``. Nothing here touches it: the system is bitwise that of the builder.
-  On Table 4.1 this shape is 38 mm above the static equilibrium (the independent elastica:
-  head 38.4 mm lower and 46.2 mm further forward under its weight), so every run starts with a
-  fall onto the ground and into the beam.
+  This shape is not at rest under gravity (Table 4.1: its head is several centimetres above
+  the static equilibrium, bench/RESULTS.md, section "The converged model (issue 17)"), so every
+  run starts with a fall onto the ground and into the beam.
 - ``"static"``: the robot placed in static equilibrium on the ground. :func:`static_equilibrium`
   solves it with Exudyn's static solver (``mbs.SolveStatic``, full Newton) on a twin of the
   robot (same parameters, same coordinates) with gravity on, every foot contact point in stance
@@ -19,18 +19,20 @@ Two starts (``start.kind``, :class:`cbh_exu.params.Start`):
   simulated system as its initial (and current) coordinates, every velocity zero, and returns
   the contact states of the static solve (stick, anchored where the solve held the corners),
   which the contact update starts from. At t = 0 the hold is gone: the rotor's weight moment
-  (at most m_rot·g·c_rot = 0.012 N·m for Table 4.1) is then carried by the speed controller,
-  which lets the rotor creep at ω_rel = moment/k_ctrl (≤ 0.12 rad/s) until the spin-up takes
-  over; the head feels the same moment through the controller as through the hold, so the rest
-  of the robot stays at rest (``tests/test_start.py``).
+  (at most m_rot·g·c_rot, c_rot its centre of mass's radius) is then carried by the speed
+  controller, which lets the rotor creep at ω_rel = moment/k_ctrl until the spin-up takes over;
+  the head feels the same moment through the controller as through the hold, so the rest of
+  the robot stays at rest (``tests/test_start.py``; a rotor hanging below its axis does not
+  creep at all).
 
 The spin-up (``start.spin_up_time`` = T > 0, any kind): the rotor command ω_des(t) =
 ω·s(t/T) with the C¹ smoothstep s(u) = 3u² − 2u³ (s(0) = 0, s(1) = 1, zero slope at both ends:
 the commanded rotor acceleration starts and ends at zero instead of jumping, and its largest
 value is 1.5·ω/T), then ω. Why a ramp at all: the rotor controller's time constant
-J/k_ctrl = 0.44 ms is shorter than the 1 ms step, so a step command overshoots in the first step
-(−32.9 rad/s for −19.45 commanded) and rings for ~8 steps; with the ramp the command moves by
-at most 1.5·ω·dt/T per step and the rotor follows it within ~J/k_ctrl·dω/dt. :class:`SpinUp` sets
+J/k_ctrl (Table 2.4: 0.44 ms) is shorter than the default 1 ms step, so a step command
+overshoots in the first step and rings for several steps (figures: bench/RESULTS.md); with the
+ramp the command moves by at most 1.5·ω·dt/T per step and the rotor follows it within
+~J/k_ctrl·dω/dt. :class:`SpinUp` sets
 the command once per accepted step, for the end time of the next step (the implicit integrator
 evaluates the controller torque at the step's end), through ``robot.set_omega_command``; it is
 a step callback of the simulation (:meth:`cbh_exu.simulation.Simulation.add_step_callback`) and

@@ -346,3 +346,20 @@ def test_a_spin_up_into_the_window_is_a_warning():
     msg = start_warnings(p.replace(start={"spin_up_time": 2.5}))
     assert len(msg) == 1 and msg[0].startswith("start.spin_up_time (2.5 s) ends after")
     assert problems(p.replace(start={"spin_up_time": 2.5})) == []  # not a refusal
+
+
+def test_the_stepper_starts_where_simulate_starts():
+    """The FMU's path (Stepper -> Simulation) starts from the static equilibrium too, and steps
+    as simulate does (to round-off, as with the report's start)."""
+    p = HopperParams().replace(sim={"t_end": 0.02}, start={"kind": "static", "spin_up_time": 0.01})
+    st = Stepper(p).initialize()
+    try:
+        q, qt = st.state_vectors()
+        assert np.array_equal(q, start.static_equilibrium(p).q) and not qt.any()
+        for k in range(4):
+            st.do_step(0.005 * k, 0.005)
+        q, _ = st.state_vectors()
+    finally:
+        st.close()
+    ref = simulate(p, with_metrics=False).trajectory.q[-1]
+    np.testing.assert_allclose(q, ref, rtol=0, atol=1e-12)

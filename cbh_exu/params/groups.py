@@ -293,8 +293,8 @@ class Start:
 
     - ``"stress_free"`` (default, the report's start): the undeformed (stress-free) shape at rest
       with the foot plate on the ground (z = 0, not yet carrying the weight), contact airborne,
-      the rotor at ``head.initial_speed``. The shape is 38 mm above the static equilibrium (Table
-      4.1), so the first second is a fall onto the ground and into the beam.
+      the rotor at ``head.initial_speed``. The shape is not at rest under gravity: a run starts
+      with a fall onto the ground and into the beam.
     - ``"static"``: the robot placed in static equilibrium on the ground (gravity on, the foot's
       contact points in stick at their initial x, the rotor held at ``head.initial_angle`` relative
       to the head and at rest), solved by Exudyn's static solver; the run starts from there, every

@@ -1,6 +1,6 @@
 # A physical start: the robot standing in static equilibrium on the ground (Exudyn's static solver:
 # gravity on, foot in stick, rotor at rest at head.initial_angle), then the rotor command ramped up
-# (C1 smoothstep) so that neither the 38 mm fall of the stress-free shape nor the controller's
+# (C1 smoothstep) so that neither the fall of the stress-free shape nor the controller's
 # first-step overshoot excites the beam (cbh_exu/start.py; the choice of the ramp time:
 # bench/RESULTS.md, section "The converged model (issue 17)"). Keys = cbh_exu.params.Start.
 kind: static        # stress_free (undeformed shape on the ground, the report's) | static (static equilibrium)
