@@ -250,7 +250,7 @@ def help_rows(text: str) -> dict[str, tuple[str, str]]:
     rows: dict[str, list[str]] = {}
     last = None
     for line in text.splitlines():
-        m = re.match(r"^  ((?:design|foot|head|contact|beam|sim)\.\w+) +", line)
+        m = re.match(rf"^  ((?:{'|'.join(GROUPS)})\.\w+) +", line)
         if m:
             last = m.group(1)
             rows[last] = [line[27:37].strip(), line[37:].strip()]
