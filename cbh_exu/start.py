@@ -122,7 +122,7 @@ def _static_settings(weight: float) -> exu.SimulationSettings:
     st.adaptiveStep = True
     st.newton.useModifiedNewton = False
     st.newton.relativeTolerance = STATIC_REL_TOL
-    st.newton.absoluteTolerance = STATIC_ABS_TOL_PER_WEIGHT * weight
+    st.newton.absoluteTolerance = STATIC_ABS_TOL_PER_WEIGHT * max(weight, 1.0)
     st.newton.maxIterations = STATIC_MAX_ITER
     st.verboseMode = 0
     ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
@@ -163,7 +163,8 @@ def static_equilibrium(p: HopperParams) -> StaticStart:
     zero = np.zeros_like(q)
     weight = twin.total_mass() * p.sim.gravity_g
     states = [cl.ContactState(True, False, x) for _, x, _, _, _ in twin.points_kinematics(q, zero)]
-    q[1] -= weight / (4.0 * p.contact.k_z)  # the foot's linear sinkage: the springs push
+    if p.contact.k_z > 0:  # (k_z = 0 is refused unless physical=False)
+        q[1] -= weight / (4.0 * p.contact.k_z)  # the foot's linear sinkage: the springs push
     iterations = passes = 0
     for _ in range(STATIC_MAX_PASSES):
         passes += 1
