@@ -12,7 +12,8 @@ run one draw of a distribution, so a design is run from K initial rotor phases
 
 - ``speed`` is the median speed over the starts that ran (``speed_median``; ``speed_min``,
   ``speed_max`` beside it), ``distance`` the median distance;
-- the stress metrics are the worst start's (the largest ``stress_ratio``), ``yielded`` and
+- the stress metrics are the worst start's (the largest ``stress_ratio``; the whole runs' peak
+  ``max_bending_stress_run`` likewise the largest), ``yielded`` and
   ``fallen`` are true when any start yielded or fell, ``ok`` when every start ran;
 - ``success`` needs every start: ran to the end, did not fall, did not yield
   (``success_fraction`` is the share of starts that succeeded, ``hop_fraction`` of 1:1 hops);
@@ -191,6 +192,11 @@ def combine(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     if any(math.isfinite(x) for x in ratios):
         worst = runs[int(np.nanargmax(ratios))]
         out.update({k: worst[k] for k in STRESS_KEYS})
+    peaks = [float(r["max_bending_stress_run"]) for r in runs]
+    if any(math.isfinite(x) for x in peaks):  # the whole runs' peak: the worst start's too
+        j = int(np.nanargmax(peaks))
+        out.update(max_bending_stress_run=runs[j]["max_bending_stress_run"],
+                   t_max_stress_run=runs[j]["t_max_stress_run"])
     out["yielded"] = any(bool(r["yielded"]) for r in runs)
     out["fallen"] = any(bool(r["fallen"]) for r in runs)
     falls = [float(r["t_fall"]) for r in runs if math.isfinite(float(r["t_fall"]))]

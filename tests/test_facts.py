@@ -150,7 +150,7 @@ def test_integers_are_integers():
 # ------------------------------------------------------------------------------------------------
 # YAML files: every key is a field, its comment states the field's unit
 
-UNIT_GROUPS = ("design", "beam", "contact", "sim", "foot", "head")
+UNIT_GROUPS = ("design", "beam", "contact", "sim", "foot", "head", "start")
 KEY_LINE = re.compile(r"^([A-Za-z_]\w*):\s*(.*?)\s*(?:#\s*(.*))?$")
 
 
@@ -251,7 +251,7 @@ def help_rows(text: str) -> dict[str, tuple[str, str]]:
     rows: dict[str, list[str]] = {}
     last = None
     for line in text.splitlines():
-        m = re.match(r"^  ((?:design|foot|head|contact|beam|sim)\.\w+) +", line)
+        m = re.match(rf"^  ((?:{'|'.join(GROUPS)})\.\w+) +", line)
         if m:
             last = m.group(1)
             rows[last] = [line[27:37].strip(), line[37:].strip()]

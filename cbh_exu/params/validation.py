@@ -18,7 +18,7 @@ from dataclasses import Field, fields
 from typing import Any
 
 from .facts import fact_of, range_problem
-from .groups import GROUP_CLASSES, MATERIALS, HopperParams, ParameterError
+from .groups import GROUP_CLASSES, MATERIALS, HopperParams, ParameterError, window_start
 
 #: design keys that only one or a few shapes read (the others ignore them: not checked)
 SHAPE_KEYS: dict[str, tuple[str, ...]] = {
@@ -111,7 +111,28 @@ def problems(p: HopperParams) -> list[str]:
     s = p.sim
     if isinstance(s.dt, (int, float)) and isinstance(s.t_end, (int, float)) and s.dt > s.t_end:
         out.append(f"sim.dt ({s.dt} s) must not exceed sim.t_end ({s.t_end} s)")
+    h, st = p.head, p.start
+    if st.kind == "static" and isinstance(h.initial_speed, (int, float)) \
+            and h.initial_speed != 0:
+        out.append(f"head.initial_speed must be 0 with start.kind=static (got"
+                   f" {h.initial_speed!r} rad/s): the static start places the robot at rest;"
+                   " start.spin_up_time brings the rotor up to speed")
     return out
+
+
+def start_warnings(p: HopperParams) -> list[str]:
+    """Start settings that are valid but make the run's steady metrics measure the start: a
+    rotor spin-up that has not ended when the measurement window opens (speed, gait and stress
+    would include the ramp). A warning, not a refusal: short trial runs and FMU runs (which have
+    no window) may spin up for longer on purpose. [] when there is nothing to say."""
+    s, st = p.sim, p.start
+    t0 = window_start(s.t_end, s.speed_window)
+    if st.spin_up_time > t0:
+        return [f"start.spin_up_time ({st.spin_up_time:g} s) ends after the measurement window"
+                f" opens at t = {t0:.3g} s (sim.t_end {s.t_end:g} s, sim.speed_window"
+                f" {s.speed_window:g} s): speed, gait and stress would measure the spin-up; use"
+                f" start.spin_up_time <= {t0:.3g} s or a longer sim.t_end"]
+    return []
 
 
 def validate(p: HopperParams) -> HopperParams:

@@ -13,6 +13,10 @@ Integration settings that matter (measured, see ``bench/``):
   (``sim.contact_update``: ``"step"`` after every step, or ``"event"``, event-consistent steps
   re-solved at a contact switch; ``"auto"``, the default, is ``"event"`` for every beam kind).
 
+Where the run starts (``start.kind``: the stress-free shape or the static equilibrium) and the
+rotor's spin-up (``start.spin_up_time``) are :mod:`cbh_exu.simulation.start`'s: one call at
+construction and a step callback.
+
 Hooks for drivers, tests and benches (no private member needed): ``Simulation(p, update=...)``
 takes another :class:`~cbh_exu.simulation.contact_update.ContactUpdate`;
 :meth:`Simulation.add_step_callback` calls a function after every accepted step;
@@ -43,6 +47,7 @@ from ..checks import validate
 from ..params import HopperParams, ParameterError
 from ..robots.registry import build_robot
 from ..signals import deferred
+from . import start
 from .contact_update import (
     ContactUpdate,
     policy_for,
@@ -165,10 +170,14 @@ class Simulation:
             mbs.SetPreStepUserFunction(self._pre_step)
             mbs.SetPostNewtonUserFunction(self._post_newton)
         self.robot.mbs.Assemble()
+        states = start.place(self.robot, self.p)  # start.kind: the state at t = 0 (start.py)
         q0 = np.array(self.robot.mbs.systemData.GetODE2Coordinates())
-        self.update.attach(self.robot, q0)
+        self.update.attach(self.robot, q0, states)
         self._record(0.0, q0, np.array(self.robot.mbs.systemData.GetODE2Coordinates_t()))
         self._t_last = 0.0
+        self.spin_up = start.spin_up(self.robot, self.p)  # start.spin_up_time > 0: the ramp
+        if self.spin_up is not None:
+            self.add_step_callback(self.spin_up)
 
     # -- public hooks -------------------------------------------------------------------------
     @property
@@ -199,8 +208,19 @@ class Simulation:
 
     def restart_at(self, t: float) -> None:
         """The solver restarts at time ``t`` [s] (a checkpoint of the FMU): its first call of
-        the post-step function, at ``t``, is its start, not a step."""
+        the post-step function, at ``t``, is its start, not a step; a spin-up continues from
+        ``t`` (not from its start)."""
         self._t_last = float(t)
+        if self.spin_up is not None:
+            self.spin_up.restart(self._t_last)
+
+    def set_omega_command(self, omega: float) -> None:
+        """Commanded rotor speed ω_des [rad/s] from the next step on (magnitude); ramped while a
+        spin-up (``start.spin_up_time``) lasts."""
+        if self.spin_up is not None:
+            self.spin_up.set_command(omega, self._t_last)
+        else:
+            self.robot.set_omega_command(omega)
 
     def detach(self) -> None:
         """Unset the Exudyn user functions this simulation set (no run afterwards)."""
