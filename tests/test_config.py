@@ -27,7 +27,7 @@ from cbh_exu.params import Design, HopperParams, ParameterError
 
 #: group → default option (conf/config.yaml's defaults list)
 DEFAULTS = {"design": "table4_1", "beam": "rigid_chain", "contact": "report", "sim": "default",
-            "foot": "report", "head": "report", "task": "simulate"}
+            "foot": "report", "head": "report", "robot": "planar", "task": "simulate"}
 #: (group, key) → value where a default YAML differs from params.py on purpose (none today)
 ON_PURPOSE: dict[tuple[str, str], object] = {}
 

@@ -94,7 +94,10 @@ CONTEXT = {"design.radius": {"design": {"shape": "circle"}},
            "design.total_length": {"design": {"shape": "triangle"}},
            "design.end_x": {"design": {"shape": "triangle"}},
            "design.end_z": {"design": {"shape": "triangle"}},
-           "sim.spectral_radius": {"beam": {"formulation": "tree"}}}
+           "sim.spectral_radius": {"beam": {"formulation": "tree"}},
+           # lateral perturbations: only the spatial robot takes them (the planar one refuses)
+           "design.clamp_yaw": {"robot": {"kind": "spatial"}},
+           "robot.initial_roll": {"robot": {"kind": "spatial"}}}
 
 
 def _refused(key: str, value) -> list[str]:
@@ -149,7 +152,7 @@ def test_integers_are_integers():
 # ------------------------------------------------------------------------------------------------
 # YAML files: every key is a field, its comment states the field's unit
 
-UNIT_GROUPS = ("design", "beam", "contact", "sim", "foot", "head")
+UNIT_GROUPS = ("design", "beam", "contact", "sim", "foot", "head", "robot")
 KEY_LINE = re.compile(r"^([A-Za-z_]\w*):\s*(.*?)\s*(?:#\s*(.*))?$")
 
 
@@ -250,7 +253,7 @@ def help_rows(text: str) -> dict[str, tuple[str, str]]:
     rows: dict[str, list[str]] = {}
     last = None
     for line in text.splitlines():
-        m = re.match(r"^  ((?:design|foot|head|contact|beam|sim)\.\w+) +", line)
+        m = re.match(r"^  ((?:design|foot|head|contact|beam|sim|robot)\.\w+) +", line)
         if m:
             last = m.group(1)
             rows[last] = [line[27:37].strip(), line[37:].strip()]

@@ -10,6 +10,7 @@ defaults:
   - sim: default        # 10 s, fixed step 1e-3 s
   - foot: report        # Table 2.2
   - head: report        # Table 2.4
+  - robot: planar        # planar | spatial (3-D rigid bodies, lateral motion)
   - task: simulate      # what to do: simulate | frequency | stiffness | ... (conf/task/)
   - override hydra/callbacks: collect  # a multirun's jobs → one results table (hydra_collect.py)
   - override hydra/job_logging: cbh_exu  # RUN_DIR/cbh_exu.log: progress, diagnostics, the result

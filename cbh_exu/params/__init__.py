@@ -7,7 +7,7 @@ design files' comments and the FMU's variables read them there. Configs (Hydra, 
 notebooks) are turned into these objects at the edge; the physics modules only ever see them.
 
 - :mod:`.groups`: the frozen dataclasses ``Design``, ``Foot``, ``Head``, ``Contact``,
-  ``BeamModel``, ``Sim`` and ``HopperParams`` (defaults and facts);
+  ``BeamModel``, ``Sim``, ``Robot`` and ``HopperParams`` (defaults and facts);
 - :mod:`.validation`: :func:`problems` (fmpy's style: a list of human-readable problems, empty when
   the parameters are fine), :func:`physical_problems` and :func:`validate` (raises
   :class:`ParameterError` with all of them);
@@ -42,6 +42,7 @@ from .groups import (
     FORMULATIONS,
     GROUP_CLASSES,
     MATERIALS,
+    ROBOT_KINDS,
     SHAPES,
     BeamModel,
     Contact,
@@ -51,12 +52,14 @@ from .groups import (
     HopperParams,
     Material,
     ParameterError,
+    Robot,
     Sim,
     parameter_facts,
 )
 from .validation import (
     FOOT_CORNERS,
     GROUND_TOL,
+    LATERAL_KEYS,
     MAX_SINKAGE_FRACTION,
     physical_problems,
     problems,
@@ -65,8 +68,9 @@ from .validation import (
 
 __all__ = [
     "CONTACT_BACKENDS", "CONTACT_UPDATES", "FACT_KEY", "FOOT_CORNERS", "FOOT_INERTIA_MODELS",
-    "FORMULATIONS", "GROUND_TOL", "GROUP_CLASSES", "MATERIALS", "MAX_SINKAGE_FRACTION", "SHAPES",
-    "BeamModel", "Contact", "Design", "Fact", "Foot", "Head", "HopperParams", "Material",
-    "ParameterError", "Sim", "fact", "fact_of", "field_facts", "fmi_unit", "param",
-    "parameter_facts", "physical_problems", "problems", "validate",
+    "FORMULATIONS", "GROUND_TOL", "GROUP_CLASSES", "LATERAL_KEYS", "MATERIALS",
+    "MAX_SINKAGE_FRACTION", "ROBOT_KINDS", "SHAPES", "BeamModel", "Contact", "Design", "Fact",
+    "Foot", "Head", "HopperParams", "Material", "ParameterError", "Robot", "Sim", "fact",
+    "fact_of", "field_facts", "fmi_unit", "param", "parameter_facts", "physical_problems",
+    "problems", "validate",
 ]

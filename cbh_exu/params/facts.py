@@ -140,7 +140,6 @@ def range_problem(key: str, value: Any, f: Fact, *, integer: bool = False, lo_ok
     elif lo is not None and hi is not None:
         bad = not _is_number(value) or not (lo < value if above else lo <= value) or value > hi
         words = f"in [{_num(lo)}, {_num(hi)}]"
-        tag = ""
     else:
         bad = not _is_number(value) or not math.isfinite(value) or (
             lo is not None and (value <= lo if above else value < lo)) or (

@@ -18,6 +18,8 @@ CONTACT_BACKENDS = ("python", "symbolic")
 FORMULATIONS = ("tree", "bodies")
 CONTACT_UPDATES = ("auto", "step", "event")
 FOOT_INERTIA_MODELS = ("report_simulation", "thin_plate")
+#: ``robot.kind``: the planar robot (the report's plane, x-z) or the spatial one (3-D bodies)
+ROBOT_KINDS = ("planar", "spatial")
 
 #: x > 0 and x >= 0 (the bounds of most parameters)
 POSITIVE = {"bounds": (0.0, None), "above": True}
@@ -30,12 +32,14 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class Material:
-    """Beam material: Young's modulus E [Pa], density ρ [kg/m³] and yield strength σ_y [Pa]."""
+    """Beam material: Young's modulus E [Pa], density ρ [kg/m³], yield strength σ_y [Pa] and
+    Poisson's ratio ν [-] (the shear modulus G = E/(2·(1 + ν)) of the spatial robot's torsion)."""
 
     name: str
     youngs_modulus_E: float
     density_rho: float
     yield_strength_sigma_y: float  # 0.2 % offset tensile yield strength [Pa]
+    poisson_ratio_nu: float  # [-]
 
 
 #: The report's materials (appendix D.5.1: E and ρ; aluminium is the default, section 2.1.4).
@@ -45,9 +49,13 @@ class Material:
 #: Aluminum Association mechanical property limits; typical 276 MPa); structural steel
 #: ASTM A36, F_y = 36 ksi = 248 MPa (ASTM A36/A36M). A spring-steel or 7075 beam yields far
 #: higher: set design.yield_strength.
+#: The report gives no Poisson's ratio (its planar chain needs none); ν are the standard values of
+#: the same grades: aluminium 6061 ν = 0.33 (ASM Aerospace Specification Metals, 6061-T6 data
+#: sheet; Aluminum Association), structural steel ν = 0.30 (AISC 360 / Eurocode 3, EN 1993-1-1
+#: 3.2.6). Only the spatial robot's torsion springs G·J/l use it.
 MATERIALS: dict[str, Material] = {
-    "aluminium": Material("aluminium", 69e9, 2.7e3, 241e6),
-    "steel": Material("steel", 200e9, 7.8e3, 248e6),
+    "aluminium": Material("aluminium", 69e9, 2.7e3, 241e6, 0.33),
+    "steel": Material("steel", 200e9, 7.8e3, 248e6, 0.30),
 }
 
 
@@ -59,7 +67,8 @@ class Design:
 
     The shape's own keys apply to their shapes only: depth and height to ``ellipse``, radius to
     ``circle``, total_length/end_x/end_z to ``ellipse_trim`` and ``triangle``, points to
-    ``polyline``. youngs_modulus, density and yield_strength override the material's values.
+    ``polyline``. youngs_modulus, density, yield_strength and poisson_ratio override the
+    material's values. ``clamp_yaw`` is a perturbation of the spatial robot only.
     """
 
     shape: str = param("ellipse", doc="centre curve of the beam", choices=SHAPES)
@@ -95,6 +104,12 @@ class Design:
                                                     doc="[[x, z], ...] (shape polyline)")
     head_n_chords: int = param(16, unit="-", symbol="N", bounds=(2, None),
                                doc="the head is the last of this many equal chords of the curve")
+    poisson_ratio: float | None = param(None, unit="-", symbol="nu", bounds=(0.0, 0.5),
+                                        doc="Poisson's ratio (spatial robot: torsion G = E/(2"
+                                            " (1 + nu))), null = the material's")
+    clamp_yaw: float = param(0.0, unit="rad", bounds=(-0.5 * math.pi, 0.5 * math.pi),
+                             doc="yaw of the beam's clamp on the foot about the vertical, + ="
+                                 " counter-clockwise seen from above (robot.kind=spatial)")
 
     @property
     def E(self) -> float:
@@ -120,9 +135,39 @@ class Design:
         return m.yield_strength_sigma_y if m is not None else math.nan
 
     @property
+    def nu(self) -> float:
+        """Poisson's ratio ν [-] (custom value or the material's; NaN for a custom material
+        without ``poisson_ratio``)."""
+        if self.poisson_ratio is not None:
+            return float(self.poisson_ratio)
+        m = MATERIALS.get(self.material)
+        return m.poisson_ratio_nu if m is not None else math.nan
+
+    @property
+    def G(self) -> float:
+        """Shear modulus G = E/(2·(1 + ν)) [Pa]."""
+        return self.E / (2.0 * (1.0 + self.nu))
+
+    @property
     def second_moment_I(self) -> float:
-        """Area moment of inertia of the cross-section w·t³/12 [m⁴]."""
+        """Area moment of inertia of the cross-section w·t³/12 [m⁴] (bending in the plane of
+        the curve, about the lateral axis)."""
         return self.width * self.thickness**3 / 12.0
+
+    @property
+    def second_moment_out_of_plane(self) -> float:
+        """Area moment of inertia t·w³/12 [m⁴] about the section's axis in the plane of the
+        curve (out-of-plane bending, the spatial robot)."""
+        return self.thickness * self.width**3 / 12.0
+
+    @property
+    def torsion_constant_J(self) -> float:
+        """Saint-Venant torsion constant of the rectangular section [m⁴]:
+        J ≈ a·b³/3·(1 − 0.63·b/a), a ≥ b the longer and shorter sides (Roark's formula for a
+        solid rectangle without its b⁴/(12·a⁴) correction, negligible for the thin strip:
+        Table 4.1 has w/t = 27)."""
+        a, b = max(self.width, self.thickness), min(self.width, self.thickness)
+        return a * b**3 / 3.0 * (1.0 - 0.63 * b / a)
 
     def curve_params(self) -> dict[str, Any]:
         """The keyword arguments of :func:`cbh_exu.geometry.make_curve` for this shape."""
@@ -167,6 +212,23 @@ class Foot:
             return self.mass_M * self.length_L**2 / 12.0
         return self.mass_M * (self.length_L**2 + self.width_W**2) / 12.0
 
+    @property
+    def inertia_tensor(self) -> tuple[float, float, float]:
+        """Principal inertias about the foot's middle [kg·m²]: about the forward axis (roll),
+        the vertical (yaw) and the lateral axis (pitch, :attr:`pitch_inertia`), for the spatial
+        robot.
+
+        ``report_simulation``: the report's tensor ``1/12·M·diag(W², L², W² + L²)`` read in its
+        y-up SimMechanics frame (x forward, y up, z lateral; README "Reading the report", row 2):
+        roll M·W²/12, yaw M·L²/12, pitch M·(L² + W²)/12. ``thin_plate``: the physical plate, the
+        same tensor read z-up: roll M·W²/12, yaw M·(L² + W²)/12, pitch M·L²/12.
+        """
+        m, length, width = self.mass_M, self.length_L, self.width_W
+        roll = m * width**2 / 12.0
+        if self.pitch_inertia_model == "thin_plate":
+            return roll, m * (length**2 + width**2) / 12.0, self.pitch_inertia
+        return roll, m * length**2 / 12.0, self.pitch_inertia
+
 
 @dataclass(frozen=True)
 class Head:
@@ -194,6 +256,10 @@ class Head:
                                  doc="rotor speed at t = 0, relative to the head")
     initial_angle: float = param(0.0, unit="rad",
                                  doc="rotor angle at t = 0, from the top element's axis")
+    rotor_offset_y: float = param(0.0, unit="m",
+                                  doc="lateral offset of the rotor plane from the beam's"
+                                      " mid-plane, + = left (+y); 0 = symmetric"
+                                      " (robot.kind=spatial)")
 
 
 @dataclass(frozen=True)
@@ -279,6 +345,31 @@ class Sim:
 
 
 @dataclass(frozen=True)
+class Robot:
+    """Which robot is assembled: the planar one or the spatial one, and the spatial robot's
+    initial attitude (perturbations of its symmetric start).
+
+    ``planar`` (default): the report's plane (x forward, z up), the foot's four corners as two
+    edge points, no lateral coordinate (:mod:`cbh_exu.robots.chain_bodies`, ``chain_tree``,
+    ``ancf``). ``spatial``: foot, beam elements, head and rotor as 3-D rigid bodies with the
+    report's inertia tensors, the contact law at the four corners with the tangential force in
+    the ground plane, the beam's out-of-plane bending and torsion springs
+    (:mod:`cbh_exu.robots.spatial`; chain beams, ``beam.formulation`` ignored). A symmetric
+    spatial robot moves as the planar one; ``head.rotor_offset_y``, ``design.clamp_yaw``,
+    ``initial_roll`` and ``initial_yaw`` break the symmetry and need ``kind = spatial``.
+    """
+
+    kind: str = param("planar", choices=ROBOT_KINDS,
+                      doc="planar (x-z plane) or spatial (3-D rigid bodies, lateral motion)")
+    initial_roll: float = param(0.0, unit="rad", bounds=(-0.5 * math.pi, 0.5 * math.pi),
+                                doc="roll of the robot about the forward axis at t = 0, + = left"
+                                    " side up; it rests on the lower long edge (spatial)")
+    initial_yaw: float = param(0.0, unit="rad",
+                               doc="heading at t = 0, + = counter-clockwise seen from above"
+                                   " (spatial)")
+
+
+@dataclass(frozen=True)
 class HopperParams:
     """Everything a single simulation needs."""
 
@@ -288,6 +379,7 @@ class HopperParams:
     contact: Contact = field(default_factory=Contact)
     beam: BeamModel = field(default_factory=BeamModel)
     sim: Sim = field(default_factory=Sim)
+    robot: Robot = field(default_factory=Robot)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (YAML/JSON friendly)."""
@@ -301,8 +393,7 @@ class HopperParams:
         groups = {f.name: f.type for f in fields(cls)}
         kwargs: dict[str, Any] = {}
         problems_: list[str] = []
-        sub_classes = {"design": Design, "foot": Foot, "head": Head, "contact": Contact,
-                       "beam": BeamModel, "sim": Sim}
+        sub_classes = GROUP_CLASSES
         for key, value in (data or {}).items():
             if key not in groups:
                 problems_.append(f"unknown group '{key}' (allowed: {', '.join(groups)})")

@@ -20,6 +20,7 @@ from .groups import (
     FOOT_INERTIA_MODELS,
     FORMULATIONS,
     MATERIALS,
+    ROBOT_KINDS,
     SHAPES,
     BeamModel,
     Contact,
@@ -78,7 +79,8 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
                        f" (got {d.total_length!r})")
     elif d.shape == "polyline" and len(d.points) < 2:
         out.append("design.points needs at least 2 points [[x, z], ...] in m for shape polyline")
-    for key in ("offset_angle", "youngs_modulus", "density", "yield_strength"):
+    for key in ("offset_angle", "youngs_modulus", "density", "yield_strength", "poisson_ratio",
+                "clamp_yaw"):
         _check(out, "design", d, key)
     _check(out, "design", d, "head_n_chords", integer=True,
            why="the head is the last of that many equal chords of the centre curve")
@@ -97,6 +99,7 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
         out.append(f"head.direction must be +1 (CCW) or -1 (CW) (got {h.direction!r})")
     _check(out, "head", h, "initial_speed")
     _check(out, "head", h, "initial_angle")
+    _check(out, "head", h, "rotor_offset_y")
 
     c = p.contact
     for key in ("mu_slide", "mu_stick", "k_z", "d_z", "k_xy", "d_xy", "stickyness"):
@@ -130,13 +133,22 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
         out.append(f"beam.formulation '{b.formulation}' is unknown"
                    f" (allowed: {', '.join(FORMULATIONS)})")
 
+    r = p.robot
+    out += robot_problems(p)
+
     s = p.sim
-    constrained = has_joint_constraints(b.kind, b.formulation)
+    spatial = r.kind == "spatial"
+    constrained = spatial or has_joint_constraints(b.kind, b.formulation)
     if constrained and isinstance(s.spectral_radius, (int, float)) and s.spectral_radius >= 1:
-        kinds = " or ".join(f"beam={k}" for k in sorted(CONSTRAINED_KINDS))
-        out.append(f"sim.spectral_radius must be < 1 with beam.formulation=bodies or {kinds}"
-                   f" (got {s.spectral_radius!r}): generalized-alpha needs numerical damping for"
-                   " their joint constraints; use beam.formulation=tree for rho_inf = 1")
+        if spatial:
+            out.append(f"sim.spectral_radius must be < 1 with robot.kind=spatial (got"
+                       f" {s.spectral_radius!r}): generalized-alpha needs numerical damping for"
+                       " its joint constraints")
+        else:
+            kinds = " or ".join(f"beam={k}" for k in sorted(CONSTRAINED_KINDS))
+            out.append(f"sim.spectral_radius must be < 1 with beam.formulation=bodies or {kinds}"
+                       f" (got {s.spectral_radius!r}): generalized-alpha needs numerical damping"
+                       " for their joint constraints; use beam.formulation=tree for rho_inf = 1")
     _check(out, "sim", s, "t_end")
     _check(out, "sim", s, "dt")
     if isinstance(s.dt, (int, float)) and isinstance(s.t_end, (int, float)) and s.dt > s.t_end:
@@ -153,6 +165,42 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
                    f" (allowed: {', '.join(CONTACT_UPDATES)})")
     if physical and not out:  # the physics of a set that is valid key by key
         out += physical_problems(p)
+    return out
+
+
+#: the parameters that perturb the spatial robot's mirror symmetry (lateral perturbations): the
+#: planar robot, which has no lateral coordinate, refuses nonzero values
+LATERAL_KEYS: tuple[tuple[str, str], ...] = (
+    ("head", "rotor_offset_y"), ("design", "clamp_yaw"), ("robot", "initial_roll"),
+    ("robot", "initial_yaw"))
+
+
+def robot_problems(p: HopperParams) -> list[str]:
+    """The ``robot`` group's problems: its kind and start, the lateral perturbations the planar
+    robot cannot take, and what the spatial robot needs (a chain beam, a Poisson's ratio)."""
+    out: list[str] = []
+    r = p.robot
+    if r.kind not in ROBOT_KINDS:
+        out.append(f"robot.kind '{r.kind}' is unknown (allowed: {', '.join(ROBOT_KINDS)})")
+        return out
+    _check(out, "robot", r, "initial_roll")
+    _check(out, "robot", r, "initial_yaw")
+    if r.kind == "planar":
+        for group, key in LATERAL_KEYS:
+            value = getattr(getattr(p, group), key)
+            if isinstance(value, (int, float)) and value != 0:
+                unit = fact_of(type(getattr(p, group)).__dataclass_fields__[key]).unit
+                out.append(f"{group}.{key} = {value!r} {unit} needs robot.kind=spatial: the"
+                           " planar robot has no lateral coordinate")
+        return out
+    from ..beams.registry import CHAIN_BEAMS
+
+    if p.beam.kind not in CHAIN_BEAMS:
+        out.append(f"robot.kind=spatial needs a chain beam (beam.kind {' or '.join(CHAIN_BEAMS)};"
+                   f" got {p.beam.kind!r})")
+    if not math.isfinite(p.design.nu):
+        out.append("robot.kind=spatial with a custom design.material needs design.poisson_ratio"
+                   " (its torsion springs G*J/l, G = E/(2 (1 + nu)))")
     return out
 
 

@@ -22,3 +22,7 @@ end_z: 0.3            # [m]     y_trim: end point height, shapes ellipse_trim / 
 points: []            # [m]     [[x, z], ...]: shape polyline only
 head_n_chords: 16     # [-]     N: the head (top element, M_top, rotor axis at its middle) is the
                       #         last of this many equal chords of the curve, for every beam model
+poisson_ratio: null   # [-]     nu: null = the material's (aluminium 0.33, steel 0.30); spatial robot's
+                      #         torsion springs G*J/l, G = E/(2 (1 + nu))
+clamp_yaw: 0.0        # [rad]   yaw of the beam's clamp on the foot, + = counter-clockwise from above
+                      #         (robot=spatial)

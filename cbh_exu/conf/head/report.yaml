@@ -9,3 +9,4 @@ gain_k_ctrl: 0.1       # [N m s/rad]  k_ctrl: speed controller gain
 direction: -1          # [-]          sense of rotation: +1 counter-clockwise, -1 clockwise (hops forward, +x)
 initial_speed: 0.0     # [rad/s]      rotor speed at t = 0, relative to the head
 initial_angle: 0.0     # [rad]        rotor angle at t = 0, from the top element's axis
+rotor_offset_y: 0.0    # [m]          lateral offset of the rotor plane from the beam's mid-plane, + = left (robot=spatial)
