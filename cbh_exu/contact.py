@@ -23,7 +23,9 @@ chattering guard accepts it). Decisions where the report is silent:
 - While airborne the anchor follows the point (it is set at every step end), so the touchdown step
   sticks to where the point was at the last airborne step end, and a new stance always starts in
   stick. Lift-off resets the mode (the report's isGC block resets the x-y block).
-- In the plane the report's 2D magnitude/angle projection reduces to the component form above.
+- In the plane the report's 2D magnitude/angle projection reduces to the component form above;
+  the spatial robot's law in the ground plane (:func:`force_3d`, :func:`update_state_3d`,
+  :class:`SpatialContactState`, below) keeps it 2-D and reduces to this one for y = v_y = 0.
 - At most one stick/slide transition per step, checked on the state at the step's end (from
   the step's start state s_n, also in the ``"event"`` re-solves).
 - The sliding direction sign(vx) is part of the discrete state: taken at each step end and held
@@ -109,3 +111,86 @@ def stick_force_limit(fz: float, p: Contact) -> float:
 def slide_release_speed(fz: float, p: Contact) -> float:
     """Speed below which a sliding point sticks again: μ_slide·F_z/d_xy [m/s]."""
     return math.inf if p.d_xy == 0.0 else p.mu_slide * fz / p.d_xy
+
+
+# ------------------------------------------------------------------------------------------------
+# the law in the ground plane (the spatial robot: x forward, y lateral, z up)
+#
+# Section 2.1.5 as the report states it: the stick spring-damper acts on the 2-D deflection from
+# the anchor and the 2-D velocity, each projected on its own direction, which is the component
+# form -k_xy·(d_x, d_y) - d_xy·(v_x, v_y); slide when |F_t| > μ_stick·F_z; sliding friction
+# μ_slide·F_z opposite the 2-D sliding *velocity vector*; stick again (re-anchored where the point
+# is) when μ_slide·F_z > d_xy·|v|. The hysteresis, the stance test and the once-per-step state
+# update are those of the planar law above; the frozen slide direction is the unit vector of the
+# velocity at the step end (the planar sign(vx) is its 1-D case). With y = v_y = 0 and the anchor's
+# y equal to the point's, every force and every decision is the planar law's, bitwise: a hypot
+# with a zero argument is the other argument's magnitude and vx/|vx| is ±1 exactly.
+
+
+@dataclass(frozen=True)
+class SpatialContactState:
+    """Discrete state of one contact point of the spatial law, held constant during a step.
+
+    The same fields as :class:`ContactState` with a 2-D anchor and a 2-D frozen slide direction
+    (``slide_dir``: a unit vector (u_x, u_y) or (0, 0)), so that a contact-update policy reads
+    both laws alike (:func:`cbh_exu.contact_update.state_key`).
+    """
+
+    stance: bool = False
+    sliding: bool = False
+    anchor_x: float = 0.0  # stick spring's anchor, forward position [m]
+    anchor_y: float = 0.0  # stick spring's anchor, lateral position [m]
+    slide_dir: tuple[float, float] = (0.0, 0.0)  # unit sliding direction, frozen for the step
+
+    @property
+    def code(self) -> int:
+        """0 = air, 1 = stick, 2 = slide (for trajectories and FMU outputs)."""
+        return 0 if not self.stance else (2 if self.sliding else 1)
+
+
+def force_3d(x: float, y: float, z: float, vx: float, vy: float, vz: float,
+             state: SpatialContactState, p: Contact) -> tuple[float, float, float]:
+    """(F_x, F_y, F_z) [N, per corner] of one point for the frozen state of this step."""
+    if not in_stance(z, state, p):
+        return 0.0, 0.0, 0.0
+    fz = normal_force(z, vz, p)
+    if state.sliding:
+        ux, uy = state.slide_dir
+        return -p.mu_slide * fz * ux, -p.mu_slide * fz * uy, fz
+    return (-p.k_xy * (x - state.anchor_x) - p.d_xy * vx,
+            -p.k_xy * (y - state.anchor_y) - p.d_xy * vy, fz)
+
+
+def update_state_3d(x: float, y: float, z: float, vx: float, vy: float, vz: float,
+                    state: SpatialContactState, p: Contact) -> SpatialContactState:
+    """:func:`update_state` in the ground plane: the state after a step ending at the point's
+    (x, y, z) and (vx, vy, vz) that started in ``state``."""
+    if not in_stance(z, state, p):
+        return SpatialContactState(stance=False, sliding=False, anchor_x=x, anchor_y=y)
+    fz = normal_force(z, vz, p)
+    if not state.sliding:
+        ftx = -p.k_xy * (x - state.anchor_x) - p.d_xy * vx
+        fty = -p.k_xy * (y - state.anchor_y) - p.d_xy * vy
+        if math.hypot(ftx, fty) > p.mu_stick * fz:
+            return SpatialContactState(True, True, state.anchor_x, state.anchor_y,
+                                       _direction(vx, vy))
+        return SpatialContactState(True, False, state.anchor_x, state.anchor_y)
+    if p.mu_slide * fz > p.d_xy * math.hypot(vx, vy):
+        return SpatialContactState(True, False, x, y)
+    return SpatialContactState(True, True, state.anchor_x, state.anchor_y, _direction(vx, vy))
+
+
+def _direction(vx: float, vy: float) -> tuple[float, float]:
+    """The unit vector of (vx, vy), (0, 0) for a point at rest."""
+    speed = math.hypot(vx, vy)
+    return (vx / speed, vy / speed) if speed > 0.0 else (0.0, 0.0)
+
+
+class SpatialLaw:
+    """The spatial law as a contact-update policy calls it (:mod:`cbh_exu.contact_update`):
+    ``force(*kinematics, state, p)`` and ``update_state(*kinematics, state, p)`` with the point's
+    kinematics ``(x, y, z, vx, vy, vz)``; this module itself is the planar law's
+    (``(x, z, vx, vz)``)."""
+
+    force = staticmethod(force_3d)
+    update_state = staticmethod(update_state_3d)

@@ -63,7 +63,8 @@ EVENT_MAX_SOLVES = 3
 
 #: (F_x [N], F_z [N], state code) of every contact point after an accepted step (recorded)
 PointForces = list[tuple[float, float, int]]
-#: (point, x [m], z [m], vx [m/s], vz [m/s]) of every contact point (robot.points_kinematics)
+#: (point, x [m], z [m], vx [m/s], vz [m/s]) of every contact point (robot.points_kinematics;
+#: the spatial robot's: (point, x, y, z, vx, vy, vz), read by its ``contact_law``)
 PointsKinematics = list[tuple]
 
 
@@ -73,7 +74,8 @@ def state_key(s: cl.ContactState) -> tuple:
 
 
 def foot_key(q, qt) -> tuple[float, ...]:
-    """The foot's coordinates and rates (x, z, pitch): what the contact kinematics depend on."""
+    """The foot's coordinates and rates (x, z, pitch): what the contact kinematics depend on
+    (the spatial robot: its position x, z and lateral coordinate, a key of the same solve)."""
     return (q[0], q[1], q[2], qt[0], qt[1], qt[2])
 
 
@@ -173,6 +175,7 @@ class EventUpdate(ContactUpdate):
         self._solves = 0  # Newton solves of this step attempt
         self._dirty = False  # a solve of this step ran with states other than s_n
         self._end: tuple | None = None  # last accepted solve: (foot q/qt, kinematics, s')
+        self.law = cl  # the robot's contact law (attach): force/update_state of its kinematics
 
     def adjust_settings(self, ss: exu.SimulationSettings) -> None:  # noqa: B027 -- optional hook
         """Exudyn's discontinuous iteration re-solves a step while :meth:`after_solve` asks."""
@@ -186,6 +189,9 @@ class EventUpdate(ContactUpdate):
         """As :meth:`ContactUpdate.attach`; the initial states are the first ``s_n``."""
         super().attach(robot, q0)
         self._accepted = [pt.state for pt in robot.points]
+        # the planar law takes a point's (x, z, vx, vz); a robot with another law names it
+        # (the spatial robot: cbh_exu.contact.SpatialLaw of (x, y, z, vx, vy, vz))
+        self.law = getattr(robot, "contact_law", cl)
 
     @property
     def start_states(self) -> list[cl.ContactState]:
@@ -209,17 +215,18 @@ class EventUpdate(ContactUpdate):
         the sum of those force changes [N]."""
         pc = self.robot.p.contact
         acc = self._accepted
+        law = self.law
         news = []
         jump_total = 0.0
         proposals = []
-        for j, (pt, x, z, vx, vz) in enumerate(kin):
-            new = cl.update_state(x, z, vx, vz, acc[j], pc)
+        for j, (pt, *k) in enumerate(kin):
+            new = law.update_state(*k, acc[j], pc)
             news.append(new)
             if state_key(new) == state_key(pt.state):
                 continue
-            f_old = cl.force(x, z, vx, vz, pt.state, pc)
-            f_new = cl.force(x, z, vx, vz, new, pc)
-            jump = abs(f_new[0] - f_old[0]) + abs(f_new[1] - f_old[1])  # per corner
+            f_old = law.force(*k, pt.state, pc)
+            f_new = law.force(*k, new, pc)
+            jump = sum(abs(a - b) for a, b in zip(f_new, f_old, strict=True))  # per corner
             if jump > self.force_tol:
                 proposals.append((j, new))
                 jump_total += jump
@@ -259,21 +266,22 @@ class EventUpdate(ContactUpdate):
         """``s_{n+1} = update_state(end, s_n)``, keeping a re-solve's stick anchor."""
         robot = self.robot
         pc = robot.p.contact
+        law = self.law
         end = self._end
         if end is not None and end[0] == foot_key(q, qt):  # the solve after_solve accepted
             _, kin, news = end
         else:
             kin = robot.points_kinematics(q, qt)
-            news = [cl.update_state(x, z, vx, vz, s_n, pc)
-                    for (_, x, z, vx, vz), s_n in zip(kin, self._accepted, strict=True)]
+            news = [law.update_state(*k, s_n, pc)
+                    for (_, *k), s_n in zip(kin, self._accepted, strict=True)]
         out = []
         states = []
-        for j, ((pt, x, z, vx, vz), new) in enumerate(zip(kin, news, strict=True)):
+        for j, ((pt, *k), new) in enumerate(zip(kin, news, strict=True)):
             if j in self._changed and state_key(new) == state_key(pt.state):
                 new = pt.state  # keep the anchor the re-solved step used
             states.append(new)
-            fx, fz = cl.force(x, z, vx, vz, new, pc)
-            out.append((pt.corners * fx, pt.corners * fz, new.code))
+            f = law.force(*k, new, pc)  # (F_x, F_z) or (F_x, F_y, F_z): F_x and F_z recorded
+            out.append((pt.corners * f[0], pt.corners * f[-1], new.code))
         self.set_states(states)
         self._dirty = False
         self._accepted = states
