@@ -8,6 +8,10 @@ bodies (:class:`~cbh_exu.robots.ancf.AncfRobot`, whatever ``beam.formulation`` s
 has ``from_params(p)`` and offers :class:`~cbh_exu.robots.protocol.HopperModel`. The table is
 read from the beam registry when asked (:func:`robot_classes`), so registering a chain beam there
 is all a new chain model needs.
+
+``robot.kind`` picks the planar robots of that table or the spatial one
+(:data:`SPATIAL_ROBOTS`: every chain beam as 3-D rigid bodies,
+:class:`~cbh_exu.robots.spatial.SpatialChainRobot`, whatever ``beam.formulation`` says).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from ..params import FORMULATIONS
 from .ancf import AncfRobot
 from .chain_bodies import BodyChainRobot
 from .chain_tree import Robot
+from .spatial import SpatialChainRobot
 
 if TYPE_CHECKING:
     from ..params import HopperParams
@@ -54,12 +59,24 @@ def structure_class(kind: str) -> type[ClampedModel]:
     return robot_classes()[(kind, STRUCTURE_FORMULATION)]
 
 
+def spatial_robots() -> dict[str, type]:
+    """``{beam.kind: spatial robot class}``: every registered chain beam."""
+    return dict.fromkeys(CHAIN_BEAMS, SpatialChainRobot)
+
+
 def build_robot(p: HopperParams) -> HopperModel:
-    """The robot for ``beam.kind`` and ``beam.formulation`` (see :func:`robot_classes`)."""
+    """The robot for ``robot.kind``, ``beam.kind`` and ``beam.formulation`` (planar: see
+    :func:`robot_classes`; spatial: :func:`spatial_robots`)."""
     kind = p.beam.kind
     formulation = getattr(p.beam, "formulation", "tree")
     if kind not in beam_kinds():
         raise ValueError(f"beam.kind '{kind}' is unknown (allowed: {', '.join(beam_kinds())})")
+    if p.robot.kind == "spatial":
+        cls = spatial_robots().get(kind)
+        if cls is None:
+            raise ValueError(f"robot.kind=spatial needs a chain beam (beam.kind"
+                             f" {' or '.join(CHAIN_BEAMS)}; got '{kind}')")
+        return cls.from_params(p)
     cls = robot_classes().get((kind, formulation))
     if cls is None:
         raise ValueError(f"beam.formulation '{formulation}' is unknown"
