@@ -138,17 +138,18 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
 
     s = p.sim
     spatial = r.kind == "spatial"
-    constrained = spatial or has_joint_constraints(b.kind, b.formulation)
-    if constrained and isinstance(s.spectral_radius, (int, float)) and s.spectral_radius >= 1:
-        if spatial:
-            out.append(f"sim.spectral_radius must be < 1 with robot.kind=spatial (got"
-                       f" {s.spectral_radius!r}): generalized-alpha needs numerical damping for"
-                       " its joint constraints")
-        else:
-            kinds = " or ".join(f"beam={k}" for k in sorted(CONSTRAINED_KINDS))
-            out.append(f"sim.spectral_radius must be < 1 with beam.formulation=bodies or {kinds}"
-                       f" (got {s.spectral_radius!r}): generalized-alpha needs numerical damping"
-                       " for their joint constraints; use beam.formulation=tree for rho_inf = 1")
+    constrained = has_joint_constraints(b.kind, b.formulation)
+    rho = s.spectral_radius if isinstance(s.spectral_radius, (int, float)) else None
+    if spatial and rho is not None and rho > SPATIAL_MAX_SPECTRAL_RADIUS:
+        out.append(f"sim.spectral_radius must be <= {SPATIAL_MAX_SPECTRAL_RADIUS:g} with"
+                   f" robot.kind=spatial (got {rho!r}): Lie-group generalized-alpha with its"
+                   " spherical and revolute joints needs numerical damping (it diverged from"
+                   " 0.95 on)")
+    elif constrained and rho is not None and rho >= 1:
+        kinds = " or ".join(f"beam={k}" for k in sorted(CONSTRAINED_KINDS))
+        out.append(f"sim.spectral_radius must be < 1 with beam.formulation=bodies or {kinds}"
+                   f" (got {s.spectral_radius!r}): generalized-alpha needs numerical damping for"
+                   " their joint constraints; use beam.formulation=tree for rho_inf = 1")
     _check(out, "sim", s, "t_end")
     _check(out, "sim", s, "dt")
     if isinstance(s.dt, (int, float)) and isinstance(s.t_end, (int, float)) and s.dt > s.t_end:
@@ -167,6 +168,12 @@ def problems(p: HopperParams, *, physical: bool = True) -> list[str]:
         out += physical_problems(p)
     return out
 
+
+#: [-] largest ``sim.spectral_radius`` the spatial robot takes: Exudyn's Lie-group
+#: generalized-alpha with index-3 joints diverged for ρ∞ >= 0.95 (an undamped free flight of the
+#: robot with its rotor off the mid-plane blew up within 0.5 s at 0.95, 0.17 s at 0.99; a single
+#: spherical pendulum at 0.99) and ran at 0.9 (energy error 2e-7 J in 1 s at dt = 5e-4)
+SPATIAL_MAX_SPECTRAL_RADIUS = 0.9
 
 #: the parameters that perturb the spatial robot's mirror symmetry (lateral perturbations): the
 #: planar robot, which has no lateral coordinate, refuses nonzero values

@@ -21,34 +21,42 @@ SimMechanics model (section 2.1, appendix C):
   in-plane normal, lateral) with the chord entry that the report sets to 0 taken as the strip's
   m·(w² + t²)/12 (a massless torsion would leave the mass matrix singular); the head (Table 2.4)
   its chord's element tensor plus M_top·diag(0, l², l²)/12; the rotor (point mass + link)
-  diag(0, J_rot, J_rot) about its radial axis and the two others (constrained by its revolute
-  joint). The pitch entries are the planar ones, bit for bit.
+  J_rot about every axis (:func:`rotor_inertia`: the report's 0 about the radial axis made the
+  integrator diverge). The pitch entries are the planar ones, bit for bit.
 - **Joints.** Each chain joint (foot–element 0, element i−1–element i, last element–head) is an
   ``ObjectJointSpherical`` at the joint point plus an ``ObjectConnectorRigidBodySpringDamper``
   with the rotational stiffness diag(k_t, k_o, k_b) and damping diag(d_t, d_o, d_b) in the joint
   frame (chord, in-plane normal, lateral) of the child element at rest. k_b, d_b are the planar
   chain's :attr:`~cbh_exu.beams.chain.ChainBeam.stiffness` and ``damping`` (rigid chain:
-  E·w·t³/12/l; Hencky chain: its trapezoidal rule); the out-of-plane bending k_o = k_b·(t·w³)/(w·t³)
-  (E·t·w³/12/l for the rigid chain) and the torsion k_t = k_b·G·J/(E·I) (G·J/l) follow the
-  same rule, and so do their dampers (d_o/k_o = d_t/k_t = d_b/k_b, the beam's Kelvin–Voigt
-  damping). The connector (Exudyn's default, non-intrinsic formulation) acts on the Tait-Bryan
-  angles of the relative rotation: a rotation about the lateral axis alone gives exactly the
-  planar spring k_b·β and damper d_b·β̇; out of the plane it is the usual small-angle rotational
-  spring (the intrinsic, rotation-vector formulation gave the same energy balance at ~15 % more
-  CPU). Why these: the spherical joint is exact (an index-3 constraint, as the planar revolute
-  joints) and the connector evaluates the three springs in C++ in one item; a kinematic tree
-  would need three revolute links per joint and its dense minimal-coordinate mass matrix (a 3-D
-  tree of this robot, 55 coordinates, cost ~1.5x these bodies per Newton residual; in the plane
-  the tree is the slower formulation too). The rotor is an ``ObjectJointRevoluteZ`` about the
-  head's lateral axis, offset by ``head.rotor_offset_y`` from the beam's mid-plane; its
-  controller T = k_ctrl·(ω_des − ω_rel) an ``ObjectConnectorTorsionalSpringDamper`` (damping
-  k_ctrl, velocity offset ω_des).
+  E·w·t³/12/l; Hencky chain: its trapezoidal rule); the out-of-plane bending
+  k_o = k_b·(t·w³)/(w·t³) (E·t·w³/12/l for the rigid chain) and the torsion k_t = k_b·G·J/(E·I)
+  (G·J/l) follow the same rule, and so do their dampers (d_o/k_o = d_t/k_t = d_b/k_b, the beam's
+  Kelvin–Voigt damping). The connector (Exudyn's default, non-intrinsic formulation) acts on the
+  Tait-Bryan angles of the relative rotation: a rotation about the lateral axis alone gives
+  exactly the planar spring k_b·β and damper d_b·β̇; out of the plane it is the usual small-angle
+  rotational spring. Why these: the spherical joint is exact (an index-3 constraint, as the
+  planar revolute joints) and the connector evaluates the three springs in C++ in one item. The
+  intrinsic (rotation-vector) formulation gave the same energy balance at more CPU, and a
+  kinematic tree would need three revolute links per joint and a dense minimal-coordinate mass
+  matrix (a 3-D tree of this robot, 55 coordinates, costs more per Newton residual than these
+  bodies; in the plane the tree is the slower formulation too): bench/RESULTS.md, section "The
+  spatial robot (issue 20)". The rotor is an ``ObjectJointRevoluteZ`` about the head's lateral
+  axis, offset by ``head.rotor_offset_y`` from the beam's mid-plane; its controller
+  T = k_ctrl·(ω_des − ω_rel) an ``ObjectConnectorTorsionalSpringDamper`` (damping k_ctrl,
+  velocity offset ω_des).
 - **Contact.** The four corners of :mod:`cbh_exu.robots.spatial_contact` (Python reference or the
   symbolic connectors of :class:`cbh_exu.robots.contact_symbolic.SpatialSymbolicContact`);
   ``contact.points`` is the planar model's merging of corner pairs and is not used here.
 - **Perturbations.** ``design.clamp_yaw`` turns the beam's clamp (and everything above it) about
   the foot's vertical; ``robot.initial_yaw`` and ``robot.initial_roll`` turn the whole robot at
   t = 0 (rolled, it rests on its lower long edge: lifted by W/2·|sin(roll)|).
+
+Numerics: implicit generalized-α as for the planar robots (sparse LU, the constant mass matrix
+reused), with ρ∞ <= 0.9 (:data:`cbh_exu.params.validation.SPATIAL_MAX_SPECTRAL_RADIUS`: with
+its index-3 joints on Lie-group nodes it diverged from 0.95 on). Exudyn 1.13.6 stores a Lie-group
+node's rotation vector through a matrix logarithm whose precision near the identity is ~1e-8 rad
+(a body at its reference orientation that turns by less per step keeps none of it): the foot,
+which starts at the identity, differs from the planar robot's pitch by that much at the start.
 
 Coordinates ``q`` (Exudyn's ODE2 coordinates, displacements from :attr:`SpatialChainRobot.q_ref`):
 6 per body, (X, Y, Z, rotation vector) with velocities (Ẋ, Ẏ, Ż, body-frame angular velocity):
@@ -59,6 +67,7 @@ foot [0:6] (reference 0, so ``q[0:2]`` are the foot's x and height as in the pla
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import exudyn as exu
@@ -110,6 +119,17 @@ def joint_stiffness(p: HopperParams, beam: ChainBeam) -> tuple[np.ndarray, np.nd
     k[:, 2] = beam.stiffness  # the planar values themselves (no round-off from a factor 1.0)
     c[:, 2] = beam.damping
     return k, c
+
+
+def rotor_inertia(p: HopperParams) -> tuple[float, float, float]:
+    """Principal inertias [kg·m²] of rotor + link about their centre of mass: about the radial
+    axis, the in-plane normal and the lateral (spin) axis. The report's point mass on a thin link
+    has none about the radial axis; that rotation is the head's (the revolute joint constrains
+    it), and a massless one made the Lie-group integrator diverge within 20 ms once the rotor was
+    off the mid-plane. It is taken as J_rot, the inertia about the two other axes (for Table
+    2.4: 2.8e-6 kg·m², 2e-4 of the robot's roll inertia 0.013 kg·m² about the foot)."""
+    _, _, i_rot = rotor_properties(p)
+    return i_rot, i_rot, i_rot
 
 
 def _rotvec(a: np.ndarray, angle: float, planar: bool) -> list[float]:
@@ -236,7 +256,7 @@ class SpatialChainRobot(SpatialFootContact):
         self.head_node, self.head = self.seg_nodes[-1], self.seg_bodies[-1]
 
         # the rotor: its plane offset laterally by rotor_offset_y (+y, i.e. Exudyn -Z)
-        m_rot, c_rot, i_rot = rotor_properties(p)
+        m_rot, c_rot, _ = rotor_properties(p)
         th_h = float(self.theta_ref[-1])
         head_c = np.array(q_ref[-6:-3])
         off_local = np.array([0.0, 0.0, -float(h.rotor_offset_y)])
@@ -248,7 +268,7 @@ class SpatialChainRobot(SpatialFootContact):
         v_c = w0 * np.cross(axis, c_rot * e_r)
         rv = _rotvec(beam_frame, ang, planar)
         self.rotor_node, self.rotor = self._body(
-            rc, rv, m_rot, (0.0, i_rot, i_rot), v0=(*v_c, 0.0, 0.0, w0))
+            rc, rv, m_rot, rotor_inertia(p), v0=(*v_c, 0.0, 0.0, w0))
         q_ref += [*rc, *rv]
         m_head = self._marker(self.head, off_local)
         m_rotor = self._marker(self.rotor, (-c_rot, 0.0, 0.0))
@@ -382,7 +402,7 @@ class SpatialChainRobot(SpatialFootContact):
         energy is ½·νᵀ·K·ν of every joint's relative rotation vector ν."""
         p, b = self.p, self.beam
         pos, _, vel, om = self._bodies(q, qt)
-        m_rot, _, i_rot = rotor_properties(p)
+        m_rot, _, _ = rotor_properties(p)
         masses = np.concatenate([[p.foot.mass_M], b.masses, [m_rot]])
         masses[-2] += p.head.mass_top_M
         inertia = np.zeros((len(masses), 3))
@@ -392,7 +412,7 @@ class SpatialChainRobot(SpatialFootContact):
         inertia[1:-1, 1] = b.inertias
         inertia[1:-1, 2] = b.inertias
         inertia[-2, 1:] += p.head.mass_top_M * b.lengths[-1] ** 2 / 12.0
-        inertia[-1] = (0.0, i_rot, i_rot)
+        inertia[-1] = rotor_inertia(p)
         ke = 0.5 * np.sum(masses * np.sum(vel**2, axis=-1), axis=1)
         ke += 0.5 * np.sum(inertia[None] * om**2, axis=(1, 2))
         pe = p.sim.gravity_g * np.sum(masses * pos[..., 1], axis=1)
@@ -421,3 +441,113 @@ class SpatialChainRobot(SpatialFootContact):
         kin = self.kinematics(q, qt)
         return (float(kin["head"][0, 0]), float(kin["head"][0, 1]),
                 float(kin["rotor_rel_angle"][0]), float(kin["rotor_rel_omega"][0]))
+
+    # -- the clamped structure (statics) -----------------------------------------------------
+    @classmethod
+    def clamped_model(cls, p: HopperParams, *, head: bool = True) -> SpatialChainRobot:
+        """The robot of ``p`` for static analyses (call :meth:`clamp`); without ``head`` the head
+        segment's chord mass is off as well (the bare beam; M_top and the rotor: ``p``'s)."""
+        beam = chain_beam(p)
+        if not head:
+            masses, inertias = beam.masses.copy(), beam.inertias.copy()
+            masses[-1], inertias[-1] = 0.0, 0.0
+            beam = replace(beam, masses=masses, inertias=inertias)
+        return cls(p, beam)
+
+    def clamp(self, ground: int | None = None) -> None:
+        """Fix the foot (all six coordinates) to a ground body and lock the rotor's angle about
+        the head's lateral axis (``ground``, the planar robots' ground coordinate marker, is not
+        needed)."""
+        mbs = self.mbs
+        g = mbs.AddObject(eii.ObjectGround(visualization=eii.VObjectGround(show=False)))
+        m_ground = self._marker(g, (0.0, 0.0, 0.0), self.attitude0)
+        m_foot = self._marker(self.foot, (0.0, 0.0, 0.0))
+        mbs.AddObject(eii.ObjectJointGeneric(markerNumbers=[m_ground, m_foot],
+                                             constrainedAxes=[1, 1, 1, 1, 1, 1],
+                                             visualization=eii.VObjectJointGeneric(show=False)))
+        _, c_rot, _ = rotor_properties(self.p)
+        h = self.p.head
+        m_head = self._marker(self.head, (0.0, 0.0, -float(h.rotor_offset_y)),
+                              rot_z(float(h.initial_angle)))
+        m_rotor = self._marker(self.rotor, (-c_rot, 0.0, 0.0))
+        mbs.AddObject(eii.ObjectJointGeneric(markerNumbers=[m_head, m_rotor],
+                                             constrainedAxes=[0, 0, 0, 0, 0, 1],
+                                             visualization=eii.VObjectJointGeneric(show=False)))
+        mbs.SetObjectParameter(self.motor, "activeConnector", False)
+
+    @property
+    def beam_end_node(self) -> int:
+        """Index in :meth:`kinematics`' ``nodes`` of the elastic beam's end (the head base)."""
+        return self.beam.beam_end_segment + 1
+
+    def load_marker(self, at: str) -> int:
+        """A rigid marker (forces and torques) at the beam's end (``at="beam_end"``: the far end
+        of the last elastic element) or the head centre (else)."""
+        b = self.beam
+        seg = b.beam_end_segment if at == "beam_end" else b.n_segments - 1
+        local = 0.5 * float(b.lengths[seg]) if at == "beam_end" else 0.0
+        return self._marker(self.seg_bodies[seg], (local, 0.0, 0.0))
+
+
+@dataclass
+class SpatialStatic:
+    """A static solution of the clamped spatial structure (report's axes x, y, z)."""
+
+    ok: bool
+    displacement: np.ndarray  # (3,) [m] of the load point
+    rotation: np.ndarray  # (3,) [rad] rotation vector of the load point's body, world frame
+    q: np.ndarray  # static coordinates
+
+
+def static_response_3d(p: HopperParams, force=(0.0, 0.0, 0.0), torque=(0.0, 0.0, 0.0), *,
+                       at: str = "beam_end", gravity: bool = False, load_steps: int = 1
+                       ) -> SpatialStatic:
+    """Static deflection of the spatial robot's beam, foot clamped and rotor locked, under a
+    ``force`` [N] and a ``torque`` [N·m] (report's axes: x forward, y left, z up) at the beam's
+    end or the head centre (``at``), with or without gravity; the contact law is off (the foot
+    is clamped). Exudyn's static solver with ``load_steps`` load steps."""
+    q = p.replace(contact={"k_z": 0.0, "d_z": 0.0, "k_xy": 0.0, "d_xy": 0.0},
+                  sim={"gravity_g": p.sim.gravity_g if gravity else 0.0})
+    robot = SpatialChainRobot.clamped_model(q)
+    robot.clamp()
+    mbs = robot.mbs
+    m = robot.load_marker(at)
+    fx, fy, fz = (float(c) for c in force)
+    tx, ty, tz = (float(c) for c in torque)
+    mbs.AddLoad(eii.LoadForceVector(markerNumber=m, loadVector=[fx, fz, -fy]))
+    mbs.AddLoad(eii.LoadTorqueVector(markerNumber=m, loadVector=[tx, tz, -ty]))
+    mbs.Assemble()
+    q0 = np.array(mbs.systemData.GetODE2Coordinates())
+    scale = max(float(np.hypot(np.hypot(fx, fy), fz)), float(np.hypot(np.hypot(tx, ty), tz)),
+                robot.total_mass() * q.sim.gravity_g)
+    ss = exu.SimulationSettings()
+    st = ss.staticSolver
+    st.numberOfLoadSteps = int(load_steps)
+    # converged tightly: the residual's rotational rows are torques on the stiff out-of-plane
+    # springs, and the planar structure's tolerance (1e-4 of the load) left visible errors in the
+    # head's sag here
+    st.newton.relativeTolerance = 1e-12
+    st.newton.absoluteTolerance = 1e-10 * scale
+    st.newton.maxIterations = 100
+    st.verboseMode = 0
+    st.adaptiveStep = True
+    ss.solution.file.write = False
+    ss.solution.sensors.active = False
+    try:
+        ok = bool(mbs.SolveStatic(ss))
+    except Exception:  # noqa: BLE001 -- a failed static solve is reported, not raised
+        ok = False
+    qs = np.array(mbs.systemData.GetODE2Coordinates())
+    b = robot.beam
+    seg = b.beam_end_segment if at == "beam_end" else b.n_segments - 1
+
+    def point(qq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pos, rot, _, _ = robot._bodies(qq, np.zeros_like(qq))
+        local = np.array([0.5 * float(b.lengths[seg]) if at == "beam_end" else 0.0, 0.0, 0.0])
+        x = pos[0, 1 + seg] + rot[0, 1 + seg] @ local
+        return np.array([x[0], -x[2], x[1]]), rot[0, 1 + seg]
+
+    x0, r0 = point(q0)
+    x1, r1 = point(qs)
+    rv = Rotation.from_matrix(r1 @ r0.T).as_rotvec()
+    return SpatialStatic(ok, x1 - x0, np.array([rv[0], -rv[2], rv[1]]), qs)

@@ -1,0 +1,167 @@
+"""The spatial robot (issue 20): planar equivalence, mirror symmetry, heading sensitivity, turning.
+
+Every run is a 10 s hop of the Table 4.1 design (Python contact, the default event update, 1 ms)
+with ``robot.kind = spatial``; the lateral signals come from its kinematics (``foot_y`` [m],
+``foot_yaw`` [rad], ``foot_roll`` [rad]). Sections (``--parts``):
+
+- ``equivalence``: symmetric design, planar vs spatial for rigid_chain and hencky_chain at the
+  given ω (default 20 rad/s rigid, 21 rad/s Hencky: both hop there): speed difference [%], the
+  largest |y| [m], |yaw| and |roll| [rad] over the run;
+- ``heading``: ``head.rotor_offset_y`` = d for each ``--offsets`` [m] (and −d for the mirror):
+  heading change and lateral drift of the foot's middle over 10 s, speed, whether it stays
+  upright (largest |roll|, the head never down), the gait;
+- ``turn``: one perturbed design run longer (``--turn-t`` s): the foot's path from above, a
+  least-squares circle through its second half (radius [m], from the path) and the radius
+  v/ψ̇ (mean speed along the path over the mean yaw rate); ``--plot`` writes the path as a PNG.
+
+    PYTHONPATH=. nice python bench/spatial_study.py [--parts equivalence heading turn]
+        [--offsets 0.001 0.002 0.005 0.01] [--turn-offset 0.01] [--turn-t 30] [--json out.json]
+        [--plot bench/spatial_turn.png]
+
+Figures: bench/RESULTS.md, section "The spatial robot (issue 20)".
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+from cbh_exu.params import HopperParams
+from cbh_exu.simulation import simulate
+
+OMEGA = {"rigid_chain": 20.0, "hencky_chain": 21.0}
+
+
+def run(kind: str, robot: str, omega: float, t_end: float = 10.0, **groups) -> dict:
+    """One run: metrics and lateral figures."""
+    p = HopperParams().replace(
+        robot={"kind": robot, **groups.pop("robot", {})}, beam={"kind": kind},
+        design={"omega": omega, **groups.pop("design", {})},
+        sim={"t_end": t_end, "record_every": 10 if t_end > 10 else 1},
+        **groups)
+    c0, t0 = time.process_time(), time.perf_counter()
+    res = simulate(p)
+    out = {"kind": kind, "robot": robot, "omega": omega, "ok": res.ok, "reason": res.reason,
+           "cpu": time.process_time() - c0, "wall": time.perf_counter() - t0,
+           "speed": res.metrics.get("speed"), "gait": res.metrics.get("gait"),
+           "fallen": res.metrics.get("fallen"), "success": res.metrics.get("success")}
+    tr = res.trajectory
+    kin = res.robot.kinematics(tr.q, tr.qt)
+    out["x_end"] = float(kin["foot"][-1, 0])
+    if "foot_y" in kin:
+        y, yaw, roll = kin["foot_y"], kin["foot_yaw"], kin["foot_roll"]
+        out.update(y_end=float(y[-1]), yaw_end=float(yaw[-1]), max_abs_y=float(np.max(np.abs(y))),
+                   max_abs_yaw=float(np.max(np.abs(yaw))),
+                   max_abs_roll=float(np.max(np.abs(roll))),
+                   path=np.stack([kin["foot"][:, 0], y, yaw], axis=1), t=tr.t)
+    return out
+
+
+def circle_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares circle (Kåsa): centre (a, b) and radius [m] through the points."""
+    A = np.column_stack([x, y, np.ones_like(x)])
+    rhs = x**2 + y**2
+    c, *_ = np.linalg.lstsq(A, rhs, rcond=None)
+    a, b = 0.5 * c[0], 0.5 * c[1]
+    return a, b, math.sqrt(c[2] + a * a + b * b)
+
+
+def _row(r: dict, extra: str = "") -> str:
+    lat = ""
+    if "y_end" in r:
+        lat = (f" y_end {1e3 * r['y_end']:+9.3f} mm  yaw_end {r['yaw_end']:+.5f} rad"
+               f"  max|y| {r['max_abs_y']:.2e}  max|yaw| {r['max_abs_yaw']:.2e}"
+               f"  max|roll| {r['max_abs_roll']:.2e}")
+    return (f"{r['kind']:<13} {r['robot']:<8} {extra}omega {r['omega']:5.2f}"
+            f" speed {r['speed']:.6f} m/s  {r['gait']}{lat}  cpu {r['cpu']:.1f} s"
+            f"{'' if r['ok'] else '  FAILED: ' + r['reason']}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--parts", nargs="*", default=["equivalence", "heading", "turn"])
+    ap.add_argument("--kinds", nargs="*", default=list(OMEGA))
+    ap.add_argument("--offsets", nargs="*", type=float, default=[0.001, 0.002, 0.005, 0.01])
+    ap.add_argument("--turn-offset", type=float, default=0.01)
+    ap.add_argument("--turn-t", type=float, default=30.0)
+    ap.add_argument("--json", default="")
+    ap.add_argument("--plot", default="")
+    a = ap.parse_args(argv)
+    store: dict = {}
+    if "equivalence" in a.parts:
+        print("== planar equivalence (symmetric design, 10 s)", flush=True)
+        for kind in a.kinds:
+            pl = run(kind, "planar", OMEGA[kind])
+            sp = run(kind, "spatial", OMEGA[kind])
+            print(_row(pl), flush=True)
+            print(_row(sp), flush=True)
+            dv = 100.0 * (sp["speed"] - pl["speed"]) / pl["speed"]
+            print(f"  -> speed difference {dv:+.4f} %, x_end difference"
+                  f" {1e3 * (sp['x_end'] - pl['x_end']):+.4f} mm", flush=True)
+            store[f"equivalence/{kind}"] = {"planar_speed": pl["speed"],
+                                            "spatial_speed": sp["speed"], "dv_percent": dv,
+                                            "max_abs_y": sp["max_abs_y"],
+                                            "max_abs_yaw": sp["max_abs_yaw"],
+                                            "max_abs_roll": sp["max_abs_roll"]}
+    if "heading" in a.parts:
+        print("== heading sensitivity to head.rotor_offset_y (rigid chain, 10 s)", flush=True)
+        for d in a.offsets:
+            for sign in (1.0, -1.0):
+                r = run("rigid_chain", "spatial", OMEGA["rigid_chain"],
+                        head={"rotor_offset_y": sign * d})
+                print(_row(r, f"d {1e3 * sign * d:+6.1f} mm "), flush=True)
+                store[f"heading/{sign * d:+.4f}"] = {
+                    k: r.get(k) for k in ("speed", "gait", "y_end", "yaw_end", "max_abs_roll",
+                                          "fallen", "success", "ok")}
+    if "turn" in a.parts:
+        d = a.turn_offset
+        print(f"== turning: rotor_offset_y = {1e3 * d:.1f} mm, {a.turn_t:g} s", flush=True)
+        r = run("rigid_chain", "spatial", OMEGA["rigid_chain"], t_end=a.turn_t,
+                head={"rotor_offset_y": d})
+        print(_row(r), flush=True)
+        path, t = r["path"], r["t"]
+        half = t >= 0.5 * t[-1]
+        cx, cy, radius = circle_fit(path[half, 0], path[half, 1])
+        seg = np.hypot(np.diff(path[half, 0]), np.diff(path[half, 1]))
+        v = float(np.sum(seg) / (t[half][-1] - t[half][0]))
+        yaw_rate = float((path[half, 2][-1] - path[half, 2][0]) / (t[half][-1] - t[half][0]))
+        print(f"  circle fit (second half): centre ({cx:.3f}, {cy:.3f}) m, radius {radius:.3f} m;"
+              f" path speed {v:.4f} m/s, yaw rate {yaw_rate:+.5f} rad/s,"
+              f" v/yaw rate {abs(v / yaw_rate) if yaw_rate else math.inf:.3f} m", flush=True)
+        store["turn"] = {"offset": d, "t_end": a.turn_t, "radius_fit": radius,
+                         "radius_v_over_yaw_rate": abs(v / yaw_rate) if yaw_rate else None,
+                         "yaw_rate": yaw_rate, "path_speed": v, "ok": r["ok"],
+                         "max_abs_roll": r["max_abs_roll"]}
+        if a.plot:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            import matplotlib.pyplot as plt
+
+            fig, ax = plt.subplots(figsize=(5, 5))
+            ax.plot(path[:, 0], path[:, 1], lw=1, label="foot middle")
+            th = np.linspace(0, 2 * np.pi, 200)
+            ax.plot(cx + radius * np.cos(th), cy + radius * np.sin(th), "--", lw=0.8,
+                    label=f"circle fit, R = {radius:.2f} m")
+            ax.set_aspect("equal")
+            ax.set_xlabel("x [m] (forward at t = 0)")
+            ax.set_ylabel("y [m] (left)")
+            ax.set_title(f"spatial robot from above: rotor_offset_y = {1e3 * d:g} mm,"
+                         f" {a.turn_t:g} s")
+            ax.legend(fontsize=8)
+            fig.tight_layout()
+            fig.savefig(a.plot, dpi=110)
+            print(f"  path plot: {a.plot}")
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(store, fh, indent=1, default=float)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
