@@ -11,8 +11,9 @@ with ``robot.kind = spatial``; the lateral signals come from its kinematics (``f
   heading change and lateral drift of the foot's middle over 10 s, speed, whether it stays
   upright (largest |roll|, the head never down), the gait;
 - ``turn``: one perturbed design run longer (``--turn-t`` s): the foot's path from above, a
-  least-squares circle through its second half (radius [m], from the path) and the radius
-  v/ψ̇ (mean speed along the path over the mean yaw rate); ``--plot`` writes the path as a PNG.
+  least-squares circle through its second half (radius [m], the rms distance of the path from
+  it), the rate at which the foot goes round the centre against its heading rate, and the speed
+  along the circle; ``--plot`` writes the path as a PNG.
 
     PYTHONPATH=. nice python bench/spatial_study.py [--parts equivalence heading turn]
         [--offsets 0.001 0.002 0.005 0.01] [--turn-offset 0.01] [--turn-t 30] [--json out.json]
@@ -127,15 +128,19 @@ def main(argv: list[str] | None = None) -> int:
         path, t = r["path"], r["t"]
         half = t >= 0.5 * t[-1]
         cx, cy, radius = circle_fit(path[half, 0], path[half, 1])
-        seg = np.hypot(np.diff(path[half, 0]), np.diff(path[half, 1]))
-        v = float(np.sum(seg) / (t[half][-1] - t[half][0]))
-        yaw_rate = float((path[half, 2][-1] - path[half, 2][0]) / (t[half][-1] - t[half][0]))
-        print(f"  circle fit (second half): centre ({cx:.3f}, {cy:.3f}) m, radius {radius:.3f} m;"
-              f" path speed {v:.4f} m/s, yaw rate {yaw_rate:+.5f} rad/s,"
-              f" v/yaw rate {abs(v / yaw_rate) if yaw_rate else math.inf:.3f} m", flush=True)
+        orbit = np.unwrap(np.arctan2(path[half, 1] - cy, path[half, 0] - cx))
+        dt_half = t[half][-1] - t[half][0]
+        orbit_rate = float((orbit[-1] - orbit[0]) / dt_half)
+        yaw_rate = float((path[half, 2][-1] - path[half, 2][0]) / dt_half)
+        resid = np.hypot(path[half, 0] - cx, path[half, 1] - cy) - radius
+        print(f"  circle fit (second half): centre ({cx:.3f}, {cy:.3f}) m, radius {radius:.3f} m"
+              f" (rms off the circle {1e3 * np.sqrt(np.mean(resid**2)):.1f} mm); orbit rate"
+              f" {orbit_rate:+.5f} rad/s, heading rate {yaw_rate:+.5f} rad/s, speed along the"
+              f" circle {radius * abs(orbit_rate):.4f} m/s", flush=True)
         store["turn"] = {"offset": d, "t_end": a.turn_t, "radius_fit": radius,
-                         "radius_v_over_yaw_rate": abs(v / yaw_rate) if yaw_rate else None,
-                         "yaw_rate": yaw_rate, "path_speed": v, "ok": r["ok"],
+                         "rms_off_circle": float(np.sqrt(np.mean(resid**2))),
+                         "orbit_rate": orbit_rate, "yaw_rate": yaw_rate,
+                         "speed_along_circle": radius * abs(orbit_rate), "ok": r["ok"],
                          "max_abs_roll": r["max_abs_roll"]}
         if a.plot:
             import matplotlib

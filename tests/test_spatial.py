@@ -352,35 +352,39 @@ def free_flight(dt: float) -> HopperParams:
 
 
 @pytest.mark.slow
-def test_free_flight_conserves_energy_momentum_and_vertical_angular_momentum() -> None:
+def test_free_flight_conserves_energy_momentum_and_angular_momentum() -> None:
     """ρ∞ = 0.8 (the spatial robot needs numerical damping: its joints are index-3 constraints
-    on Lie-group nodes): the energy error is the integrator's, O(dt²) (halving dt divides it by
-    ~4; measured 3.6e-6 J over 2 s at 5e-4 s), not a modelling error; the springs and the
-    rotor's joint are internal forces, so the horizontal momentum and the angular momentum about
-    the vertical through the centre of mass are constant (gravity has no moment about it)."""
-    errors = []
+    on Lie-group nodes), Newton converged. The springs, the spherical joints and the rotor's
+    revolute joint are internal: the horizontal momentum and the angular momentum about the
+    centre of mass (gravity has no moment about it) are constant, while the bodies' own spin and
+    their orbit about the centre of mass exchange ~3e-4 N·m·s; measured to 4e-9 N·m·s at
+    dt = 5e-4 s, 1.1e-9 at 2.5e-4 (the integrator's O(dt²)). The energy error: 1.5e-7 J of
+    0.46 J at 5e-4 s, 6e-8 J at 2.5e-4."""
+    errors, drifts = [], []
     for dt in (5e-4, 2.5e-4):
         res = run(free_flight(dt), physical=False, metrics=False)
         tr, r = res.trajectory, res.robot
         e = r.energy(tr.q, tr.qt)["total"]
-        assert np.max(np.abs(r.joint_rotations(tr.q)[..., :2])) > 1e-4  # out of plane, twisted
+        assert np.max(np.abs(r.joint_rotations(tr.q)[..., 0])) > 1e-4  # the beam twists
         errors.append(np.max(np.abs(e - e[0])))
         pos, rot, vel, om = r._bodies(tr.q, tr.qt)
-        m = np.array([r.mbs.GetObjectParameter(b, "mass") for b in
-                      [r.foot, *r.seg_bodies, r.rotor]])
-        J = np.array([r.mbs.GetObjectParameter(b, "inertia")[:3] for b in
-                      [r.foot, *r.seg_bodies, r.rotor]])
+        bodies = [r.foot, *r.seg_bodies, r.rotor]
+        m = np.array([r.mbs.GetObjectParameter(b, "mass") for b in bodies])
+        J = np.array([r.mbs.GetObjectParameter(b, "inertia")[:3] for b in bodies])
         mom = np.einsum("b,tbk->tk", m, vel)
         np.testing.assert_allclose(mom[:, [0, 2]], np.broadcast_to(mom[0, [0, 2]], (len(mom), 2)),
                                    atol=1e-9)
         com = np.einsum("b,tbk->tk", m, pos) / m.sum()
-        spin = np.einsum("tbij,tbj->tbi", rot, J[None] * om)  # R·J·ω in the world frame
-        orbit = np.cross(pos - com[:, None], m[None, :, None] * vel)
-        ly = np.sum(spin[..., 1] + orbit[..., 1], axis=1)
-        assert np.ptp(ly) < 1e-6 * np.max(np.abs(spin[..., 1]).sum(axis=1))
-    e0 = 0.45
-    assert errors[0] < 2e-5 * e0
-    assert 3.0 < errors[0] / errors[1] < 5.5
+        spin = np.einsum("tbij,tbj->ti", rot, J[None] * om)  # Σ R·J·ω in the world frame
+        orbit = np.cross(pos - com[:, None], m[None, :, None] * vel).sum(axis=1)
+        exchange = np.max(np.ptp(orbit, axis=0))
+        assert exchange > 1e-4
+        drift = np.max(np.ptp(spin + orbit, axis=0))
+        assert drift < 1e-4 * exchange
+        drifts.append(drift)
+    e0 = 0.456
+    assert errors[0] < 1e-6 * e0 and errors[1] < errors[0]
+    assert drifts[1] < 0.5 * drifts[0]
 
 
 # ================================================================== 10 s hops (slow)

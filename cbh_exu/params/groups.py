@@ -286,8 +286,8 @@ class Contact:
     stickyness: float = param(1e-4, unit="m", symbol="stickynessVal", **NON_NEGATIVE,
                               doc="stance hysteresis: a point stays in stance up to this height")
     points: int = param(2, unit="-", choices=(2, 4),
-                        doc="contact points: 2 (back/front edge, two corners each) or 4 (every"
-                            " corner)")
+                        doc="contact points of the planar robot: 2 (back/front edge, two corners"
+                            " each) or 4 (every corner); the spatial robot has the 4 corners")
     backend: str = param("python", choices=CONTACT_BACKENDS,
                          doc="contact law in a Python user function or symbolic (C++)")
 
@@ -312,7 +312,7 @@ class BeamModel:
     # Timings: bench/RESULTS.md, section "Chain formulation: bodies vs tree".
     formulation: str = param("bodies", choices=FORMULATIONS,
                              doc="chain assembly: bodies (rigid bodies + joints) or tree"
-                                 " (kinematic tree); ignored for ancf")
+                                 " (kinematic tree); ignored for ancf and robot.kind=spatial")
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,10 @@
 - :mod:`.chain_base`, :mod:`.chain_tree`, :mod:`.chain_bodies` -- the chain formulations;
 - :mod:`.ancf` -- the ANCF beam robot;
 - :mod:`.contact_symbolic` -- the contact law as C++-evaluated symbolic connectors;
-- :mod:`.registry` -- ``{(beam.kind, beam.formulation): class}`` and :func:`build_robot`.
+- :mod:`.spatial`, :mod:`.spatial_contact` -- the spatial robot (``robot.kind = spatial``): the
+  chain as 3-D rigid bodies, the four-corner contact in the ground plane;
+- :mod:`.registry` -- ``{(beam.kind, beam.formulation): class}``, the spatial robots and
+  :func:`build_robot`.
 """
 
 from .protocol import HopperModel

@@ -4,7 +4,11 @@ nothing else).
 A robot is one hopper assembled into one Exudyn system, whatever its beam model and formulation.
 Its coordinates ``q`` (length :attr:`HopperModel.n`) start with the foot's x [m], z [m] and pitch
 [rad] (``q[0:3]``, reference 0); the rest is the formulation's own business, read through
-:meth:`HopperModel.kinematics`.
+:meth:`HopperModel.kinematics`. The spatial robot (``robot.kind = spatial``,
+:class:`cbh_exu.robots.spatial.SpatialChainRobot`) starts with the foot's x, z as well, but its
+``q[2]`` is the lateral coordinate (−y) and its rotations are rotation vectors: read its pitch,
+yaw and roll through ``kinematics``. Its ``points`` are the four foot corners and its contact
+law is :class:`cbh_exu.contact.SpatialLaw` (``contact_law``, what the event update calls).
 """
 
 from __future__ import annotations

@@ -388,18 +388,22 @@ class SpatialChainRobot(SpatialFootContact):
         }
 
     def joint_rotations(self, q: np.ndarray) -> np.ndarray:
-        """Rotation vectors (T, N, 3) [rad] of every chain joint's relative rotation in its
-        joint frame (torsion, out-of-plane bending, in-plane bending): what the springs act on."""
+        """Angles (T, N, 3) [rad] of every chain joint's relative rotation in its joint frame,
+        about (chord: torsion, in-plane normal: out-of-plane bending, lateral: in-plane bending):
+        the Tait-Bryan angles R = R_x(a)·R_y(b)·R_z(c) the connectors' springs act on (for a
+        rotation about the lateral axis alone, the planar joint deviation)."""
         _, rot, _, _ = self._bodies(q, np.zeros_like(np.atleast_2d(q)))
         n_seg = self.beam.n_segments
         parent = rot[:, :n_seg] @ self._joint_rest[None]  # the parents' joint frames
         rel = np.einsum("tnji,tnjk->tnik", parent, rot[:, 1:1 + n_seg])
-        return Rotation.from_matrix(rel.reshape(-1, 3, 3)).as_rotvec().reshape(
-            rel.shape[0], n_seg, 3)
+        a = np.arctan2(-rel[..., 1, 2], rel[..., 2, 2])
+        b = np.arctan2(rel[..., 0, 2], np.hypot(rel[..., 1, 2], rel[..., 2, 2]))
+        c = np.arctan2(-rel[..., 0, 1], rel[..., 0, 0])
+        return np.stack([a, b, c], axis=-1)
 
     def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
         """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n); the elastic
-        energy is ½·νᵀ·K·ν of every joint's relative rotation vector ν."""
+        energy is ½·θᵀ·K·θ of every joint's angles θ (:meth:`joint_rotations`)."""
         p, b = self.p, self.beam
         pos, _, vel, om = self._bodies(q, qt)
         m_rot, _, _ = rotor_properties(p)
