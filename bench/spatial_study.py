@@ -10,13 +10,15 @@ with ``robot.kind = spatial``; the lateral signals come from its kinematics (``f
 - ``heading``: ``head.rotor_offset_y`` = d for each ``--offsets`` [m] (and −d for the mirror):
   heading change and lateral drift of the foot's middle over 10 s, speed, whether it stays
   upright (largest |roll|, the head never down), the gait;
+- ``clamp``: ``design.clamp_yaw`` for each ``--clamp-yaws`` [rad] instead of an offset rotor;
 - ``turn``: one perturbed design run longer (``--turn-t`` s): the foot's path from above, a
   least-squares circle through its second half (radius [m], the rms distance of the path from
   it), the rate at which the foot goes round the centre against its heading rate, and the speed
   along the circle; ``--plot`` writes the path as a PNG.
 
-    PYTHONPATH=. nice python bench/spatial_study.py [--parts equivalence heading turn]
-        [--offsets 0.001 0.002 0.005 0.01] [--turn-offset 0.01] [--turn-t 30] [--json out.json]
+    PYTHONPATH=. nice python bench/spatial_study.py [--parts equivalence heading clamp turn]
+        [--offsets 0.001 0.002 0.005 0.01] [--clamp-yaws 0.02 0.05] [--turn-offset 0.01]
+        [--turn-t 30] [--json out.json]
         [--plot bench/spatial_turn.png]
 
 Figures: bench/RESULTS.md, section "The spatial robot (issue 20)".
@@ -88,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--parts", nargs="*", default=["equivalence", "heading", "turn"])
     ap.add_argument("--kinds", nargs="*", default=list(OMEGA))
     ap.add_argument("--offsets", nargs="*", type=float, default=[0.001, 0.002, 0.005, 0.01])
+    ap.add_argument("--clamp-yaws", nargs="*", type=float, default=[0.02, 0.05])
     ap.add_argument("--turn-offset", type=float, default=0.01)
     ap.add_argument("--turn-t", type=float, default=30.0)
     ap.add_argument("--json", default="")
@@ -119,6 +122,13 @@ def main(argv: list[str] | None = None) -> int:
                 store[f"heading/{sign * d:+.4f}"] = {
                     k: r.get(k) for k in ("speed", "gait", "y_end", "yaw_end", "max_abs_roll",
                                           "fallen", "success", "ok")}
+    if "clamp" in a.parts:
+        print("== heading sensitivity to design.clamp_yaw (rigid chain, 10 s)", flush=True)
+        for c in a.clamp_yaws:
+            r = run("rigid_chain", "spatial", OMEGA["rigid_chain"], design={"clamp_yaw": c})
+            print(_row(r, f"clamp_yaw {c:+.3f} rad "), flush=True)
+            store[f"clamp/{c:+.4f}"] = {k: r.get(k) for k in (
+                "speed", "gait", "y_end", "yaw_end", "max_abs_roll", "fallen", "success", "ok")}
     if "turn" in a.parts:
         d = a.turn_offset
         print(f"== turning: rotor_offset_y = {1e3 * d:.1f} mm, {a.turn_t:g} s", flush=True)
