@@ -38,12 +38,22 @@ __all__ = ["FOOT_CORNERS", "GROUND_TOL", "MAX_SINKAGE_FRACTION", "beam_problems"
 
 def beam_problems(p: HopperParams) -> list[str]:
     """``beam.kind`` against the registry; ρ∞ < 1 for the kinds and formulations with joint
-    constraints (generalized-α needs numerical damping for them)."""
+    constraints (generalized-α needs numerical damping for them); what the spatial robot needs
+    (a chain beam, a Poisson's ratio for its torsion)."""
     out: list[str] = []
     b, s = p.beam, p.sim
     kinds = beam_registry.beam_kinds()
     if b.kind not in kinds:
         out.append(f"beam.kind '{b.kind}' is unknown (allowed: {', '.join(kinds)})")
+        return out
+    if p.robot.kind == "spatial":
+        chains = beam_registry.chain_kinds()
+        if b.kind not in chains:
+            out.append(f"robot.kind=spatial needs a chain beam (beam.kind {' or '.join(chains)};"
+                       f" got {b.kind!r})")
+        if not math.isfinite(p.design.nu):
+            out.append("robot.kind=spatial with a custom design.material needs"
+                       " design.poisson_ratio (its torsion springs G*J/l, G = E/(2 (1 + nu)))")
         return out
     if beam_registry.has_joint_constraints(b.kind, b.formulation) and isinstance(
             s.spectral_radius, (int, float)) and s.spectral_radius >= 1:

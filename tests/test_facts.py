@@ -95,7 +95,10 @@ CONTEXT = {"design.radius": {"design": {"shape": "circle"}},
            "design.total_length": {"design": {"shape": "triangle"}},
            "design.end_x": {"design": {"shape": "triangle"}},
            "design.end_z": {"design": {"shape": "triangle"}},
-           "sim.spectral_radius": {"beam": {"formulation": "tree"}}}
+           "sim.spectral_radius": {"beam": {"formulation": "tree"}},
+           # lateral perturbations: only the spatial robot takes them (the planar one refuses)
+           "design.clamp_yaw": {"robot": {"kind": "spatial"}},
+           "robot.initial_roll": {"robot": {"kind": "spatial"}}}
 
 
 def _refused(key: str, value) -> list[str]:
@@ -150,7 +153,7 @@ def test_integers_are_integers():
 # ------------------------------------------------------------------------------------------------
 # YAML files: every key is a field, its comment states the field's unit
 
-UNIT_GROUPS = ("design", "beam", "contact", "sim", "foot", "head", "start")
+UNIT_GROUPS = ("design", "beam", "contact", "sim", "foot", "head", "start", "robot")
 KEY_LINE = re.compile(r"^([A-Za-z_]\w*):\s*(.*?)\s*(?:#\s*(.*))?$")
 
 

@@ -48,10 +48,12 @@ from . import SOURCES
 
 #: the parameter groups, in HopperParams' order (the FMU's variable order)
 GROUPS = tuple(GROUP_CLASSES)
-assert GROUPS == ("design", "foot", "head", "contact", "beam", "sim", "start")  # value references
+assert GROUPS == ("design", "foot", "head", "contact", "beam", "sim", "start",
+                  "robot")  # value references: a new group goes last
 
 #: parameters that may be None in cbh_exu.params: 0 in the FMU means None
-OPTIONAL_FLOATS = ("design.youngs_modulus", "design.density", "design.yield_strength")
+OPTIONAL_FLOATS = ("design.youngs_modulus", "design.density", "design.yield_strength",
+                   "design.poisson_ratio")
 #: parameters that fix the FMU's interface (number of outputs)
 STRUCTURAL = ("contact.points",)
 

@@ -41,6 +41,16 @@ CHOICE_WORDS: dict[str, str] = {"head.direction": "+1 (CCW) or -1 (CW)"}
 CHOICES_CHECKED_ELSEWHERE = frozenset({"design.material"})
 #: shapes whose equal-chord discretization needs an even N (the report's pair number)
 EVEN_N_SHAPES = ("ellipse", "circle", "ellipse_trim", "triangle")
+#: [-] largest ``sim.spectral_radius`` the spatial robot takes: Exudyn's Lie-group
+#: generalized-alpha with index-3 joints diverged for ρ∞ >= 0.95 (an undamped free flight of the
+#: robot with its rotor off the mid-plane blew up within 0.5 s at 0.95, 0.17 s at 0.99; a single
+#: spherical pendulum at 0.99) and ran at 0.9 (energy error 2e-7 J in 1 s at dt = 5e-4)
+SPATIAL_MAX_SPECTRAL_RADIUS = 0.9
+#: the parameters that perturb the spatial robot's mirror symmetry (lateral perturbations): the
+#: planar robot, which has no lateral coordinate, refuses nonzero values
+LATERAL_KEYS: tuple[tuple[str, str], ...] = (
+    ("head", "rotor_offset_y"), ("design", "clamp_yaw"), ("robot", "initial_roll"),
+    ("robot", "initial_yaw"))
 
 
 def _kind(cls: type, f: Field) -> str:
@@ -111,6 +121,19 @@ def problems(p: HopperParams) -> list[str]:
     s = p.sim
     if isinstance(s.dt, (int, float)) and isinstance(s.t_end, (int, float)) and s.dt > s.t_end:
         out.append(f"sim.dt ({s.dt} s) must not exceed sim.t_end ({s.t_end} s)")
+    if p.robot.kind == "planar":  # the planar robot has no lateral coordinate
+        for group, key in LATERAL_KEYS:
+            value = getattr(getattr(p, group), key)
+            if isinstance(value, (int, float)) and not isinstance(value, bool) and value != 0:
+                unit = fact_of(type(getattr(p, group)).__dataclass_fields__[key]).unit
+                out.append(f"{group}.{key} = {value!r} {unit} needs robot.kind=spatial: the"
+                           " planar robot has no lateral coordinate")
+    elif isinstance(s.spectral_radius, (int, float)) \
+            and s.spectral_radius > SPATIAL_MAX_SPECTRAL_RADIUS:
+        out.append(f"sim.spectral_radius must be <= {SPATIAL_MAX_SPECTRAL_RADIUS:g} with"
+                   f" robot.kind=spatial (got {s.spectral_radius!r}): Lie-group"
+                   " generalized-alpha with its spherical and revolute joints needs numerical"
+                   " damping (it diverged from 0.95 on)")
     h, st = p.head, p.start
     if st.kind == "static" and isinstance(h.initial_speed, (int, float)) \
             and h.initial_speed != 0:
