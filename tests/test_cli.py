@@ -17,6 +17,7 @@ from cbh_exu.app import cli
 from cbh_exu.app.config import write_design
 from cbh_exu.evaluate import evaluate
 from cbh_exu.params import HopperParams
+from cbh_exu.params.models import apply_model
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -61,7 +62,8 @@ def test_metrics_json_is_strict_json_with_all_metrics(short_run):
         raise AssertionError(f"non-standard JSON constant {token}")
 
     metrics = json.loads((out / "metrics.json").read_text(), parse_constant=no_constants)
-    ref = evaluate(HopperParams().replace(sim={"t_end": T_END})).metrics
+    # the CLI's default: the report's robot in the converged model (params.models)
+    ref = evaluate(apply_model(HopperParams(), "converged").replace(sim={"t_end": T_END})).metrics
     assert set(metrics) == set(ref)
     assert metrics["success"] is True and isinstance(metrics["speed"], float)
     assert metrics["speed"] == pytest.approx(ref["speed"], rel=1e-9)
@@ -372,8 +374,8 @@ def test_job_log_has_the_progress_and_the_result_which_the_console_shows_once(tm
     assert res.returncode == 0, res.stderr
     log = (run / "cbh_exu.log").read_text()
     # progress and diagnostics: the package's loggers, with their names and levels
-    assert ("[cbh_exu.app.runners][INFO] - simulating 0.1 s of ellipse (rigid_chain,"
-            " 16 elements)") in log
+    assert ("[cbh_exu.app.runners][INFO] - simulating 0.1 s of ellipse (hencky_chain,"
+            " 24 elements, static start; model=converged)") in log
     assert "[cbh_exu.app.runners][WARNING] - n is used by sweep tasks" in log
     # the final result: in the log file, and on the console exactly once
     assert f"[cbh_exu.result][INFO] - outputs: {run}" in log

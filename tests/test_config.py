@@ -24,6 +24,7 @@ from cbh_exu.app.config import (
 )
 from cbh_exu.app.tasks import TASKS
 from cbh_exu.params import Design, HopperParams, ParameterError
+from cbh_exu.params.models import DEFAULT_MODEL, PRESETS, apply_model, model_of
 
 #: group → default option (conf/config.yaml's defaults list)
 DEFAULTS = {"design": "table4_1", "beam": "rigid_chain", "contact": "report", "sim": "default",
@@ -66,12 +67,27 @@ def yaml_differences(conf_dir: Path) -> list[str]:
 # ------------------------------------------------------------------------------------------------
 
 
-def test_default_config_is_hopper_params():
+def test_default_config_is_hopper_params_in_the_converged_model():
+    """``python -m cbh_exu`` is the report's robot (HopperParams' defaults) computed in the
+    converged model (params.models); ``model=report`` is HopperParams() itself."""
     cfg = compose_cfg()
-    assert to_params(cfg) == HopperParams()
+    assert to_params(cfg) == apply_model(HopperParams(), DEFAULT_MODEL) and cfg.model == "converged"
+    assert to_params(compose_cfg(["model=report"])) == HopperParams()
+    assert compose_cfg(["model=report"]).model == "report"
     assert cfg.task.name == "simulate" and cfg.task.kind == "simulate"
     assert cfg.eps is None and cfg.n is None and cfg.workers is None and cfg.animate is False
     assert "seed" not in cfg
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_the_model_files_select_the_presets_of_params_models(name):
+    """conf/model/<name>.yaml and params.models.MODELS are one fact: the composed groups carry
+    exactly the preset's values, and a group or key on the command line still overrides."""
+    p = to_params(compose_cfg([f"model={name}"]))
+    assert p == apply_model(HopperParams(), name) and model_of(p) == name
+    assert to_params(compose_cfg([f"model={name}", "beam=ancf"])).beam.kind == "ancf"
+    assert to_params(compose_cfg([f"model={name}", "beam.n_elements=32"])).beam.n_elements == 32
+    assert to_params(compose_cfg([f"model={name}", "start=physical"])).start.kind == "static"
 
 
 def test_default_yaml_files_agree_with_params():
@@ -107,7 +123,8 @@ def test_every_group_option_composes_and_converts(group, option):
     p = to_params(cfg)
     assert isinstance(p, HopperParams)
     if group == "beam":
-        assert p.beam.kind == option
+        assert p.beam.kind == yaml.safe_load(
+            (CONF_DIR / "beam" / f"{option}.yaml").read_text())["kind"]
     if group == "task":
         assert cfg.task.kind in TASKS
         assert cfg.task.name == option
@@ -117,7 +134,7 @@ def test_beam_kinds_of_the_beam_group():
     kinds = {o: yaml.safe_load((CONF_DIR / "beam" / f"{o}.yaml").read_text())["kind"]
              for o in _options("beam")}
     assert kinds == {"rigid_chain": "rigid_chain", "hencky_chain": "hencky_chain",
-                     "ancf": "ancf"}
+                     "ancf": "ancf", "converged": "hencky_chain"}
 
 
 @pytest.mark.parametrize("override,group,key,value", [
@@ -144,7 +161,8 @@ def test_overrides_land_in_params(override, group, key, value):
     got = getattr(getattr(p, group), key)
     assert got == value and type(got) is type(value)
     others = {g: getattr(p, g) for g in GROUPS if g != group}
-    assert others == {g: getattr(HopperParams(), g) for g in GROUPS if g != group}
+    default = apply_model(HopperParams(), DEFAULT_MODEL)
+    assert others == {g: getattr(default, g) for g in GROUPS if g != group}
 
 
 def test_task_group_is_free_form():

@@ -37,6 +37,10 @@ RULES: dict[str, re.Pattern[str]] = {
     "the 1:1 hop's ±10 % per rotor turn": re.compile(r"once per rotor turn \(\+-10 %\)"),
     # conf/task/sensitivity.yaml: the sampled box is ±10 % around the design
     "the sensitivity box ±10 %": re.compile(r"\+-10 % around the design"),
+    # params.models: the converged model's rule (issue 17): a median within 3 % of ANCF-32's
+    "the converged model's 3 % rule": re.compile(r"within 3 % of ANCF-32"),
+    # studies.confirm: a confirmation agrees within 5 % of the confirmed speed (issue 17)
+    "a confirmation's 5 %": re.compile(r"5 % of \|confirmed\||\b5 % of the confirmed"),
     # params.validation.MAX_SINKAGE_FRACTION: the bound, and the default's closed-form sinkage
     "the sinkage bound 5 % of the head height": re.compile(
         r"the bound 5 %|1\.4 % of its head height"),

@@ -42,7 +42,8 @@ log = logging.getLogger(__name__)
 
 #: keys whose bare comma lists become lists without -m (besides every ``task.*`` key)
 LIST_KEYS = ("eps",)
-TOP_LEVEL_KEYS = ("eps", "n", "animate", "workers", "continuation", "robust", "task", *GROUPS)
+TOP_LEVEL_KEYS = ("eps", "n", "animate", "workers", "continuation", "robust", "model", "confirm",
+                  "task", *GROUPS)
 
 # Hydra flags that take the next argument as their value
 _VALUE_FLAGS = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",

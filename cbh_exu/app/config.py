@@ -112,6 +112,10 @@ class _Top:
     continuation: Optional[str] = None  # noqa: UP045
     # K: sweeps/optimize score each point by the median speed over K initial rotor phases
     robust: Optional[int] = None  # noqa: UP045
+    # the named model the run is computed in (set by conf/model/<name>.yaml: params.models)
+    model: str = "converged"
+    # studies re-run their recommended design in the confirming model (confirmation.json)
+    confirm: bool = True
     task: Any = field(default_factory=_task_default)  # free-form: name, kind, task keys
 
 

@@ -133,9 +133,9 @@ def write_trajectory(result: Result, npz_path: str | Path, csv_path: str | Path 
 
 def format_metrics(metrics: Mapping[str, Any]) -> str:
     """A short table of the main metrics for stdout."""
-    keys = ("ok", "success", "speed", "distance", "fallen", "t_fall", "hop_height_max",
-            "hop_frequency", "duty_factor", "omega_error_rms", "motor_power_mean",
-            "cost_of_transport", "wall_time")
+    keys = ("ok", "success", "speed", "gait", "lift_height_median", "distance", "fallen",
+            "t_fall", "hop_frequency", "duty_factor", "max_bending_stress", "omega_error_rms",
+            "motor_power_mean", "cost_of_transport", "wall_time")
     rows = []
     for key in keys:
         if key not in metrics:

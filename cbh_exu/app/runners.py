@@ -118,6 +118,29 @@ def progress_enabled() -> bool:
     return os.environ.get("CBH_PROGRESS", "1") != "0"
 
 
+def confirmed(cfg: Any, line: str, p: HopperParams | None, study: Mapping[str, Any] | None,
+              outdir: Path, robust: int | None, *, top: Any = None) -> str:
+    """``line`` (a study's summary) with its recommended design ``p`` confirmed in the
+    confirming model (:mod:`cbh_exu.studies.confirm`; ``confirm=false`` skips it): a
+    disagreement first, an agreement after. ``top``: (designs, metrics) of a ranking to confirm
+    (a search's ``task.confirm_top``)."""
+    if p is None or study is None or not cfg_value(cfg, "confirm", True):
+        return line
+    from ..params.models import confirming_model
+    from ..studies.confirm import confirm, confirm_many, note
+
+    model = confirming_model(p)
+    n = len(top[0]) if top else 1
+    say(f"confirming the recommended design{'s' if n > 1 else ''} in model={model}:"
+        f" {n} design{'s' if n > 1 else ''} x {robust or 1} start(s) of 10 s", error=True)
+    if top:
+        rec = confirm_many(top[0], top[1], outdir, robust=robust, workers=workers_of(cfg))
+    else:
+        rec = confirm(p, study, outdir, robust=robust)
+    text = note(rec)
+    return f"{text}; {line}" if not rec["agrees"] else f"{line}; {text}"
+
+
 def _interrupted(what: str, where: Path, exc: Any) -> int:
     say(f"{what} interrupted; finished results are kept in {where}", error=True)
     return int(exc.exit_code)
@@ -135,8 +158,11 @@ def run_simulate(cfg: Any, params: HopperParams, outdir: Path) -> int:
     for key in ("eps", "n"):
         if cfg.get(key) is not None:
             log.warning("%s is used by sweep tasks; task=simulate ignores it", key)
-    log.info("simulating %.3g s of %s (%s, %d elements), dt = %g s", params.sim.t_end,
-             params.design.shape, params.beam.kind, params.beam.n_elements, params.sim.dt)
+    from ..params.models import model_of
+
+    log.info("simulating %.3g s of %s (%s, %d elements, %s start; model=%s), dt = %g s",
+             params.sim.t_end, params.design.shape, params.beam.kind, params.beam.n_elements,
+             params.start.kind, model_of(params), params.sim.dt)
     ev = evaluate(params, keep=True, progress=progress_enabled())
     outputs.write_run(ev, cfg, outdir, progress=progress_enabled())
     say(outputs.format_metrics(ev.metrics))
@@ -169,7 +195,8 @@ def run_sweep(cfg: Any, params: HopperParams, outdir: Path) -> int:
                     robust=robust_of(cfg))
     except Interrupted as exc:
         return _interrupted("sweep", Path(outdir) / "results.csv", exc)
-    say(summary_line(res))
+    say(confirmed(cfg, summary_line(res), res.best_params, res.best, Path(outdir),
+                  robust_of(cfg)))
     return INCOMPLETE if res.lost else 0
 
 
@@ -201,8 +228,9 @@ def run_optimize(cfg: Any, params: HopperParams, outdir: Path) -> int:
                        config_text=config_text(cfg), robust=robust_of(cfg))
     except Interrupted as exc:
         return _interrupted("optimize", Path(outdir), exc)
-    say(f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
-        f" summary in {Path(outdir) / 'optimize_summary.csv'}")
+    line = (f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
+            f" summary in {Path(outdir) / 'optimize_summary.csv'}")
+    say(confirmed(cfg, line, res.final, res.final_metrics, Path(outdir), robust_of(cfg)))
     return INCOMPLETE if any(sw.lost for sw in res.sweeps) else 0
 
 
@@ -245,11 +273,23 @@ def run_search(cfg: Any, params: HopperParams, outdir: Path) -> int:
     from ..studies.search import settings_from_task, summary_line
 
     refuse_sweep_keys(cfg, "search")
-    s = settings_from_task(task_dict(cfg), params)
+    task = task_dict(cfg)
+    k = integer(task, "confirm_top", 1, 1)
+    s = settings_from_task({key: v for key, v in task.items() if key != "confirm_top"}, params)
     res = search(params, s, outdir, workers=workers_of(cfg), progress=progress_enabled(),
                  config_text=config_text(cfg))
-    say(summary_line(res))
-    return 128 + res.interrupted if res.interrupted else 0
+    line = summary_line(res)
+    if res.interrupted:
+        say(line)
+        return 128 + res.interrupted
+    top = None
+    if k and k > 1:
+        ranked = sorted((r for r in res.rows if r.get("feasible")),
+                        key=lambda r: (-r["value"], r["number"]))[:k]
+        top = ([s.space.apply(params, {n: r[n] for n in s.space.names}) for r in ranked],
+               ranked)
+    say(confirmed(cfg, line, res.best_params, res.best, Path(outdir), s.robust, top=top))
+    return 0
 
 
 def run_compare(cfg: Any, params: HopperParams, outdir: Path) -> int:
@@ -289,7 +329,12 @@ def run_compare(cfg: Any, params: HopperParams, outdir: Path) -> int:
     except Interrupted as exc:
         return _interrupted("compare_methods", outdir, exc)
     say(str(res["markdown"]).rstrip("\n"))
-    say(f"compare_methods: plot and tables in {outdir}")
+    best = res.get("best")
+    line = (f"compare_methods: the fastest feasible design is {best['method']}'s"
+            f" ({best['speed']:.4g} m/s); plot and tables in {outdir}" if best
+            else f"compare_methods: no feasible design; plot and tables in {outdir}")
+    say(confirmed(cfg, line, best["params"] if best else None, best["metrics"] if best else None,
+                  outdir, None))
     return 0
 
 

@@ -12,6 +12,7 @@ defaults:
   - head: report        # Table 2.4
   - start: report       # the report's start: stress-free shape, step command (start=physical: static, spin-up)
   - robot: planar       # planar | spatial (3-D rigid bodies, lateral motion)
+  - model: converged    # how the robot is computed: converged (Hencky 24, physical start) | report
   - task: simulate      # what to do: simulate | frequency | stiffness | ... (conf/task/)
   - override hydra/callbacks: collect  # a multirun's jobs → one results table (cbh_exu/app/collect.py)
   - override hydra/job_logging: cbh_exu  # RUN_DIR/cbh_exu.log: progress, diagnostics, the result

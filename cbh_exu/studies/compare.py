@@ -65,34 +65,49 @@ def at_budget(curve: np.ndarray, budget: int) -> float:
     return float(curve[min(budget, len(curve)) - 1])
 
 
+#: a method's best feasible design: (speed [m/s], its metrics, its parameters) or None
+Best = tuple[float, dict[str, Any], HopperParams] | None
+
+
 def report_curve(base: HopperParams, outdir: Path, stages: Sequence[Stage], rounds: int,
                  accept: str, n_points: int | None, constraints: Constraints,
-                 workers: int | None, progress: bool) -> np.ndarray:
+                 workers: int | None, progress: bool) -> tuple[np.ndarray, Best]:
     """Run (or resume) the report's procedure; best feasible speed after each of its runs
-    (feasible by the same rule as the samplers' trials, on the same metrics)."""
+    (feasible by the same rule as the samplers' trials, on the same metrics), and its best
+    feasible design."""
     from .sweep import read_store_rows
 
     res = run_optimize(base, stages, outdir, rounds=rounds, accept=accept, n=n_points,
                        workers=workers, progress=progress)
     rows = read_store_rows(outdir / "00_initial")
+    points = [(r, base) for r in rows]
     for sw in res.sweeps:
-        rows += sw.rows
-    ms = [row_metrics(r) for r in rows]
-    return best_so_far([float(m["speed"]) for m in ms],
-                       [violation(m, constraints) == 0 for m in ms])
+        points += [(r, sw.designs.get(r["key"])) for r in sw.rows]
+    ms = [row_metrics(r) for r, _ in points]
+    ok = [violation(m, constraints) == 0 for m in ms]
+    best: Best = None
+    for m, good, (_, p) in zip(ms, ok, points, strict=True):
+        v = float(m["speed"])
+        if good and p is not None and math.isfinite(v) and (best is None or v > best[0]):
+            best = (v, m, p)
+    return best_so_far([float(m["speed"]) for m in ms], ok), best
 
 
 def sampler_curve(base: HopperParams, s: SearchSettings, outdir: Path, workers: int | None,
-                  progress: bool) -> np.ndarray:
-    """Run (or resume) one study; best feasible speed after each trial (by trial number)."""
+                  progress: bool) -> tuple[np.ndarray, Best]:
+    """Run (or resume) one study; best feasible speed after each trial (by trial number), and
+    its best feasible design."""
     res = run_search(base, s, outdir, workers=workers, progress=progress, write_outputs=False)
     if res.interrupted:  # end the comparison as the study ended (the CLI reports it)
         from .pool import Interrupted
 
         raise Interrupted(res.interrupted)
     rows = sorted(res.rows, key=lambda r: r["number"])
+    best: Best = None
+    if res.best is not None and res.best_params is not None:
+        best = (float(res.best["speed"]), dict(res.best), res.best_params)
     return best_so_far([float(r.get("speed", math.nan)) for r in rows],
-                       [bool(r.get("feasible")) for r in rows])
+                       [bool(r.get("feasible")) for r in rows]), best
 
 
 def run_compare(base: HopperParams, outdir: str | Path, *, search: Mapping[str, Any],
@@ -112,16 +127,30 @@ def run_compare(base: HopperParams, outdir: str | Path, *, search: Mapping[str, 
     base_settings = replace(settings_from_task(dict(search), base), n_trials=n_max, plots=False,
                             worker=0, storage=None)
     curves: dict[str, list[np.ndarray]] = {}
-    curves[REPORT] = [report_curve(base, outdir / "report", stages, rounds, accept, n_points,
-                                   base_settings.constraints, workers, progress)]
+    bests: list[tuple[str, Best]] = []
+    curve, best = report_curve(base, outdir / "report", stages, rounds, accept, n_points,
+                               base_settings.constraints, workers, progress)
+    curves[REPORT] = [curve]
+    bests.append((REPORT, best))
     for name in samplers:
         for seed in seeds:
             s = replace(base_settings, sampler=name, seed=int(seed))
             log.info("compare_methods: %s seed %s", name, seed)
-            curves.setdefault(name, []).append(
-                sampler_curve(base, s, outdir / "studies" / f"{name}_seed{seed}", workers,
-                              progress))
-    return write_compare(curves, list(budgets), list(seeds), outdir)
+            curve, best = sampler_curve(base, s, outdir / "studies" / f"{name}_seed{seed}",
+                                        workers, progress)
+            curves.setdefault(name, []).append(curve)
+            bests.append((f"{name} seed {seed}", best))
+    summary = write_compare(curves, list(budgets), list(seeds), outdir)
+    found = [(m, b) for m, b in bests if b is not None]
+    if found:  # the fastest feasible design of every method: the comparison's recommendation
+        from .sweep import write_best
+
+        method, (v, m, p) = max(found, key=lambda x: x[1][0])
+        summary["best"] = {"method": method, "speed": v, "gait": m.get("gait"), "params": p,
+                           "metrics": m}
+        summary["files"] = write_best(p, outdir, f"the fastest feasible design of the"
+                                                 f" comparison: {method}, speed {v:.6g} m/s")
+    return summary
 
 
 def write_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[int],

@@ -138,6 +138,9 @@ def optimize_config(base: HopperParams, stages: Sequence[Stage], rounds: int, ac
 
 @dataclass
 class OptimizeResult:
+    """What :func:`run_optimize` gives back: the initial and final designs and speeds [m/s],
+    a row per stage, every stage's sweep, and the final design's metrics (its row)."""
+
     initial: HopperParams
     final: HopperParams
     initial_speed: float
@@ -145,6 +148,7 @@ class OptimizeResult:
     stages: list[dict[str, Any]]
     sweeps: list[SweepResult]
     outdir: Path
+    final_metrics: dict[str, Any] | None = None
 
 
 def run_optimize(base: HopperParams, stages: Sequence[Stage], outdir: str | Path, *,
@@ -179,6 +183,7 @@ def _run_stages(base: HopperParams, stages: Sequence[Stage], outdir: Path, round
     init_sweep = run_sweep(_identity_task(), base, [1.0], outdir / "00_initial", workers=1,
                            progress=False, plot=False, robust=robust)
     r0 = init_sweep.rows[0]
+    final_row: dict[str, Any] = dict(r0)
     current, speed = base, (_float(r0["speed"]) if r0["success"] == 1 else -math.inf)
     initial_speed = _float(r0["speed"])
     log.info("optimize: initial design speed %.4g m/s (success %s)", initial_speed,
@@ -205,6 +210,7 @@ def _run_stages(base: HopperParams, stages: Sequence[Stage], outdir: Path, round
             take = b is not None and (accept == "best" or _float(b["speed"]) > speed)
             if take:
                 current, speed = res.best_params, _float(b["speed"])
+                final_row = dict(b)
             log_rows.append({"stage": k, "round": rnd, "task": task.name,
                              "eps": _float(b["eps"]) if b else math.nan,
                              "speed": _float(b["speed"]) if b else math.nan,
@@ -212,7 +218,8 @@ def _run_stages(base: HopperParams, stages: Sequence[Stage], outdir: Path, round
                              "current_speed": speed, "failed": res.failed,
                              "points": len(res.rows)})
             log.info("%s", stage_line(k, total, res, take, speed))
-    out = OptimizeResult(base, current, initial_speed, speed, log_rows, sweeps, outdir)
+    out = OptimizeResult(base, current, initial_speed, speed, log_rows, sweeps, outdir,
+                         final_metrics=final_row)
     write_optimize_outputs(out)
     return out
 

@@ -106,6 +106,7 @@ class SweepResult:
     failed: int = 0
     lost: int = 0  # points whose worker died twice: not stored, computed on resume
     wall_time: float = 0.0
+    designs: dict[str, HopperParams] = field(default_factory=dict)  # a row's key -> its design
     files: dict[str, Path] = field(default_factory=dict)
 
     @property
@@ -208,7 +209,8 @@ def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: 
     best_params = by_key[best["key"]].params if best else None
     res = SweepResult(task, outdir, rows, best, best_params, computed=count["computed"],
                       failed=sum(1 for r in rows if r.get("success") == -1), lost=count["lost"],
-                      wall_time=time.perf_counter() - t_start)
+                      wall_time=time.perf_counter() - t_start,
+                      designs={k: pt.params for k, pt in by_key.items() if pt.params is not None})
     res.files["results"] = outdir / "results.csv"
     res.files["store"] = store.db_path
     if best_params is not None:
