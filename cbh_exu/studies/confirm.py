@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from ..evaluate import evaluate
+from ..evaluate import Evaluation, evaluate
 from ..files import atomic_write
 from ..params import HopperParams, Sim
 from ..params.models import apply_model, confirming_model, model_of
@@ -90,12 +90,14 @@ def _json(record: Mapping[str, Any]) -> str:
 
 
 def confirm(p: HopperParams, study: Mapping[str, Any], outdir: str | Path, *,
-            robust: int | None = None) -> dict[str, Any]:
+            robust: int | None = None,
+            evaluate_fn: Callable[..., Evaluation] = evaluate) -> dict[str, Any]:
     """Re-run the recommended design ``p`` (as the study computed it) in the confirming model;
     ``study``: the study's metrics of it (its ``speed`` and ``gait``). Writes
-    ``outdir/confirmation.json`` and returns its content (module docstring)."""
+    ``outdir/confirmation.json`` and returns its content (module docstring). ``evaluate_fn``
+    (params, robust) -> Evaluation: the studies' evaluation hook."""
     q = confirming_params(p)
-    ev = evaluate(q, robust)
+    ev = evaluate_fn(q, robust)
     record = _record(p, q, study, ev.metrics, robust)
     atomic_write(Path(outdir) / FILE_NAME, _json(record))
     return record
@@ -103,12 +105,14 @@ def confirm(p: HopperParams, study: Mapping[str, Any], outdir: str | Path, *,
 
 def confirm_many(designs: Sequence[HopperParams], studies: Sequence[Mapping[str, Any]],
                  outdir: str | Path, *, robust: int | None = None,
-                 workers: int | None = None) -> dict[str, Any]:
+                 workers: int | None = None,
+                 evaluate_fn: Callable[..., Evaluation] = evaluate) -> dict[str, Any]:
     """:func:`confirm` of the first design, with the others of a ranking (a search's top k) on
     the pool: ``top`` (a record each) and ``rank_correlation`` (Spearman's ρ of the speeds in
-    the two models; NaN for fewer than 3). Writes ``outdir/confirmation.json``."""
+    the two models; NaN for fewer than 3). Writes ``outdir/confirmation.json``; ``evaluate_fn``
+    as in :func:`confirm` (a module-level callable: it goes to the workers)."""
     qs = [confirming_params(p) for p in designs]
-    evs = pool.map(partial(evaluate, robust=robust), qs, workers=workers)
+    evs = pool.map(partial(evaluate_fn, robust=robust), qs, workers=workers)
     records = []
     for p, q, s, ev in zip(designs, qs, studies, evs, strict=True):
         m = ev.metrics if not isinstance(ev, pool.Lost) else {"speed": math.nan,
