@@ -97,11 +97,11 @@ def run_point(p: HopperParams, cache: dict[str, Any], verbose: bool = True) -> d
     t0 = time.perf_counter()
     sim = Simulation(p)
     res = sim.run()
-    res.metrics = compute_metrics(res)
+    m = compute_metrics(res) if res.ok else {}
     h = np.diff(res.trajectory.t) if res.trajectory is not None else np.zeros(0)
     out = {"ok": bool(res.ok), "reason": res.reason,
-           "speed": float(res.metrics.get("speed", math.nan)),
-           "fallen": bool(res.metrics.get("fallen", False)), "steps": int(res.steps),
+           "speed": float(m.get("speed", math.nan)),
+           "fallen": bool(m.get("fallen", False)), "steps": int(res.steps),
            "short_steps": int(np.sum(h < 0.99 * p.sim.dt)),
            "newton_per_step": res.newton_iterations / max(1, res.steps),
            "event_resolves": sim.n_event_resolves, "event_guarded": sim.n_event_guarded,

@@ -1,9 +1,10 @@
 """Wall time and accuracy of a 10 s hop: ANCF 8 / 16 elements and the rigid chain, step vs event.
 
-Prints ONE table (Table 4.1 design, ω = 20 rad/s, 10 s, default Newton tolerances and contact
-backend): per model (ANCF 8 and 16 elements, rigid chain 16 in the default formulation as the
-comparison) and variant (``sim.contact_update`` step at 1 ms = the default; event at 2, 2.5, 3 ms;
-ANCF 16 also event at 4 ms) the median wall and CPU time over ``--repeats`` runs of
+Prints ONE table (Table 4.1 design, ω = 21 rad/s (the ω of the stored ANCF references), 10 s,
+default Newton tolerances and contact backend): per model (ANCF 8 and 16 elements, rigid chain 16
+in the default formulation as the comparison) and variant (``sim.contact_update`` step at 1 ms =
+the default; event at 2, 2.5, 3 ms; ANCF 16 also event at 4 ms) the median wall and CPU time over
+``--repeats`` runs of
 :func:`cbh_exu.simulation.run.simulate` (build + solve + metrics, :func:`timing.measure`; one
 process, repeats interleaved over the rows so that machine load hits all rows alike), the real-time
 factor (10 s / median wall), Newton iterations per step, steps taken (more than t_end/dt means
@@ -37,7 +38,7 @@ from timing import measure  # noqa: E402
 from cbh_exu.params import HopperParams  # noqa: E402
 
 ANCF_REFERENCE = Path(__file__).resolve().parents[1] / "tests" / "data" / "ancf_reference.json"
-OMEGA = 20.0  # [rad/s]
+OMEGA = 21.0  # [rad/s] the ω of the stored ANCF references (bench/ancf_reference.py)
 T_END = 10.0  # [s]
 RULE = 0.01  # issue 6: |v − v_ref| ≤ 1 % of v_ref
 #: (contact_update, dt [s], newton_rel_tol) of every model; EXTRA adds variants to single models
@@ -49,7 +50,7 @@ BASE = ("rigid_chain:16", "step", 1e-3, 1e-4)  # the row every time is compared 
 
 
 def params(model: str, mode: str, dt: float, rel: float = 1e-4) -> HopperParams:
-    """The 10 s Table 4.1 hop at ω = 20 rad/s for ``model`` = "kind:n_elements"."""
+    """The 10 s Table 4.1 hop at ω = OMEGA for ``model`` = "kind:n_elements"."""
     kind, n = model.split(":")
     return HopperParams().replace(design={"omega": OMEGA},
                                   beam={"kind": kind, "n_elements": int(n)},
@@ -57,12 +58,16 @@ def params(model: str, mode: str, dt: float, rel: float = 1e-4) -> HopperParams:
                                        "newton_rel_tol": rel})
 
 
-def references() -> dict[str, float]:
-    """Converged ω = 20 speeds [m/s] per model (rigid chain 16 and the stored ANCF models)."""
-    refs = {"rigid_chain:16": reference(OMEGA, load_cache(), verbose=False)["v_ref"]}
+def references(omega: float = OMEGA) -> dict[str, float]:
+    """Converged speeds [m/s] at ``omega`` [rad/s] per model: the rigid chain 16's (computed and
+    cached by ``bench/convergence_study.py`` when absent: two runs at 0.1 and 0.05 ms) and those of
+    the stored ANCF models computed at the same ω (a model without one has no reference: its
+    error prints n/a rather than a comparison across designs)."""
+    refs = {"rigid_chain:16": reference(omega, load_cache(), verbose=False)["v_ref"]}
     if ANCF_REFERENCE.exists():
         for model, r in json.loads(ANCF_REFERENCE.read_text())["references"].items():
-            refs[model] = r["v_ref"]
+            if math.isclose(r["omega"], omega):
+                refs[model] = r["v_ref"]
     return refs
 
 
@@ -82,10 +87,10 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({**dict(zip(key, BASE, strict=True)), "walls": [], "cpus": []})
     for rep in range(a.repeats):
         for r in rows:
-            wall, cpu, res = measure(params(r["model"], r["mode"], r["dt"], r["rel"]))
+            wall, cpu, res, m = measure(params(r["model"], r["mode"], r["dt"], r["rel"]))
             r["walls"].append(wall)
             r["cpus"].append(cpu)
-            r["res"] = res
+            r["res"], r["m"] = res, m
             print(f"  [{rep + 1}/{a.repeats}] {r['model']} {r['mode']} {r['dt']:g}: "
                   f"{wall:.2f} s {'ok' if res.ok else res.reason}", file=sys.stderr, flush=True)
     base = next(r for r in rows if tuple(r[k] for k in key) == BASE)
@@ -102,9 +107,10 @@ def main(argv: list[str] | None = None) -> int:
         wall, cpu = statistics.median(r["walls"]), statistics.median(r["cpus"])
         nominal = round(T_END / r["dt"])
         v_ref = refs.get(r["model"], math.nan)
-        v = res.metrics["speed"] if res.ok else math.nan
+        v = r["m"]["speed"]
         err = v / v_ref - 1.0
-        rule = "ok" if res.ok and abs(err) <= RULE else "FAIL"
+        rule = ("n/a" if not math.isfinite(v_ref) else
+                "ok" if res.ok and abs(err) <= RULE else "FAIL")
         if not res.ok:
             notes.append(f"{r['model']} {r['mode']} {1e3 * r['dt']:g} ms: {res.reason}"
                          f" after {res.steps} steps")

@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
             cpu = statistics.median(r[1] for r in rs)
             wall = statistics.median(r[0] for r in rs)
             solve = statistics.median(r[2].wall_time for r in rs)
-            v = res.metrics["speed"]
+            v = rs[-1][3]["speed"]
             if f == "tree":
                 ref_cpu, ref_v = cpu, v
             print(f"{kind:<13} {f:<11} {cpu:7.3f} {wall:8.3f} {solve:8.3f}"

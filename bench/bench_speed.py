@@ -8,7 +8,7 @@ Prints ONE table (issue 6's evidence): per variant the median wall and CPU time 
 runs in sequence), the real-time factor, Newton iterations per step, steps taken (more than
 t_end/dt means adaptive step halving), the forward speed at ω = 20 rad/s and its error against
 the converged reference **of the same model** (rigid chain: ``bench/convergence_study.py``,
-Richardson extrapolation of dt = 1e-4 / 5e-5; ANCF:
+Richardson extrapolation of dt = 1e-4 / 5e-5; ANCF (none at ω = 20, so n/a):
 ``bench/ancf_reference.py``), the ω = 19.45 rad/s speed and its error in mm/s (rigid chain only:
 that design hops in place at ~1 mm/s, the rule there is 1 mm/s absolute), and the time ratio
 against the plain Python-contact rigid chain (variant ``plain``: kinematic tree, step update,
@@ -78,14 +78,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", nargs="*", default=list(VARIANTS))
     a = ap.parse_args(argv)
     names = ["plain"] + [v for v in a.variants if v != "plain"]
-    refs = references()
+    refs = references(20.0)
     ref1945 = reference(19.45, load_cache(), verbose=False)["v_ref"]
     rows = []
     for name in names:
         groups, desc = VARIANTS[name]
         walls, cpus = [], []
         for _ in range(a.repeats):
-            w, c, res = measure(params(20.0, groups))
+            w, c, res, m = measure(params(20.0, groups))
             walls.append(w)
             cpus.append(c)
         p = res.params
@@ -93,18 +93,18 @@ def main(argv: list[str] | None = None) -> int:
         row = {"name": name, "desc": desc, "wall": statistics.median(walls),
                "cpu": statistics.median(cpus), "newton": res.newton_iterations / max(1, res.steps),
                "steps": res.steps, "nominal": round(p.sim.t_end / p.sim.dt), "ok": res.ok,
-               "v20": res.metrics["speed"], "err20": res.metrics["speed"] / v_ref - 1.0,
+               "v20": m["speed"], "err20": m["speed"] / v_ref - 1.0,  # NaN: no reference
                "v1945": float("nan"), "err1945": float("nan")}
         if p.beam.kind == "rigid_chain":
-            _, _, res2 = measure(params(19.45, groups))
+            _, _, res2, m2 = measure(params(19.45, groups))
             row["ok"] = row["ok"] and res2.ok
-            row["v1945"] = res2.metrics["speed"]
-            row["err1945"] = res2.metrics["speed"] - ref1945
+            row["v1945"] = m2["speed"]
+            row["err1945"] = m2["speed"] - ref1945
         row["rtf"] = p.sim.t_end / row["wall"]
         rows.append(row)
         print(f"  {name}: {row['wall']:.3f} s", file=sys.stderr, flush=True)
     base = rows[0]
-    print("converged references (omega = 20): "
+    print("converged references (omega = 20; a model without one prints n/a): "
           + ", ".join(f"{k} {v:.6f} m/s" for k, v in refs.items())
           + f"; rigid omega = 19.45: {ref1945:.6f} m/s; {a.repeats} repeats, median")
     hdr = (f"{'variant':<21} {'wall[s]':>7} {'cpu[s]':>6} {'RTF':>5} {'it/step':>7}"
@@ -112,10 +112,11 @@ def main(argv: list[str] | None = None) -> int:
     print(hdr)
     print("-" * len(hdr))
     for r in rows:
+        e20 = "n/a" if r["err20"] != r["err20"] else f"{100 * r['err20']:+6.2f}%"
         e1945 = "" if r["err1945"] != r["err1945"] else f"{1e3 * r['err1945']:+.2f}mm/s"
         print(f"{r['name']:<21} {r['wall']:7.3f} {r['cpu']:6.3f} {r['rtf']:5.1f}"
               f" {r['newton']:7.2f} {r['steps']:>5}/{r['nominal']:<5} {r['v20']:8.5f}"
-              f" {100 * r['err20']:+6.2f}% {e1945:>9} {r['wall'] / base['wall']:7.2f}"
+              f" {e20:>7} {e1945:>9} {r['wall'] / base['wall']:7.2f}"
               f"  {r['desc']}{'' if r['ok'] else ' (FAILED)'}")
     return 0
 

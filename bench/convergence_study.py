@@ -30,6 +30,7 @@ import sys
 import time
 from pathlib import Path
 
+from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.params import HopperParams
 from cbh_exu.simulation import simulate
 
@@ -75,7 +76,7 @@ def run_point(p: HopperParams, cache: dict, verbose: bool = True) -> dict:
         return cache[k]
     t0 = time.perf_counter()
     res = simulate(p)
-    m = res.metrics
+    m = compute_metrics(res) if res.ok else {}
     out = {"ok": bool(res.ok), "reason": res.reason, "speed": float(m.get("speed", math.nan)),
            "fallen": bool(m.get("fallen", False)), "steps": int(res.steps),
            "newton_per_step": res.newton_iterations / max(1, res.steps),
