@@ -143,6 +143,18 @@ def test_write_run_of_a_failed_build(tmp_path):
 
 
 @pytest.mark.slow
+def test_version_is_ours(tmp_path):
+    """``--version`` prints the installed distribution's version (not Hydra's), and writes no
+    run folder."""
+    from importlib.metadata import version
+
+    res = run_cli("--version", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.startswith(f"cbh_exu {version('cbh_exu')} ")
+    assert f"exudyn {version('exudyn')}" in res.stdout
+    assert not any(tmp_path.iterdir())
+
+
 def test_help_names_tasks_keys_units_and_examples(tmp_path):
     res = run_cli("--help", cwd=tmp_path)
     assert res.returncode == 0, res.stderr

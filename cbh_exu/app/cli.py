@@ -32,6 +32,7 @@ from omegaconf import DictConfig
 
 from ..signals import as_interrupts, exit_code
 from .config import CONF_DIR, GROUPS, SCHEMAS, register_configs, to_params
+from .config import TOP_LEVEL_KEYS as CONFIG_KEYS
 from .console import say
 from .exit_status import EXIT_CODES as _EXIT_CODES
 from .exit_status import record_exit_codes  # noqa: F401 -- public name, kept here
@@ -42,8 +43,8 @@ log = logging.getLogger(__name__)
 
 #: keys whose bare comma lists become lists without -m (besides every ``task.*`` key)
 LIST_KEYS = ("eps",)
-TOP_LEVEL_KEYS = ("eps", "n", "animate", "workers", "continuation", "robust", "model", "confirm",
-                  "task", *GROUPS)
+#: every key the config's top level accepts: TopLevel's keys and the parameter groups
+TOP_LEVEL_KEYS = (*CONFIG_KEYS, *GROUPS)
 
 # Hydra flags that take the next argument as their value
 _VALUE_FLAGS = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
@@ -258,6 +259,22 @@ def check_flags(args: Sequence[str]) -> str | None:
     return None
 
 
+def version_line() -> str:
+    """What ``--version`` prints: ours first, then the libraries a result depends on."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from .. import __version__
+
+    def of(dist: str) -> str:
+        try:
+            return version(dist)
+        except PackageNotFoundError:
+            return "not installed"
+
+    return (f"cbh_exu {__version__} (exudyn {of('exudyn')}, hydra-core {of('hydra-core')},"
+            f" numpy {of('numpy')}, Python {sys.version.split()[0]})")
+
+
 def _full_error() -> bool:
     """True when the user asked for full tracebacks (HYDRA_FULL_ERROR=1 before main())."""
     value = os.environ.get(_FULL_ERROR_ENV, os.environ.get("HYDRA_FULL_ERROR", ""))
@@ -289,6 +306,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     import hydra
 
     args = rewrite_argv(sys.argv[1:] if argv is None else argv)
+    if "--version" in args or "-V" in args:
+        print(version_line())
+        sys.exit(0)
     bad_flags = check_flags(args)
     if bad_flags:
         print(f"error: {bad_flags} (see: python -m cbh_exu --help)", file=sys.stderr)
