@@ -62,7 +62,7 @@ from .recording import (
 log = logging.getLogger(__name__)
 
 #: [s] wall time after which a run with ``progress=True`` shows a progress bar (on stderr)
-PROGRESS_AFTER = 3.0
+PROGRESS_AFTER = 1.0
 #: A step callback (:meth:`Simulation.add_step_callback`): ``fn(t, q, qt)`` after every accepted
 #: step; returning False ends the run (as a failure) at that step.
 StepCallback = Callable[[float, np.ndarray, np.ndarray], "bool | None"]
@@ -281,16 +281,16 @@ class Simulation:
         return True
 
     def _tick(self, t: float) -> None:
-        """Progress bar of the simulated time, shown once the run takes > PROGRESS_AFTER s."""
+        """Progress bar of the simulated time; tqdm shows it once the run has taken
+        PROGRESS_AFTER s (its ``delay``), with the elapsed time counted from the start."""
         if self._bar is None:
-            if time.perf_counter() - self._wall0 < PROGRESS_AFTER:
-                return
             import sys
 
             from tqdm import tqdm
 
             self._bar = tqdm(total=float(self.p.sim.t_end), initial=float(t), desc="simulate",
-                             unit="s", file=sys.stderr, mininterval=1.0, dynamic_ncols=True,
+                             unit="s", file=sys.stderr, mininterval=0.5, dynamic_ncols=True,
+                             delay=max(0.0, PROGRESS_AFTER - (time.perf_counter() - self._wall0)),
                              bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.3g} of"
                                         " {total:.3g} s simulated [{elapsed}<{remaining}]")
         self._bar.update(float(t) - self._bar.n)
