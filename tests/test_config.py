@@ -243,3 +243,33 @@ def test_group_to_yaml_other_group():
         group_to_yaml(Design(), "sim")
 
 
+
+
+def test_top_level_keys_are_one_table():
+    """The schema, --help and the CLI's "allowed keys" read TopLevel (issue 21: the README's and
+    the help's key lists had drifted)."""
+    from dataclasses import fields
+
+    from cbh_exu.app import cli
+    from cbh_exu.app.config import TOP_LEVEL_KEYS, ConfigSchema, TopLevel, keys_help
+
+    names = [f.name for f in fields(TopLevel)]
+    assert {"eps", "n", "workers", "continuation", "robust", "model", "confirm"} <= set(names)
+    text = keys_help()
+    for name in names:
+        assert f"\n  {name} " in "\n" + text, name
+        assert name in ConfigSchema.__dataclass_fields__
+    assert set(TOP_LEVEL_KEYS) <= set(cli.TOP_LEVEL_KEYS)
+    assert "TWO values are a RANGE" in text and "n=2" in text
+
+
+def test_two_eps_values_say_they_are_a_range():
+    from cbh_exu.studies.task_points import points_note
+
+    line = points_note(["0.8", "1.2"], [0.8, 0.9, 1.0, 1.1, 1.2])
+    assert line is not None and "range" in line and "5 points (0.8, 0.9, 1, 1.1, 1.2)" in line
+    assert "n=2" in line
+    assert points_note("0.8,1.2", [0.8, 1.0, 1.2]) is not None  # the raw string form
+    assert points_note([0.8, 1.2], [0.8, 1.2]) is None  # n=2: the two points themselves
+    assert points_note([0.8, 1.0, 1.2], [0.8, 1.0, 1.2]) is None
+    assert points_note(1.0, [1.0]) is None

@@ -12,8 +12,9 @@ units against the facts. ``--help``'s parameter table is generated from the fact
 Config tree (``conf/config.yaml``): groups ``design``, ``beam``, ``contact``, ``sim``, ``foot``,
 ``head``, ``start`` (↔ ``Design``, ``BeamModel``, ``Contact``, ``Sim``, ``Foot``, ``Head``,
 ``Start``), a free-form
-``task`` group (``name``, ``kind`` and any task-specific keys), and the top-level keys ``eps``
-(float or list of floats), ``n`` (int), ``animate`` (bool) and ``workers`` (int, null = all cores).
+``task`` group (``name``, ``kind`` and any task-specific keys), and the top-level keys of
+:class:`TopLevel` (``eps``, ``n``, ``animate``, ``workers``, ``continuation``, ``robust``,
+``model``, ``confirm``: their meanings there, read by the schema and ``--help``).
 
 A saved design (e.g. the best one of a sweep) is a ``design`` group file; see :func:`write_design`.
 """
@@ -102,28 +103,73 @@ def _task_default() -> dict[str, Any]:
     return {"name": "simulate", "kind": "simulate"}
 
 
+def _key(default: Any = None, doc: str = "", factory: Any = None) -> Any:
+    """A top-level key of the config: its default and its meaning (``--help``)."""
+    if factory is not None:
+        return field(default_factory=factory, metadata={"doc": doc})
+    return field(default=default, metadata={"doc": doc})
+
+
 @dataclass
-class _Top:
-    eps: Any = None  # float or list of floats (coupling factor ε of sweep tasks)
-    n: Optional[int] = None  # noqa: UP045 -- number of points of sweep tasks
-    animate: bool = False  # task=simulate also writes animation.gif
-    workers: Optional[int] = None  # noqa: UP045 -- parallel workers for sweeps, None = all cores
-    # up|down|both: a frequency sweep in one run, the state carried between points
-    continuation: Optional[str] = None  # noqa: UP045
-    # K: sweeps/optimize score each point by the median speed over K initial rotor phases
-    robust: Optional[int] = None  # noqa: UP045
-    # the named model the run is computed in (set by conf/model/<name>.yaml: params.models)
-    model: str = "converged"
-    # studies re-run their recommended design in the confirming model (confirmation.json)
-    confirm: bool = True
-    task: Any = field(default_factory=_task_default)  # free-form: name, kind, task keys
+class TopLevel:
+    """The config's top-level keys (besides the parameter groups): the one list of them that the
+    schema, ``--help`` (:func:`keys_help`) and the CLI's "allowed keys" message read."""
+
+    eps: Any = _key(None, "sweeps: the coupling factor epsilon [-] (stiffness, size, shape,"
+                    " leg_weight: a scale, 1 = the design) or, for frequency and offset_angle,"
+                    " the value itself [rad/s, rad]. TWO values are a RANGE of n points"
+                    " (eps=0.8,1.2 n=5: 0.8, 0.9, ..., 1.2); three or more are exactly those"
+                    " points; just the two ends: eps=0.8,1.2 n=2")
+    n: Optional[int] = _key(None, "sweeps: number of points of an eps range [-]"  # noqa: UP045
+                            " (null: the task's n_points)")
+    animate: bool = _key(False, "task=simulate also writes animation.gif")
+    workers: Optional[int] = _key(None, "studies: parallel worker processes [-]"  # noqa: UP045
+                                  " (null: all cores)")
+    continuation: Optional[str] = _key(  # noqa: UP045
+        None, "up|down|both: task=frequency as one run, the state carried from point to point"
+        " (the gait's hysteresis)")
+    robust: Optional[int] = _key(  # noqa: UP045
+        None, "K [-]: sweeps, optimize and the confirmation score each design by the median"
+        " speed over K initial rotor phases (null: one run, as the report)")
+    model: str = _key("converged", "how the robot is computed: converged (the default: Hencky"
+                      " chain of 24, physical start) | report (the report's rigid chain of 16,"
+                      " stress-free start); conf/model/, params/models.py")
+    confirm: bool = _key(True, "studies re-run their recommended design in the confirming"
+                         " model (confirmation.json); false skips it")
+    task: Any = _key(doc="what to do: a file of conf/task/ (its name, kind and keys)",
+                     factory=_task_default)
+
+
+#: the top-level keys of the config, in the order of --help
+TOP_LEVEL_KEYS: tuple[str, ...] = tuple(f.name for f in fields(TopLevel))
+
+
+def keys_help(cfg: Any = None) -> str:
+    """``--help``'s rows of the top-level keys (:class:`TopLevel`): name, meaning, value now."""
+    rows: list[str] = []
+    indent = 2 + 24 + 1
+    for f in fields(TopLevel):
+        value = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
+        if cfg is not None and f.name in cfg:
+            value = cfg.get(f.name)
+        if f.name == "task" and hasattr(value, "get"):
+            value = value.get("name")
+        now = f"(now {_now_text(value)})".replace(" ", "\0")
+        body = [line.replace("\0", " ") for line in textwrap.wrap(
+            f"{f.metadata['doc']} {now}", HELP_WIDTH - indent, break_on_hyphens=False)]
+        rows.append(f"  {f.name:<24} {body[0]}")
+        rows += [" " * indent + line for line in body[1:]]
+    return "\n".join(rows)
+
+
+# ------------------------------------------------------------------------------------------------
 
 
 #: the whole typed config (registered as ``base_config``; conf/config.yaml lists it first)
 ConfigSchema = make_dataclass(
     "ConfigSchema",
     [(name, schema, field(default_factory=schema)) for name, schema in SCHEMAS.items()],
-    bases=(_Top,),
+    bases=(TopLevel,),
 )
 
 
@@ -141,6 +187,10 @@ def register_configs() -> None:
 
 #: the OmegaConf resolver the help template (conf/config.yaml) calls: ``${cbh_exu_parameters:}``
 HELP_RESOLVER = "cbh_exu_parameters"
+#: the resolvers of the top-level keys' rows and of the tasks' rows (``${cbh_exu_keys:}``,
+#: ``${cbh_exu_tasks:}``)
+KEYS_RESOLVER = "cbh_exu_keys"
+TASKS_RESOLVER = "cbh_exu_tasks"
 #: width of the help text
 HELP_WIDTH = 100
 
@@ -190,8 +240,20 @@ def _help_resolver(*, _root_: Any) -> str:
     return help_table(_root_)
 
 
+def _keys_resolver(*, _root_: Any) -> str:
+    return keys_help(_root_)
+
+
+def _tasks_resolver() -> str:
+    from .tasks import help_text
+
+    return help_text(HELP_WIDTH)
+
+
 def _register_help_resolver() -> None:
     OmegaConf.register_new_resolver(HELP_RESOLVER, _help_resolver, replace=True)
+    OmegaConf.register_new_resolver(KEYS_RESOLVER, _keys_resolver, replace=True)
+    OmegaConf.register_new_resolver(TASKS_RESOLVER, _tasks_resolver, replace=True)
 
 
 _register_help_resolver()  # a help template resolved anywhere (--cfg all --resolve) finds it

@@ -178,7 +178,7 @@ def run_sweep(cfg: Any, params: HopperParams, outdir: Path) -> int:
     from ..studies.pool import Interrupted
     from ..studies.sweep import run_sweep as sweep
     from ..studies.sweep import summary_line
-    from ..studies.task_points import eps_values, range_warning
+    from ..studies.task_points import eps_values, points_note, range_warning
     from ..studies.task_spec import TaskError
     from .task_files import load_task
 
@@ -186,6 +186,9 @@ def run_sweep(cfg: Any, params: HopperParams, outdir: Path) -> int:
     if task.kind != "sweep":
         raise TaskError(f"task '{task.name}' has kind '{task.kind}', not sweep")
     eps = eps_values(task, cfg_value(cfg, "eps"), cfg_value(cfg, "n"))
+    how = points_note(to_plain(cfg_value(cfg, "eps")), eps)
+    if how:
+        say(how)
     note = range_warning(task, eps)
     if note:
         say(f"warning: {note}", error=True)

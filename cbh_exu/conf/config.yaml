@@ -41,44 +41,26 @@ hydra:
               python -m cbh_exu -m KEY=V1,V2 ...                (Hydra multirun: one run per value)
       All values are SI units. Output files go to the Hydra run directory (outputs/DATE/TIME/).
 
-      Tasks (task=NAME; the task's kind decides what runs):
-        simulate   one simulation (default): config.yaml, metrics.json, trajectory.npz/.csv,
-                   summary.png, animation.gif (animate=true)
-        sweep      an eps-coupled parameter sweep (task=frequency|stiffness|size|shape|...)
-        optimize   the report's procedure: sweeps in turn, writes the best design
-        fidelity   rigid chain vs. other beam models on the same design
-        fmu        build the co-simulation FMU
-        search     all six design parameters at once with Optuna (task.sampler=cmaes|tpe|random,
-                   task.n_trials, task.seed; study.db in the run folder, resumable): trials.csv,
-                   best_design.yaml, plots; limits task.max_stress_ratio, task.min_hop_height
-        compare_methods  the report's procedure vs CMA-ES/TPE/random at equal budgets
-        sensitivity      Sobol indices (SALib) of speed, hop height, CoT (task=gait_map: speed
-                   over omega x stiffness with the structure's eigenfrequencies)
-        Available task files: see "task:" below.
+      Tasks (task=NAME picks a file of conf/task/; its kind decides what runs):
+      ${cbh_exu_tasks:}
+        Every task file: see "task:" under "Config groups" below.
 
       Parameters (KEY=VALUE; unit, report symbol, meaning (bounds); now = the value of this run;
       from the fields of cbh_exu/params/groups.py):
       ${cbh_exu_parameters:}
 
-      Presets and other keys:
-        beam                 --      beam model preset, a file of conf/beam/    (now ${beam.kind})
-        sim                  --      numerics preset: default|fast (chains, 2.5 ms)|fast_ancf
-                                     (beam=ancf, 2 ms): bench/bench_speed.py
-        task                 --      what to do, a file of conf/task/           (now ${task.name})
-        eps                  --      sweeps: scale factor(s) epsilon (stiffness, size, shape,
-                                     leg_weight; 1 = the design) or, for frequency and
-                                     offset_angle, the value itself (rad/s, rad); a float or a
-                                     list (eps=0.8,1.2 is read as the list [0.8,1.2])  (now ${eps})
-        n                    --      sweeps: number of points                   (now ${n})
-        workers              --      sweeps: parallel workers, null = all cores (now ${workers})
-        animate              --      simulate: also write animation.gif         (now ${animate})
-        Every key and its value: python -m cbh_exu --cfg job   (groups: conf/<group>/*.yaml)
+      Other keys (KEY=VALUE):
+      ${cbh_exu_keys:}
+        Presets (GROUP=OPTION, listed under "Config groups"): model, beam, sim, start, robot,
+        design, task. Every key and its value: python -m cbh_exu --cfg job
 
       Examples:
-        python -m cbh_exu                                          # Table 4.1 design, 10 s
+        python -m cbh_exu                                          # Table 4.1 design, 10 s, converged model
+        python -m cbh_exu model=report                             # the same robot as the report computed it
         python -m cbh_exu design.omega=20 design.thickness=1.2e-3 sim.t_end=5
         python -m cbh_exu beam=ancf beam.n_elements=8 animate=true
-        python -m cbh_exu task=stiffness eps=0.8,1.2 n=11 workers=4  # a sweep: width * 0.8..1.2
+        python -m cbh_exu task=stiffness eps=0.8,1.2 n=11 workers=4  # a sweep: width * 0.8..1.2, 11 points
+        python -m cbh_exu task=shape eps=0.8,1.0,1.2               # three points exactly
         python -m cbh_exu task=frequency eps=18,21 n=7             # omega = 18..21 rad/s itself
         python -m cbh_exu task=optimize                            # writes RUN_DIR/conf/design/best.yaml
         python -m cbh_exu task=optimize sim=fast                   # faster, within the 1 % rule

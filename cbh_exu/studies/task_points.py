@@ -36,6 +36,7 @@ __all__ = [
     "coupled_point",
     "element_length",
     "eps_values",
+    "points_note",
     "follow_range",
     "get_value",
     "range_warning",
@@ -117,6 +118,19 @@ def eps_values(task: TaskSpec, eps: Any = None, n: Any = None) -> np.ndarray:
 #: many range widths from its middle (ranges reaching 0 or below)
 FAR_FACTOR = 3.0
 FAR_WIDTHS = 10.0
+
+
+def points_note(eps: Any, values: Sequence[float]) -> str | None:
+    """The line that says how a list of two was read (a range, not two points: the rule of
+    :func:`eps_values` that surprises), or None for other inputs."""
+    if isinstance(eps, str):
+        eps = [p for p in eps.replace("[", "").replace("]", "").split(",") if p.strip()]
+    if not isinstance(eps, Sequence) or isinstance(eps, str) or len(eps) != 2 or len(values) == 2:
+        return None
+    shown = ", ".join(f"{v:g}" for v in values)
+    return (f"eps={float(eps[0]):g},{float(eps[1]):g} is a range: {len(values)} points ({shown});"
+            f" two values are a range's ends, three or more are the points themselves"
+            f" (just these two: add n=2)")
 
 
 def range_warning(task: TaskSpec, eps: Sequence[float]) -> str | None:
