@@ -69,3 +69,37 @@ def test_animation_has_a_title_and_a_legend_for_every_mark() -> None:
     for mark in ("head", "rotor mass", "beam", "foot plate", "ground"):
         assert any(mark in entry for entry in legend), (mark, legend)
     assert fig.axes[0].get_xlabel() == "x [m]" and fig.axes[0].get_ylabel() == "z [m]"
+
+
+def test_view_html_is_the_run_frame_by_frame(tmp_path) -> None:
+    """view.html (animate=true): one frame per 1/25 s of the run, each frame's foot plate at the
+    recorded foot position (the plate's ends ± L/2 about its middle, Table 2.2), units on the
+    axes, a legend entry for every mark, plotly.js from the CDN (no 4.8 MB copy)."""
+    pytest.importorskip("plotly")
+    import json
+    import re
+
+    from cbh_exu.app.outputs import series, write_view
+
+    res = run()
+    path = write_view(res, tmp_path / "view.html")
+    html = path.read_text()
+    assert "cdn.plot.ly" in html and len(html) < 1_000_000
+    spec = json.loads(re.search(r"Plotly\.newPlot\(\s*\"[^\"]+\",\s*(\[.*?\]),\s*(\{.*?\}),"
+                                r"\s*(\{.*?\})\s*\)", html, re.S).group(1))
+    names = [tr["name"] for tr in spec]
+    for mark in ("ground", "beam", "foot plate", "head", "rotor mass"):
+        assert any(mark in n for n in names), (mark, names)
+    frames = json.loads(re.search(
+        r"\.then\(function\(\)\{\s*Plotly\.addFrames\([^,]+,\s*(\[.*?\])\);", html,
+        re.S).group(1))
+    t = res.trajectory.t
+    step = round(1.0 / (25 * float(np.median(np.diff(t)))))
+    assert len(frames) == len(range(0, len(t), step))
+    k = len(frames) - 1
+    foot_x = series(res)["foot_x"][k * step]  # the recorded signal (trajectory.csv's column)
+    xs = frames[k]["data"][1]["x"]  # trace 1 of a frame: the foot plate
+    assert 0.5 * (xs[0] + xs[1]) == pytest.approx(float(foot_x), abs=2e-5)
+    assert abs(xs[1] - xs[0]) == pytest.approx(2 * FOOT_HALF, abs=0.02)
+    assert float(frames[k]["name"]) == pytest.approx(t[k * step], abs=0.006)
+    assert "x [m]" in html and "z [m]" in html

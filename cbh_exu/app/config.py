@@ -122,7 +122,8 @@ class TopLevel:
                     " points; just the two ends: eps=0.8,1.2 n=2")
     n: Optional[int] = _key(None, "sweeps: number of points of an eps range [-]"  # noqa: UP045
                             " (null: the task's n_points)")
-    animate: bool = _key(False, "task=simulate also writes animation.gif")
+    animate: bool = _key(False, "task=simulate also writes animation.gif and view.html (an"
+                        " interactive animation in the browser)")
     workers: Optional[int] = _key(None, "studies: parallel worker processes [-]"  # noqa: UP045
                                   " (null: all cores)")
     continuation: Optional[str] = _key(  # noqa: UP045

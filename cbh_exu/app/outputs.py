@@ -1,4 +1,4 @@
-"""Files of a run: config, metrics, trajectory (npz, csv), summary plot and animation.
+"""Files of a run: config, metrics, trajectory (npz, csv), summary plot, animation and view.
 
 :func:`write_run` writes everything a ``task=simulate`` run leaves in its Hydra run directory;
 the pieces (:func:`write_metrics`, :func:`series`, :func:`plot_summary`, :func:`animate`,
@@ -327,6 +327,95 @@ def animation_figure(result: Result, fps: float = 25.0) -> tuple[Any, Any, list[
     return fig, draw, frames
 
 
+def write_view(result: Result, path: str | Path, fps: float = 25.0) -> Path | None:
+    """``view.html``: the run as an interactive plotly animation (play/pause, a time slider,
+    zoom and hover on every mark: beam joints, foot plate, head, rotor mass, ground), the
+    headless look at a run for users of MuJoCo's or PyElastica's viewers. One file; plotly.js is
+    loaded from its CDN when the file is opened (the page needs the internet once; the file
+    itself is ~50 kB per simulated second at ``fps`` frames per second). None (nothing written)
+    without a trajectory or without plotly (the ``search`` extra)."""
+    try:
+        import plotly.graph_objects as go
+    except ImportError:
+        import logging
+
+        logging.getLogger(__name__).warning(
+            "view.html needs plotly (pip install -e '.[search]'); not written")
+        return None
+    tr, robot = result.trajectory, result.robot
+    if tr is None or robot is None or len(tr.t) == 0:
+        return None
+    kin = robot.kinematics(tr.q, tr.qt)
+    t = tr.t
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    step = max(1, int(round(1.0 / (fps * dt))))
+    frames = list(range(0, len(t), step))
+    nodes, foot, head, rotor = kin["nodes"], kin["foot"], kin["head"], kin["rotor"]
+    half = 0.5 * result.params.foot.length_L
+
+    def r(a: np.ndarray) -> list[float]:
+        return [round(float(v), 5) for v in np.ravel(a)]
+
+    def traces(k: int) -> list[Any]:
+        c, s_ = math.cos(foot[k, 2]), math.sin(foot[k, 2])
+        hover = "%{fullData.name}<br>x = %{x:.4f} m<br>z = %{y:.4f} m<extra></extra>"
+        return [
+            go.Scatter(x=r(nodes[k, :, 0]), y=r(nodes[k, :, 1]), mode="lines+markers",
+                       name="beam (joints)", line={"color": "#1f77b4", "width": 2},
+                       marker={"size": 4}, hovertemplate=hover),
+            go.Scatter(x=r([foot[k, 0] - half * c, foot[k, 0] + half * c]),
+                       y=r([foot[k, 1] - half * s_, foot[k, 1] + half * s_]), mode="lines",
+                       name="foot plate", line={"color": "black", "width": 5},
+                       hovertemplate=hover),
+            go.Scatter(x=r([head[k, 0], rotor[k, 0]]), y=r([head[k, 1], rotor[k, 1]]),
+                       mode="lines", name="rotor link", line={"color": "gray", "width": 1},
+                       hovertemplate=hover),
+            go.Scatter(x=r([head[k, 0]]), y=r([head[k, 1]]), mode="markers",
+                       name="head (top element middle)",
+                       marker={"symbol": "square", "size": 9, "color": "#d62728"},
+                       hovertemplate=hover),
+            go.Scatter(x=r([rotor[k, 0]]), y=r([rotor[k, 1]]), mode="markers",
+                       name="rotor mass", marker={"size": 8, "color": "#ff7f0e"},
+                       hovertemplate=hover),
+        ]
+
+    xs = np.concatenate([nodes[..., 0].ravel(), foot[:, 0] - half, foot[:, 0] + half])
+    zs = np.concatenate([nodes[..., 1].ravel(), rotor[:, 1]])
+    pad = 0.05
+    x_range = [float(xs.min() - pad), float(xs.max() + pad)]
+    ground = go.Scatter(x=x_range, y=[0.0, 0.0], mode="lines", name="ground z = 0",
+                        line={"color": "saddlebrown", "width": 2}, hoverinfo="skip")
+    names = [f"{t[k]:.2f}" for k in frames]
+    fig = go.Figure(
+        data=[ground, *traces(frames[0])],
+        frames=[go.Frame(data=traces(k), traces=[1, 2, 3, 4, 5], name=n)
+                for k, n in zip(frames, names, strict=True)])
+    ms = int(round(1000 * step * dt))  # real time: one frame per recorded interval
+    fig.update_layout(
+        title={"text": design_label(result.params), "font": {"size": 11}},
+        xaxis={"title": "x [m] (forward)", "range": x_range},
+        yaxis={"title": "z [m] (up)", "range": [float(min(-0.02, zs.min() - pad)),
+                                                float(zs.max() + pad)],
+               "scaleanchor": "x", "scaleratio": 1},
+        legend={"orientation": "h", "y": -0.25}, template="plotly_white",
+        updatemenus=[{"type": "buttons", "direction": "left", "x": 0.0, "y": 1.08,
+                      "buttons": [
+                          {"label": "play", "method": "animate",
+                           "args": [None, {"frame": {"duration": ms, "redraw": False},
+                                           "transition": {"duration": 0},
+                                           "fromcurrent": True}]},
+                          {"label": "pause", "method": "animate",
+                           "args": [[None], {"frame": {"duration": 0, "redraw": False},
+                                             "mode": "immediate"}]}]}],
+        sliders=[{"currentvalue": {"prefix": "t = ", "suffix": " s"}, "pad": {"t": 40},
+                  "steps": [{"label": n, "method": "animate",
+                             "args": [[n], {"frame": {"duration": 0, "redraw": False},
+                                            "mode": "immediate"}]} for n in names]}])
+    path = Path(path)
+    atomic_write(path, fig.to_html(include_plotlyjs="cdn", full_html=True))
+    return path
+
+
 # ------------------------------------------------------------------------------------------------
 
 
@@ -338,7 +427,8 @@ def write_run(ev: Evaluation, cfg: Any, outdir: str | Path, *, animation: bool |
     ``config.yaml`` (``cfg`` resolved; skipped when ``cfg`` is None), ``metrics.json`` (every
     metric of :data:`cbh_exu.analysis.metrics.METRICS`),
     ``trajectory.npz``, ``trajectory.csv``, ``summary.png`` and, when ``animation`` is true (by
-    default ``cfg.animate``), ``animation.gif`` (``progress``: a bar of its frames on stderr). A
+    default ``cfg.animate``), ``animation.gif`` (``progress``: a bar of its frames on stderr) and
+``view.html`` (:func:`write_view`: the same run, interactive). A
     run without trajectory (build failure) writes only the config and metrics.
     """
     from omegaconf import OmegaConf
@@ -366,4 +456,7 @@ def write_run(ev: Evaluation, cfg: Any, outdir: str | Path, *, animation: bool |
         gif = animate(result, outdir / "animation.gif", progress=progress)
         if gif is not None:
             written["animation"] = gif
+        html = write_view(result, outdir / "view.html")
+        if html is not None:
+            written["view"] = html
     return written
