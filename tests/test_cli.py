@@ -199,7 +199,8 @@ ERRORS = {
     "no gravity": (["sim.gravity_g=0"], ["sim.gravity_g", "> 0"]),
     "speed window too long": (["sim.t_end=3", "sim.speed_window=20"],
                               ["sim.speed_window", "sim.t_end"]),
-    "tiny step": (["sim.t_end=10", "sim.dt=1e-7"], ["GB", "sim.record_every=454"]),
+    # the report's chain: 16 elements, 1290 B a sample
+    "tiny step": (["model=report", "sim.t_end=10", "sim.dt=1e-7"], ["GB", "sim.record_every=454"]),
     "long run": (["sim.t_end=300"], ["MB", "sim.record_every=2"]),
     "fidelity odd N": (["task=fidelity", "task.rigid_n=[7]"], ["task.rigid_n", "even"]),
     "fidelity N = 0": (["task=fidelity", "task.ancf_n=[0]"], ["task.ancf_n"]),

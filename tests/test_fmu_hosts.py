@@ -40,6 +40,7 @@ from cbh_exu.fmu.build import (  # noqa: E402
     default_step_size,
 )
 from cbh_exu.params import HopperParams  # noqa: E402
+from cbh_exu.params.validation import LATERAL_KEYS  # noqa: E402
 from cbh_exu.simulation import simulate  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -390,7 +391,9 @@ def test_bounds_in_the_model_description_are_the_validation_bounds(fmu):
     # groups to change so that the key is validated and no other rule mentions it
     base = {"design.radius": {"design": {"shape": "circle"}},
             "design.total_length": {"design": {"shape": "triangle"}},
-            "sim.spectral_radius": {"beam": {"formulation": "tree"}}}
+            "sim.spectral_radius": {"beam": {"formulation": "tree"}},
+            # the lateral perturbations: the planar robot refuses any nonzero value
+            **{f"{g}.{k}": {"robot": {"kind": "spatial"}} for g, k in LATERAL_KEYS}}
     for key, (lo, hi) in PARAMETER_BOUNDS.items():
         v = names[key]
         integer = v.type == "Integer"

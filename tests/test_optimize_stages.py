@@ -66,7 +66,9 @@ def test_a_stage_file_in_a_config_dir_is_found_and_the_run_overrides_reach_it(tm
     log = (run / "cbh_exu.log").read_text()
     assert "[cbh_exu.studies.sweep][INFO] - sweep my_omega: 2 point(s) into" in log
     assert "[cbh_exu.studies.optimize][INFO] - optimize stage 1/1 my_omega: " in log
-    assert "[cbh_exu.result][INFO] - optimize: speed " in log
+    # the result line (its confirmation in the converged model's check first or after)
+    assert any("optimize: speed " in line for line in log.splitlines()
+               if "[cbh_exu.result][INFO] - " in line), log
     assert res.stdout.count("optimize: speed ") == 1, res.stdout
 
 

@@ -16,6 +16,7 @@ from cbh_exu.analysis.metrics import gait_metrics
 from cbh_exu.evaluate import combine, evaluate, median_index, summarize
 from cbh_exu.evaluate import starts as phase_starts
 from cbh_exu.params import HopperParams
+from cbh_exu.params.models import DEFAULT_MODEL, apply_model
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -149,6 +150,10 @@ def test_a_sweep_and_a_search_with_robust_k_agree_on_a_design(monkeypatch, tmp_p
     assert row["stress_ratio"] == 0.9  # the worst start decides, in both
 
 
+#: what ``python -m cbh_exu`` computes without a model key (the converged model)
+CLI_DEFAULT = apply_model(HopperParams(), DEFAULT_MODEL)
+
+
 def run_cli(tmp: Path, *args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "cbh_exu", *args, f"hydra.run.dir={tmp}"],
                           cwd=ROOT, capture_output=True, text=True, timeout=600)
@@ -164,7 +169,7 @@ def test_task_robustness_writes_one_row_per_start(tmp_path: Path) -> None:
     for key in ("speed_median", "speed_min", "speed_max", "hop_fraction"):
         assert key in m
     # independent: the two starts simulated directly
-    p = HopperParams().replace(sim={"t_end": 1.0})
+    p = CLI_DEFAULT.replace(sim={"t_end": 1.0})
     v = [evaluate(p.replace(head={"initial_angle": a})).metrics["speed"] for a in (0, math.pi)]
     assert m["speed_min"] == pytest.approx(min(v), rel=1e-9)
     assert m["speed_max"] == pytest.approx(max(v), rel=1e-9)
@@ -181,8 +186,8 @@ def test_continuation_both_branches(tmp_path: Path) -> None:
         ("up", 18.5), ("up", 20.0), ("down", 20.0), ("down", 18.5)]
     # the first point of each branch starts from rest: it is the single run of 1 s
     for row, omega in ((rows[0], 18.5), (rows[2], 20.0)):
-        p = HopperParams().replace(design={"omega": omega},
-                                   sim={"t_end": 1.0, "speed_window": 0.5})
+        p = CLI_DEFAULT.replace(design={"omega": omega},
+                                sim={"t_end": 1.0, "speed_window": 0.5})
         assert float(row["speed"]) == pytest.approx(evaluate(p).metrics["speed"], rel=1e-6)
     assert (tmp_path / "continuation.png").stat().st_size > 0
 
@@ -199,7 +204,7 @@ def test_sweep_robust_scores_by_the_median_over_phases(tmp_path: Path) -> None:
                 "workers=1")
     assert r.returncode == 0, r.stderr
     row = next(csv.DictReader((tmp_path / "results.csv").open()))
-    p = HopperParams().replace(sim={"t_end": 1.0})
+    p = CLI_DEFAULT.replace(sim={"t_end": 1.0})
     v = sorted(evaluate(p.replace(head={"initial_angle": 2 * math.pi * j / 3})).metrics["speed"]
                for j in range(3))
     assert float(row["speed"]) == pytest.approx(v[1], rel=1e-9)
