@@ -114,6 +114,16 @@ def _sign(v: float) -> float:
     return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
 
 
+def stick_state(x: float, z: float, vx: float, vz: float) -> ContactState:
+    """A point in stance and stick, anchored where it is (the static start's states)."""
+    return ContactState(True, False, x)
+
+
+def height(x: float, z: float, vx: float, vz: float) -> float:
+    """The point's height z [m] above the ground from its kinematics."""
+    return z
+
+
 def stick_force_limit(fz: float, p: Contact) -> float:
     """|F_t| above which a sticking point starts to slide: μ_stick·F_z [N]."""
     return p.mu_stick * fz
@@ -191,6 +201,17 @@ def update_state_3d(x: float, y: float, z: float, vx: float, vy: float, vz: floa
     return SpatialContactState(True, True, state.anchor_x, state.anchor_y, _direction(vx, vy))
 
 
+def stick_state_3d(x: float, y: float, z: float, vx: float, vy: float, vz: float
+                   ) -> SpatialContactState:
+    """A point in stance and stick, anchored where it is in the ground plane (a static start)."""
+    return SpatialContactState(True, False, x, y)
+
+
+def height_3d(x: float, y: float, z: float, vx: float, vy: float, vz: float) -> float:
+    """The point's height z [m] above the ground from its kinematics."""
+    return z
+
+
 def _direction(vx: float, vy: float) -> tuple[float, float]:
     """The unit vector of (vx, vy), (0, 0) for a point at rest."""
     speed = math.hypot(vx, vy)
@@ -200,8 +221,11 @@ def _direction(vx: float, vy: float) -> tuple[float, float]:
 class SpatialLaw:
     """The spatial law as a contact-update policy calls it (:mod:`cbh_exu.contact_update`):
     ``force(*kinematics, state, p)`` and ``update_state(*kinematics, state, p)`` with the point's
-    kinematics ``(x, y, z, vx, vy, vz)``; this module itself is the planar law's
-    (``(x, z, vx, vz)``)."""
+    kinematics ``(x, y, z, vx, vy, vz)``, and as the static start calls it
+    (:mod:`cbh_exu.simulation.start`): ``stick_state(*kinematics)``, ``height(*kinematics)``;
+    this module itself is the planar law's (``(x, z, vx, vz)``)."""
 
     force = staticmethod(force_3d)
     update_state = staticmethod(update_state_3d)
+    stick_state = staticmethod(stick_state_3d)
+    height = staticmethod(height_3d)

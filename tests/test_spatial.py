@@ -25,11 +25,12 @@ from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.analysis.structure import _static_settings
 from cbh_exu.checks import problems
 from cbh_exu.params import LATERAL_KEYS, HopperParams, ParameterError
+from cbh_exu.params.models import apply_model
 from cbh_exu.robots.chain_tree import Robot
 from cbh_exu.robots.protocol import ClampedModel, HopperModel
 from cbh_exu.robots.registry import build_robot
 from cbh_exu.robots.spatial import SpatialChainRobot, joint_stiffness, static_response_3d
-from cbh_exu.simulation import Result, simulate
+from cbh_exu.simulation import Result, simulate, start
 
 SPATIAL = {"kind": "spatial"}
 CHAINS = ("rigid_chain", "hencky_chain")
@@ -224,6 +225,126 @@ def test_out_of_plane_bending_and_torsion_of_a_clamped_straight_beam(kind: str) 
     inplane = static_response_3d(p, force=(F, 0.0, 0.0), at="beam_end")
     ratio = (w * t**3 / 12) / I_o
     assert inplane.displacement[0] == pytest.approx(delta / ratio, rel=1e-4)
+
+
+# ================================================================== the physical start
+STATIC = {"kind": "static", "spin_up_time": 0.5}
+
+
+def _static_kinematics(p: HopperParams) -> tuple[start.StaticStart, dict]:
+    st = start.static_equilibrium(p)
+    robot = build_robot(p)
+    return st, robot.kinematics(st.q[None], np.zeros((1, robot.n)))
+
+
+@pytest.mark.parametrize("model,backend", [("converged", "python"), ("report", "python"),
+                                           ("converged", "symbolic")])
+def test_static_start_of_the_symmetric_spatial_robot_is_the_planar_one(model, backend) -> None:
+    """Hencky-24 (the converged model) and the report's chain, both contact backends: the
+    spatial robot stands as the planar one (foot, every joint and the head to 1e-6 m, the
+    foot's pitch to 1e-6 rad; measured ~1e-12), upright and straight (lateral coordinates,
+    yaw and roll 0), its four corners carrying what the planar two edges carry."""
+    p = apply_model(HopperParams(), model).replace(start={"kind": "static"},
+                                                   contact={"backend": backend})
+    (sa, ka), (sb, kb) = _static_kinematics(p), _static_kinematics(spatial(p))
+    assert kb["head"][0, 1] - ka["head"][0, 1] == pytest.approx(0.0, abs=1e-6)
+    assert ka["head"][0, 1] < -0.04 + build_robot(p).kinematics(
+        np.zeros((1, len(sa.q))), np.zeros((1, len(sa.q))))["head"][0, 1]  # it sank ~43 mm
+    np.testing.assert_allclose(kb["nodes"], ka["nodes"], atol=1e-6)
+    np.testing.assert_allclose(kb["foot"], ka["foot"], atol=1e-6)
+    assert np.max(np.abs(kb["nodes_3d"][..., 1])) < 1e-12
+    assert abs(kb["foot_yaw"][0]) < 1e-12 and abs(kb["foot_roll"][0]) < 1e-12
+    assert all(s.stance and not s.sliding for s in sb.states)
+    fa = np.array(sa.contact_forces(build_robot(p)))
+    fb = np.array(sb.contact_forces(build_robot(spatial(p))))
+    np.testing.assert_allclose(fb[[0, 2]][:, [0, 2]] * 2, fa, atol=1e-8)  # (F_x, F_z) per edge
+    np.testing.assert_allclose(fb[:, 1], 0.0, atol=1e-12)
+
+
+def test_static_start_of_a_rotor_offset_is_mirror_symmetric() -> None:
+    """±5 mm rotor offset: the robot leans toward the rotor (its centre of mass moves to it,
+    the foot rolls down on that side) by the same amount either way; the four normal forces
+    carry the weight, the two sides swap them."""
+    p = spatial(apply_model(HopperParams(), "converged"))
+    (sa, ka), (sb, kb) = (_static_kinematics(p.replace(head={"rotor_offset_y": d}))
+                          for d in (0.005, -0.005))
+    assert ka["foot_roll"][0] < -1e-4  # + offset (rotor to the left): the left side goes down
+    assert kb["foot_roll"][0] == pytest.approx(-ka["foot_roll"][0], rel=1e-6)
+    assert kb["head_3d"][0, 1] == pytest.approx(-ka["head_3d"][0, 1], rel=1e-6)
+    robot = build_robot(p.replace(head={"rotor_offset_y": 0.005}))
+    fa = np.array(sa.contact_forces(robot))
+    weight = robot.total_mass() * p.sim.gravity_g
+    assert fa[:, 2].sum() == pytest.approx(weight, rel=1e-8)
+    fb = np.array(sb.contact_forces(robot))
+    np.testing.assert_allclose(fb[[1, 0, 3, 2], 2], fa[:, 2], rtol=1e-6)  # left <-> right
+    assert fa[0, 2] > fa[1, 2]  # the left corners (rotor side) carry more
+
+
+def test_static_start_turned_by_an_initial_yaw_is_the_turned_equilibrium() -> None:
+    """The law has no preferred ground direction: the equilibrium of a robot started with
+    heading ψ is the unturned one turned by ψ about the vertical through the foot's middle
+    (every body, to 1e-9 m), its stick anchors turned with it (the corners' forces too)."""
+    psi = 0.7
+    p = spatial(apply_model(HopperParams(), "converged")).replace(
+        head={"rotor_offset_y": 0.004}, design={"clamp_yaw": 0.02})
+    (sa, ka), (sb, kb) = _static_kinematics(p), _static_kinematics(p.replace(
+        robot={"initial_yaw": psi}))
+    c, s = math.cos(psi), math.sin(psi)
+    xa, ya = ka["nodes_3d"][..., 0], ka["nodes_3d"][..., 1]
+    np.testing.assert_allclose(kb["nodes_3d"][..., 0], c * xa - s * ya, atol=1e-9)
+    np.testing.assert_allclose(kb["nodes_3d"][..., 1], s * xa + c * ya, atol=1e-9)
+    np.testing.assert_allclose(kb["nodes_3d"][..., 2], ka["nodes_3d"][..., 2], atol=1e-12)
+    assert kb["foot_yaw"][0] == pytest.approx(ka["foot_yaw"][0] + psi, abs=1e-9)
+    fa = np.array(sa.contact_forces(build_robot(p)))
+    fb = np.array(sb.contact_forces(build_robot(p.replace(robot={"initial_yaw": psi}))))
+    np.testing.assert_allclose(fb[:, 2], fa[:, 2], atol=1e-9)
+    np.testing.assert_allclose(fb[:, 0], c * fa[:, 0] - s * fa[:, 1], atol=1e-9)
+    np.testing.assert_allclose(fb[:, 1], s * fa[:, 0] + c * fa[:, 1], atol=1e-9)
+
+
+def test_static_start_rolled_is_the_equilibrium_tilted_onto_its_edge() -> None:
+    """``robot.initial_roll`` with the static start: the equilibrium tilted about the foot's
+    middle by the roll and lifted by W/2·sin(roll), released at rest: the lower (right) edge as
+    deep in the ground as in the equilibrium and in stick, the upper edge airborne."""
+    roll = 0.05
+    p = spatial(apply_model(HopperParams(), "converged"))
+    (sa, _), (sb, kb) = _static_kinematics(p), _static_kinematics(p.replace(
+        robot={"initial_roll": roll}))
+    assert kb["foot_roll"][0] == pytest.approx(roll, abs=1e-6)  # (its pitch, 2 mrad, couples)
+    robot = build_robot(p.replace(robot={"initial_roll": roll}))
+    corners = {(pt.local_x > 0, pt.local_y > 0): k for pt, *k in
+               robot.points_kinematics(sb.q, np.zeros_like(sb.q))}
+    up = build_robot(p)
+    z0 = {(pt.local_x > 0, pt.local_y > 0): k[2] for pt, *k in
+          up.points_kinematics(sa.q, np.zeros_like(sa.q))}
+    for front in (False, True):
+        right, left = corners[(front, False)], corners[(front, True)]
+        assert right[2] == pytest.approx(z0[(front, False)], abs=2e-5)  # [m]
+        assert left[2] - right[2] == pytest.approx(p.foot.width_W * math.sin(roll), rel=1e-4)
+    assert [s.code for s in sb.states] == [0, 1, 0, 1]  # back left, back right, front l, front r
+
+
+@pytest.mark.slow
+def test_static_start_of_a_perturbed_robot_is_at_rest_in_the_simulated_robot() -> None:
+    """The twin's equilibrium (Tait-Bryan nodes, cbh_exu/robots/spatial.py static_twin) mapped
+    onto the simulated Lie-group robot is its equilibrium: rotor offset, clamp yaw and heading
+    all set, the rotor off and hanging below its axis, nothing moves over 0.3 s (velocities
+    below 1e-4 (measured 7e-9), coordinates within 1e-7; the stress-free shape falls)."""
+    p = spatial(apply_model(HopperParams(), "converged")).replace(
+        head={"rotor_offset_y": 0.01}, design={"clamp_yaw": 0.03},
+        robot={"initial_yaw": 0.4}, start={"spin_up_time": 1e6}, sim={"t_end": 0.3})
+    for _ in range(4):  # the rotor hanging: its weight has no moment about its axis
+        _, kin = _static_kinematics(p)
+        p = p.replace(head={"initial_angle": p.head.initial_angle - math.pi / 2
+                            - float(kin["rotor_abs_angle"][0])})
+    res = simulate(p)
+    assert res.ok, res.reason
+    tr = res.trajectory
+    assert np.max(np.abs(tr.qt)) < 1e-4
+    assert np.max(np.abs(tr.q - tr.q[0])) < 1e-7
+    assert (tr.contact_state == 1).all()
+    fall = simulate(p.replace(start={"kind": "stress_free"})).trajectory
+    assert np.max(np.abs(fall.qt[:, 6:-6])) > 0.05  # the beam falls
 
 
 # ================================================================== motion

@@ -185,6 +185,13 @@ class FootContact:
                 float(np.ravel(kin["rotor_rel_angle"])[0]),
                 float(np.ravel(kin["rotor_rel_omega"])[0]))
 
+    def static_placement(self, q: np.ndarray, states: list, target: FootContact
+                         ) -> tuple[np.ndarray, list]:
+        """This robot's static solution ``q`` and contact ``states`` as the coordinates and
+        states of ``target`` (built from the same parameters): as they are (a planar robot is
+        its own static twin; the spatial robot's twin maps them)."""
+        return q, states
+
     def hold_rotor(self) -> int:
         """Hold the rotor at its angle relative to the head (a coordinate constraint between the
         head's and the rotor's rotation; both measure displacements from the reference, so the

@@ -78,6 +78,14 @@ class HopperModel(Protocol):
         static solve with the rotor at rest); returns its object number."""
         ...
 
+    def static_placement(self, q: np.ndarray, states: list, target: HopperModel
+                         ) -> tuple[np.ndarray, list]:
+        """A static solution ``q`` and contact ``states`` of this robot (the static twin of
+        :func:`cbh_exu.robots.registry.build_robot` with ``static=True``) as the coordinates and
+        states of ``target``, the robot the simulation builds from the same parameters (the
+        planar robots: unchanged; the spatial robot's twin has its own parametrization)."""
+        ...
+
     def set_omega_command(self, omega: float) -> None:
         """Commanded rotor speed ω_des [rad/s] (magnitude; ``head.direction`` gives the sense)."""
         ...

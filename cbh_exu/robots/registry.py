@@ -75,14 +75,17 @@ def spatial_robots() -> dict[str, type]:
     return dict.fromkeys(chain_kinds(), SpatialChainRobot)
 
 
-def build_robot(p: HopperParams) -> HopperModel:
+def build_robot(p: HopperParams, *, static: bool = False) -> HopperModel:
     """The robot for ``robot.kind``, ``beam.kind`` and ``beam.formulation`` (planar: see
-    :func:`robot_class`; spatial: every chain kind as 3-D rigid bodies)."""
+    :func:`robot_class`; spatial: every chain kind as 3-D rigid bodies). ``static``: the system
+    a static start solves for it (:func:`cbh_exu.simulation.start.static_equilibrium`; its
+    ``static_placement`` maps the solution onto the robot): the planar robots themselves, the
+    spatial robot's :meth:`~cbh_exu.robots.spatial.SpatialChainRobot.static_twin`."""
     if p.robot.kind == "spatial":
         if p.beam.kind not in BEAMS:
             raise _unknown(p.beam.kind)
         if BEAMS[p.beam.kind].chain is None:
             raise ValueError(f"robot.kind=spatial needs a chain beam (beam.kind"
                              f" {' or '.join(chain_kinds())}; got '{p.beam.kind}')")
-        return SpatialChainRobot.from_params(p)
+        return SpatialChainRobot.from_params(p, static=static)
     return robot_class(p.beam.kind, getattr(p.beam, "formulation", "tree")).from_params(p)

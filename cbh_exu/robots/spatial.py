@@ -148,7 +148,13 @@ class SpatialChainRobot(SpatialFootContact):
     """One chain hopper as 3-D rigid bodies (module doc); a :class:`~cbh_exu.robots.protocol.
     HopperModel` whose kinematics carry the planar keys plus the lateral signals."""
 
-    def __init__(self, p: HopperParams, beam: ChainBeam | None = None):
+    def __init__(self, p: HopperParams, beam: ChainBeam | None = None, *, static: bool = False):
+        #: a static twin (:meth:`static_twin`): the parameters of the robot it stands in for
+        self.static = bool(static)
+        self.target_p = p
+        if self.static:  # upright, heading 0, the Python contact (placement: static_placement)
+            p = p.replace(robot={"initial_roll": 0.0, "initial_yaw": 0.0},
+                          contact={"backend": "python"})
         self.p = p
         self.beam = beam if beam is not None else chain_beam(p)
         self.points = foot_corners(p)
@@ -161,20 +167,53 @@ class SpatialChainRobot(SpatialFootContact):
         self._build()
 
     @classmethod
-    def from_params(cls, p: HopperParams) -> SpatialChainRobot:
-        """The spatial robot of ``p`` with the chain of ``beam.kind``."""
-        return cls(p, chain_beam(p))
+    def from_params(cls, p: HopperParams, *, static: bool = False) -> SpatialChainRobot:
+        """The spatial robot of ``p`` with the chain of ``beam.kind`` (``static``: its static
+        twin, :meth:`static_twin`)."""
+        return cls(p, chain_beam(p), static=static)
+
+    @classmethod
+    def static_twin(cls, p: HopperParams) -> SpatialChainRobot:
+        """The system a static start solves for the robot of ``p``
+        (:func:`cbh_exu.simulation.start.static_equilibrium`; :meth:`static_placement` maps its
+        solution onto the robot of ``p``): the same bodies, joints, springs and contact law, with
+        three differences, all of parametrization, none of physics:
+
+        - the chain elements and the rotor on Tait-Bryan nodes (``NodeRigidBodyRxyz``, angles
+          x-y-z: no singularity for these attitudes, whose middle angle stays near 0) instead of
+          Lie-group nodes: Exudyn's static solver adds its Newton increment to a Lie-group
+          node's rotation vector while its Jacobian is that of a body-frame rotation increment,
+          which agree only for small rotations or increments about the rotation's own axis (the
+          symmetric robot); an element turned by up to π in the beam plane that also turns out
+          of it (a rotor offset, a clamp yaw) made Newton diverge. The foot keeps its Lie-group
+          node (it stands within milliradians of its reference, where the two agree) and with
+          it the contact load, whose Jacobian is given exactly (:meth:`contact_jacobian`:
+          Exudyn's numerical one misses the rotation columns on a Lie-group node);
+        - upright and heading 0 (``robot.initial_roll``, ``initial_yaw`` are applied by the
+          placement: the law has no preferred ground direction, and a rolled robot is released
+          from the tilted equilibrium);
+        - the Python contact (the symbolic connectors' Jacobian has the same blind spot; the
+          law, and so the equilibrium, is the same).
+        """
+        return cls.from_params(p, static=True)
 
     # ----------------------------------------------------------------------------------------
     def _body(self, pos, rotvec, mass: float, inertia, *, q0=None, v0=(0.0,) * 6
               ) -> tuple[int, int]:
-        """A Lie-group rigid body with its centre of mass at its node, and its weight."""
+        """A Lie-group rigid body with its centre of mass at its node, and its weight (a static
+        twin's bodies other than the foot: on a Tait-Bryan node, :meth:`static_twin`)."""
         mbs = self.mbs
-        node = mbs.AddNode(eii.NodeRigidBodyRotVecLG(
-            referenceCoordinates=[float(c) for c in (*pos, *rotvec)],
-            initialCoordinates=[0.0] * 6 if q0 is None else [float(c) for c in q0],
-            initialVelocities=[float(c) for c in v0],
-            visualization=eii.VNodeRigidBodyRotVecLG(show=False)))
+        if self.static and self.foot_node is not None:
+            node = mbs.AddNode(eii.NodeRigidBodyRxyz(
+                referenceCoordinates=[float(c) for c in (*pos, *self._reference_rotation(rotvec))],
+                initialCoordinates=[0.0] * 6, initialVelocities=[0.0] * 6,
+                visualization=eii.VNodeRigidBodyRxyz(show=False)))
+        else:
+            node = mbs.AddNode(eii.NodeRigidBodyRotVecLG(
+                referenceCoordinates=[float(c) for c in (*pos, *rotvec)],
+                initialCoordinates=[0.0] * 6 if q0 is None else [float(c) for c in q0],
+                initialVelocities=[float(c) for c in v0],
+                visualization=eii.VNodeRigidBodyRotVecLG(show=False)))
         body = mbs.AddObject(eii.ObjectRigidBody(
             nodeNumber=node, mass=float(mass),
             inertia=[float(inertia[0]), float(inertia[1]), float(inertia[2]), 0.0, 0.0, 0.0],
@@ -183,6 +222,14 @@ class SpatialChainRobot(SpatialFootContact):
         mbs.AddLoad(eii.LoadMassProportional(markerNumber=m,
                                              loadVector=[0.0, -self.p.sim.gravity_g, 0.0]))
         return node, body
+
+    def _reference_rotation(self, rotvec) -> list[float]:
+        """The reference rotation coordinates of a body whose rotation vector is ``rotvec``: the
+        rotation vector itself on a Lie-group node, the Tait-Bryan angles x-y-z on a static
+        twin's node (:meth:`static_twin`)."""
+        if not (self.static and self.foot_node is not None):
+            return [float(c) for c in rotvec]
+        return [float(c) for c in Rotation.from_rotvec(np.asarray(rotvec, float)).as_euler("XYZ")]
 
     def _marker(self, body: int, local, rotation: np.ndarray | None = None) -> int:
         local = [float(c) for c in local]
@@ -213,6 +260,7 @@ class SpatialChainRobot(SpatialFootContact):
 
         foot_rv = [0.0, 0.0, 0.0] if planar else [float(v) for v in
                                                  Rotation.from_matrix(a0).as_rotvec()]
+        self.foot_node = None
         self.foot_node, self.foot = self._body(
             [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], p.foot.mass_M, p.foot.inertia_tensor,
             q0=[0.0, lift, 0.0, *foot_rv])
@@ -238,7 +286,7 @@ class SpatialChainRobot(SpatialFootContact):
             pos = world(com)
             rv = _rotvec(beam_frame, th, planar)
             node, body = self._body(pos, rv, m, (i_axial, i_bend, i_bend))
-            q_ref += [*pos, *rv]
+            q_ref += [*pos, *self._reference_rotation(rv)]
             m_parent = self._marker(prev_body, prev_marker_at, prev_rot)
             m_child = self._marker(body, (-0.5 * li, 0.0, 0.0))
             self.joints.append(mbs.AddObject(eii.ObjectJointSpherical(
@@ -274,7 +322,7 @@ class SpatialChainRobot(SpatialFootContact):
         rv = _rotvec(beam_frame, ang, planar)
         self.rotor_node, self.rotor = self._body(
             rc, rv, m_rot, rotor_inertia(p), v0=(*v_c, 0.0, 0.0, w0))
-        q_ref += [*rc, *rv]
+        q_ref += [*rc, *self._reference_rotation(rv)]
         m_head = self._marker(self.head, off_local)
         m_rotor = self._marker(self.rotor, (-c_rot, 0.0, 0.0))
         self.rotor_joint = mbs.AddObject(eii.ObjectJointRevoluteZ(
@@ -289,6 +337,9 @@ class SpatialChainRobot(SpatialFootContact):
         self._joint_rest = np.stack([ac @ rot_z(float(b.rest_angles[0]))]
                                     + [rot_z(float(a)) for a in b.rest_angles[1:]])
         self._init_contact()
+        if self.static:
+            self.mbs.SetObjectParameter(self.contact_object, "jacobianUserFunction",
+                                        self.contact_jacobian)
 
     def set_omega_command(self, omega: float) -> None:
         """Commanded rotor speed ω_des [rad/s] (signed; ``head.direction`` gives the sense)."""
@@ -298,11 +349,15 @@ class SpatialChainRobot(SpatialFootContact):
     def hold_rotor(self) -> int:
         """Hold the rotor at its angle relative to the head for a static solve with the rotor at
         rest (:func:`cbh_exu.simulation.start.static_equilibrium`): the motor's torsional
-        spring-damper made stiff (:data:`HOLD_STIFFNESS`, ω_des = 0), so the relative rotation
-        stays within m·g·c/K of its initial value (an exact constraint would duplicate the
+        spring-damper made stiff (:data:`HOLD_STIFFNESS`, ω_des = 0, its rest angle
+        ``head.initial_angle``), so the relative rotation stays within m·g·c/K of its initial
+        value (an exact constraint would duplicate the
         revolute joint's five); returns the connector."""
         self.mbs.SetObjectParameter(self.motor, "stiffness", HOLD_STIFFNESS)
         self.mbs.SetObjectParameter(self.motor, "velocityOffset", 0.0)
+        # the connector measures the rotor's angle relative to the head (wrapped), which is
+        # head.initial_angle as built: held there
+        self.mbs.SetObjectParameter(self.motor, "offset", float(wrap(self.p.head.initial_angle)))
         return self.motor
 
     def adjust_settings(self, ss: exu.SimulationSettings) -> None:
@@ -326,7 +381,57 @@ class SpatialChainRobot(SpatialFootContact):
         v = qt.reshape(qt.shape[0], -1, NODE_COORDS)
         rot = Rotation.from_rotvec(x[..., 3:].reshape(-1, 3)).as_matrix().reshape(
             x.shape[0], x.shape[1], 3, 3)
+        if self.static:  # a static twin: Tait-Bryan angles but for the foot (rates not used)
+            rot[:, 1:] = Rotation.from_euler("XYZ", x[:, 1:, 3:].reshape(-1, 3)).as_matrix(
+            ).reshape(x.shape[0], x.shape[1] - 1, 3, 3)
         return x[..., :3], rot, v[..., :3], v[..., 3:]
+
+    def static_placement(self, q: np.ndarray, states: list, target: SpatialChainRobot
+                         ) -> tuple[np.ndarray, list]:
+        """The static twin's solution ``q`` (this robot's coordinates, :meth:`static_twin`) and
+        its contact ``states`` as the coordinates and states of ``target``, the robot of the
+        parameters this twin was built for (its Lie-group rotation vectors; velocities zero).
+
+        The pose of every body is turned about the foot's middle by the target's attitude
+        R_y(initial_yaw)·R_x(initial_roll) and lifted by W/2·|sin(initial_roll)| (as the
+        stress-free start turns its shape: a rolled robot rests on its lower long edge). Turned
+        by a yaw alone it is the equilibrium, its stick anchors turned with it; rolled, it is
+        the equilibrium tilted onto its edge and released at rest (not an equilibrium: the
+        perturbation), the corners below the ground in stick anchored where they are, the
+        others airborne."""
+        if not self.static:
+            raise ValueError("static_placement maps a static twin's solution (static_twin)")
+        pos, rot, _, _ = self._bodies(q, np.zeros_like(q))
+        pos, rot = pos[0], rot[0]
+        r = target.p.robot
+        roll, yaw = float(r.initial_roll), float(r.initial_yaw)
+        att = rot_y(yaw) @ rot_x(roll)
+        pivot = pos[0].copy()
+        pos = pivot + (pos - pivot) @ att.T + np.array([0.0, 0.5 * target.p.foot.width_W
+                                                        * abs(math.sin(roll)), 0.0])
+        rot = np.einsum("ij,bjk->bik", att, rot)
+        ref = target.q_ref.reshape(-1, NODE_COORDS)
+        rv = Rotation.from_matrix(rot).as_rotvec()
+        # the rotation vector of each rotation nearest the target's reference (θ ± 2π along it)
+        angle = np.linalg.norm(rv, axis=1)
+        axis = np.divide(rv, angle[:, None], out=np.zeros_like(rv), where=angle[:, None] > 0)
+        cands = rv[:, None, :] + 2.0 * np.pi * np.array([-1.0, 0.0, 1.0])[None, :, None] \
+            * axis[:, None, :]
+        best = np.argmin(np.linalg.norm(cands - ref[:, None, 3:], axis=2), axis=1)
+        rv = cands[np.arange(len(rv)), best]
+        out = np.concatenate([pos - ref[:, :3], rv - ref[:, 3:]], axis=1).ravel()
+        if roll != 0.0:
+            law = self.contact_law
+            kin = target.points_kinematics(out, np.zeros_like(out))
+            states = [law.stick_state(*k) if law.height(*k) < 0.0
+                      else replace(law.stick_state(*k), stance=False) for _, *k in kin]
+        elif yaw != 0.0:
+            c, s = math.cos(yaw), math.sin(yaw)
+            px, py = float(pivot[0]), -float(pivot[2])  # the report's x, y of the foot's middle
+            states = [replace(st, anchor_x=px + c * (st.anchor_x - px) - s * (st.anchor_y - py),
+                              anchor_y=py + s * (st.anchor_x - px) + c * (st.anchor_y - py))
+                      for st in states]
+        return out, list(states)
 
     def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
         """The keys of :meth:`cbh_exu.robots.chain_tree.Robot.kinematics` for samples (T, n), in

@@ -77,6 +77,10 @@ def rotation_matrix(n0: float, n1: float, n2: float) -> tuple[float, ...]:
             -a * n1 + b * n0 * n2, a * n0 + b * n1 * n2, 1.0 + b * (n2 * n2 - th2))
 
 
+#: [m, rad, m/s, rad/s] central-difference step of :meth:`SpatialFootContact.contact_jacobian`
+JACOBIAN_STEP = 1e-7
+
+
 class SpatialFootContact:
     """The four-corner ground contact of the spatial robot (module doc). Subclasses set ``p``,
     ``points``, ``mbs``, ``n``, ``foot`` and ``foot_node``, build their items and call
@@ -192,6 +196,36 @@ class SpatialFootContact:
         f[4] = r01 * t0 + r11 * t1 + r21 * t2
         f[5] = r02 * t0 + r12 * t1 + r22 * t2
         return f
+
+    def contact_jacobian(self, mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):  # noqa: N803
+        """Exudyn's ``jacobianUserFunction`` of the contact load (:meth:`contact_user_function`):
+        −fODE2·∂f/∂q − fODE2_t·∂f/∂q̇ (6 × 6) by central differences of the law for the frozen
+        states (h = :data:`JACOBIAN_STEP`). Why: Exudyn's own numerical differentiation of a
+        user-function load does not see a Lie-group node's rotation coordinates (their columns
+        come out 0: no pitch, roll or yaw stiffness of the contact), which leaves a static solve
+        of the robot on the ground singular (the static twin of
+        :meth:`cbh_exu.robots.spatial.SpatialChainRobot.static_twin` uses it). The rotation
+        columns are derivatives by the rotation vector, which is the foot's small-angle attitude
+        (the foot stands within milliradians of its reference)."""
+        q0 = [float(v) for v in q]
+        v0 = [float(v) for v in q_t]
+        jac = np.zeros((6, 6))
+        h = JACOBIAN_STEP
+        for scale, base, other, is_pos in ((fODE2, q0, v0, True), (fODE2_t, v0, q0, False)):
+            if scale == 0.0:
+                continue
+            for j in range(6):
+                plus, minus = list(base), list(base)
+                plus[j] += h
+                minus[j] -= h
+                if is_pos:
+                    fp = np.array(self.contact_user_function(mbs, t, itemNumber, plus, other))
+                    fm = np.array(self.contact_user_function(mbs, t, itemNumber, minus, other))
+                else:
+                    fp = np.array(self.contact_user_function(mbs, t, itemNumber, other, plus))
+                    fm = np.array(self.contact_user_function(mbs, t, itemNumber, other, minus))
+                jac[:, j] -= scale * (fp - fm) / (2.0 * h)
+        return jac
 
     # -- states and forces ----------------------------------------------------------------------
     def contact_forces_3d(self, q: np.ndarray, qt: np.ndarray

@@ -10,12 +10,18 @@ Two starts (``start.kind``, :class:`cbh_exu.params.Start`):
   run starts with a fall onto the ground and into the beam.
 - ``"static"``: the robot placed in static equilibrium on the ground. :func:`static_equilibrium`
   solves it with Exudyn's static solver (``mbs.SolveStatic``, full Newton) on a twin of the
-  robot (same parameters, same coordinates) with gravity on, every foot contact point in stance
-  and stick with its anchor at its initial x (the stick springs hold the foot's x; the
-  equilibrium has no horizontal load, so they carry ~1e-5 N), the rotor command 0 and the rotor
-  held at ``head.initial_angle`` relative to the head (a coordinate constraint,
-  :meth:`~cbh_exu.robots.protocol.HopperModel.hold_rotor`: the rotor is at rest where it was put,
-  its weight's moment carried by the hold). :func:`place` copies the solution into the
+  robot (same parameters; a planar robot's twin has its coordinates too) with gravity on, every foot contact point in stance
+  and stick with its anchor at its initial position (the stick springs hold the foot's x, and
+  for the spatial robot its four corners' 2-D anchors hold x, y and the yaw; the equilibrium has
+  no horizontal load, so they carry ~1e-5 N), the rotor command 0 and the rotor held at
+  ``head.initial_angle`` relative to the head
+  (:meth:`~cbh_exu.robots.protocol.HopperModel.hold_rotor`: a coordinate constraint in the plane,
+  a stiff motor spring on the spatial robot; the rotor is at rest where it was put, its weight's
+  moment carried by the hold). The contact law's own helpers (the robot's ``contact_law``, the
+  planar law :mod:`cbh_exu.contact` or :class:`cbh_exu.contact.SpatialLaw`) give each point's
+  stick state and height, so one solve serves both robots; the spatial robot is solved on a twin
+  of its own parametrization (:meth:`cbh_exu.robots.spatial.SpatialChainRobot.static_twin`,
+  mapped back by its ``static_placement``). :func:`place` copies the solution into the
   simulated system as its initial (and current) coordinates, every velocity zero, and returns
   the contact states of the static solve (stick, anchored where the solve held the corners),
   which the contact update starts from. At t = 0 the hold is gone: the rotor's weight moment
@@ -45,7 +51,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import exudyn as exu
@@ -94,21 +100,21 @@ class StaticStart:
     """The static equilibrium of a robot on the ground (:func:`static_equilibrium`)."""
 
     q: np.ndarray  # ODE2 coordinates [m, rad, -] of the robot's layout (velocities are zero)
-    states: list[cl.ContactState]  # contact states the equilibrium holds (stick or airborne)
+    #: contact states the equilibrium holds (stick or airborne; the spatial robot's
+    #: :class:`~cbh_exu.contact.SpatialContactState`)
+    states: list[cl.ContactState | cl.SpatialContactState]
     newton_iterations: int  # of the static solves, summed
     passes: int  # static solves (> 1: a contact point lifted off and was made airborne)
 
-    def contact_forces(self, robot: HopperModel) -> list[tuple[float, float]]:
-        """(F_x, F_z) [N] of every contact point of ``robot`` (built from the same parameters) at
-        the equilibrium, with its states."""
-        saved = [pt.state for pt in robot.points]
-        for pt, st in zip(robot.points, self.states, strict=True):
-            pt.state = st
-        try:
-            return robot.contact_forces(self.q, np.zeros_like(self.q))
-        finally:
-            for pt, st in zip(robot.points, saved, strict=True):
-                pt.state = st
+    def contact_forces(self, robot: HopperModel) -> list[tuple[float, ...]]:
+        """The force [N] of every contact point of ``robot`` (built from the same parameters;
+        all the corners it carries) at the equilibrium, with its states, as the robot's contact
+        law gives it: (F_x, F_z) in the plane, (F_x, F_y, F_z) for the spatial robot."""
+        law = getattr(robot, "contact_law", cl)
+        pc = robot.p.contact
+        return [tuple(pt.corners * f for f in law.force(*k, st, pc)) for (pt, *k), st in
+                zip(robot.points_kinematics(self.q, np.zeros_like(self.q)), self.states,
+                    strict=True)]
 
 
 class StaticStartError(RuntimeError):
@@ -133,7 +139,7 @@ def _static_settings(weight: float) -> exu.SimulationSettings:
     return ss
 
 
-def _set_states(robot: HopperModel, states: list[cl.ContactState]) -> None:
+def _set_states(robot: HopperModel, states: list) -> None:
     for pt, st in zip(robot.points, states, strict=True):
         pt.state = st
     sym = getattr(robot, "symbolic_contact", None)
@@ -141,19 +147,25 @@ def _set_states(robot: HopperModel, states: list[cl.ContactState]) -> None:
         sym.set_states(robot.points)
 
 
-def static_equilibrium(p: HopperParams) -> StaticStart:
+def static_equilibrium(p: HopperParams, target: HopperModel | None = None) -> StaticStart:
     """The static equilibrium of the robot of ``p`` standing on the ground (module doc).
 
-    Solved on a twin of the robot: its rotor command set to 0 (no controller torque at rest) and
+    Solved on a twin of the robot (``build_robot(p, static=True)``; the spatial robot's has its
+    own parametrization, mapped onto ``target``, the robot of ``p`` the run steps (built here
+    when None), by its ``static_placement``, which also applies ``robot.initial_yaw`` and
+    ``initial_roll``): its rotor command set to 0 (no controller torque at rest) and
     its rotor held at ``head.initial_angle`` relative to the head; every contact point in stance
-    and stick, anchored at its x in the stress-free shape. Newton starts from the stress-free
+    and stick, anchored where it is in the stress-free shape (the planar law's x, the spatial
+    law's x and y: ``contact_law.stick_state``). Newton starts from the stress-free
     shape sunk by the linear sinkage m·g/(4·k_z), where the normal springs already push (at
     z = 0 the contact law has its kink and no stiffness). A point that ends above the ground
     (z >= 0: no normal force) is made airborne and the equilibrium solved again.
     Raises :class:`StaticStartError` when Newton fails or the equilibrium needs more friction
-    than stick allows (|F_t| > μ_stick·F_z at a point).
+    than stick allows (|F_t| > μ_stick·F_z at a point, F_t the tangential force in the ground
+    plane).
     """
-    twin = build_robot(p)
+    twin = build_robot(p, static=True)
+    law = getattr(twin, "contact_law", cl)
     twin.set_omega_command(0.0)
     twin.hold_rotor()
     mbs = twin.mbs
@@ -162,9 +174,10 @@ def static_equilibrium(p: HopperParams) -> StaticStart:
     q = np.array(sd.GetODE2Coordinates())
     zero = np.zeros_like(q)
     weight = twin.total_mass() * p.sim.gravity_g
-    states = [cl.ContactState(True, False, x) for _, x, _, _, _ in twin.points_kinematics(q, zero)]
+    states = [law.stick_state(*k) for _, *k in twin.points_kinematics(q, zero)]
     if p.contact.k_z > 0:  # (k_z = 0 is refused unless physical=False)
-        q[1] -= weight / (4.0 * p.contact.k_z)  # the foot's linear sinkage: the springs push
+        # the foot's linear sinkage (q[1] is the foot's height in every robot): the springs push
+        q[1] -= weight / (4.0 * p.contact.k_z)
     iterations = passes = 0
     for _ in range(STATIC_MAX_PASSES):
         passes += 1
@@ -182,11 +195,11 @@ def static_equilibrium(p: HopperParams) -> StaticStart:
             raise StaticStartError("start.kind=static: Exudyn's static solver found no"
                                    " equilibrium of the robot on the ground")
         q = np.array(sd.GetODE2Coordinates())
-        lifted = [j for j, (_, _, z, _, _) in enumerate(twin.points_kinematics(q, zero))
-                  if states[j].stance and z >= 0.0]
+        lifted = [j for j, (_, *k) in enumerate(twin.points_kinematics(q, zero))
+                  if states[j].stance and law.height(*k) >= 0.0]
         if not lifted:
             break
-        states = [cl.ContactState(False, False, st.anchor_x) if j in lifted else st
+        states = [replace(st, stance=False, sliding=False) if j in lifted else st
                   for j, st in enumerate(states)]
     else:
         raise StaticStartError(f"start.kind=static: no equilibrium with the contact points"
@@ -194,19 +207,20 @@ def static_equilibrium(p: HopperParams) -> StaticStart:
     if not all(st.stance for st in states):
         raise StaticStartError("start.kind=static: the robot does not stand on its foot (a"
                                " contact point lifts off in the static equilibrium)")
-    out = StaticStart(q, states, iterations, passes)
     mu = p.contact.mu_stick
-    for j, (fx, fz) in enumerate(out.contact_forces(twin)):
-        if abs(fx) > mu * fz:
+    for j, f in enumerate(StaticStart(q, states, 0, 0).contact_forces(twin)):
+        ft, fz = math.hypot(*f[:-1]), f[-1]
+        if ft > mu * fz:
             raise StaticStartError(f"start.kind=static: contact point {j} needs |F_t| ="
-                                   f" {abs(fx):.3g} N > mu_stick*F_z = {mu * fz:.3g} N to stand:"
+                                   f" {ft:.3g} N > mu_stick*F_z = {mu * fz:.3g} N to stand:"
                                    " the robot slides, it has no static equilibrium in stick")
-    log.debug("static start: %d Newton iterations in %d pass(es), foot z = %.4g m, pitch ="
-              " %.4g rad", iterations, passes, q[1], q[2])
-    return out
+    log.debug("static start: %d Newton iterations in %d pass(es), foot height = %.4g m",
+              iterations, passes, q[1])
+    q, states = twin.static_placement(q, states, build_robot(p) if target is None else target)
+    return StaticStart(q, states, iterations, passes)
 
 
-def place(robot: HopperModel, p: HopperParams) -> list[cl.ContactState] | None:
+def place(robot: HopperModel, p: HopperParams) -> list | None:
     """Put the assembled ``robot`` (built from ``p``) into the state ``p.start`` asks for.
 
     ``"stress_free"``: nothing to do (the builder's state), returns None. ``"static"``: the
@@ -218,7 +232,7 @@ def place(robot: HopperModel, p: HopperParams) -> list[cl.ContactState] | None:
         log.warning("%s", msg)
     if p.start.kind != "static":
         return None
-    st = static_equilibrium(p)
+    st = static_equilibrium(p, robot)
     sd = robot.mbs.systemData
     if len(sd.GetODE2Coordinates()) != len(st.q):
         raise StaticStartError(f"start.kind=static: the robot has {len(sd.GetODE2Coordinates())}"
