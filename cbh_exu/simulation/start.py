@@ -10,7 +10,8 @@ Two starts (``start.kind``, :class:`cbh_exu.params.Start`):
   run starts with a fall onto the ground and into the beam.
 - ``"static"``: the robot placed in static equilibrium on the ground. :func:`static_equilibrium`
   solves it with Exudyn's static solver (``mbs.SolveStatic``, full Newton) on a twin of the
-  robot (same parameters; a planar robot's twin has its coordinates too) with gravity on, every foot contact point in stance
+  robot (same parameters; a planar robot's twin has its coordinates too) with gravity on,
+  every foot contact point in stance
   and stick with its anchor at its initial position (the stick springs hold the foot's x, and
   for the spatial robot its four corners' 2-D anchors hold x, y and the yaw; the equilibrium has
   no horizontal load, so they carry ~1e-5 N), the rotor command 0 and the rotor held at
