@@ -13,8 +13,9 @@ run one draw of a distribution, so a design is run from K initial rotor phases
 - ``speed`` is the median speed over the starts that ran (``speed_median``; ``speed_min``,
   ``speed_max`` beside it), ``distance`` the median distance;
 - the stress metrics are the worst start's (the largest ``stress_ratio``; the whole runs' peak
-  ``max_bending_stress_run`` likewise the largest), ``yielded`` and
-  ``fallen`` are true when any start yielded or fell, ``ok`` when every start ran;
+  ``max_bending_stress_run`` likewise the largest), ``yielded``, ``fallen`` and
+  ``fell_sideways`` are true when any start yielded or fell, ``max_roll`` is the largest over
+  the starts, ``ok`` true when every start ran;
 - ``success`` needs every start: ran to the end, did not fall, did not yield
   (``success_fraction`` is the share of starts that succeeded, ``hop_fraction`` of 1:1 hops);
 - the gait and the other metrics are those of the median start (the lower one for even K);
@@ -86,7 +87,7 @@ def _complete(m: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-_FLAGS = frozenset({"ok", "success", "fallen", "yielded", "hop_1to1"})
+_FLAGS = frozenset({"ok", "success", "fallen", "fell_sideways", "yielded", "hop_1to1"})
 _WORDS = frozenset({"reason", "gait"})
 
 
@@ -199,6 +200,9 @@ def combine(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
                    t_max_stress_run=runs[j]["t_max_stress_run"])
     out["yielded"] = any(bool(r["yielded"]) for r in runs)
     out["fallen"] = any(bool(r["fallen"]) for r in runs)
+    out["fell_sideways"] = any(bool(r["fell_sideways"]) for r in runs)
+    rolls = [float(r["max_roll"]) for r in runs if math.isfinite(float(r["max_roll"]))]
+    out["max_roll"] = max(rolls) if rolls else math.nan
     falls = [float(r["t_fall"]) for r in runs if math.isfinite(float(r["t_fall"]))]
     out["t_fall"] = min(falls) if falls else math.nan
     out["ok"] = all(bool(r["ok"]) for r in runs)

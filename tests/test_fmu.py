@@ -301,3 +301,51 @@ def test_model_description_units_and_bounds_are_the_parameter_facts(fmu):
         assert fact.doc.split(",")[0] in v.description, key
         checked += 1
     assert checked == len(parameter_facts()) - 1
+
+
+# ------------------------------------------------------------------------------------------------
+# the spatial robot's FMU (robot.kind=spatial: four corners, lateral outputs)
+
+#: a small spatial robot that turns and drifts (rotor 10 mm off the mid-plane), from the static
+#: start of the converged model (its static twin solved inside the FMU)
+SPATIAL = HopperParams().replace(
+    robot={"kind": "spatial"}, beam={"kind": "hencky_chain", "n_elements": 8},
+    head={"rotor_offset_y": 0.01}, start={"kind": "static", "spin_up_time": 0.1},
+    design={"omega": 20.0}, sim={"t_end": 0.4})
+
+
+@pytest.mark.slow
+def test_spatial_fmu_gives_the_lateral_outputs_of_simulate(tmp_path):
+    """The spatial FMU's outputs are those of ``simulate`` at every communication point: the
+    lateral ones (foot_y, foot_yaw, foot_roll), the pitch from the robot's kinematics (not q[2],
+    the lateral coordinate) and the four corners' forces; the interface names them, and
+    robot.kind is structural."""
+    path = str(build_fmu(SPATIAL, tmp_path))
+    assert validate_fmu(path) == []
+    md = fmpy.read_model_description(path)
+    names = {v.name: v for v in md.modelVariables}
+    for out, unit in (("foot_y", "m"), ("foot_yaw", "rad"), ("foot_roll", "rad")):
+        assert names[out].causality == "output" and names[out].unit == unit
+    assert "contact3_fn" in names and "contact4_fn" not in names
+    ref = simulate(SPATIAL)
+    assert ref.ok, ref.reason
+    tr = ref.trajectory
+    kin = ref.robot.kinematics(tr.q, tr.qt)
+    assert np.max(np.abs(kin["foot_y"])) > 1e-5 and np.max(np.abs(kin["foot_roll"])) > 1e-4
+    res = simulate_fmu(path, stop_time=0.4, step_size=1e-2, output_interval=1e-2,
+                       output=["foot_x", "foot_pitch", "foot_y", "foot_yaw", "foot_roll",
+                               "contact3_fn", "forward_speed"])
+    idx = at(tr, res["time"][1:])
+    for out, want in (("foot_x", kin["foot"][:, 0]), ("foot_pitch", kin["foot"][:, 2]),
+                      ("foot_y", kin["foot_y"]), ("foot_yaw", kin["foot_yaw"]),
+                      ("foot_roll", kin["foot_roll"]), ("forward_speed", tr.qt[:, 0]),
+                      ("contact3_fn", tr.contact_fz[:, 3])):
+        np.testing.assert_allclose(res[out][1:], want[idx], rtol=0, atol=1e-9, err_msg=out)
+    from cbh_exu.fmu.slave import SlaveModel
+
+    msgs: list[str] = []
+    model = SlaveModel(Path(fmpy.extract(path)) / "resources", log_error=msgs.append)
+    kind = next(v for v in model.take_variables() if v.name == "robot.kind")
+    kind.setter(1)  # the first item: planar
+    assert model.exit_initialization_mode() is False
+    assert any(m.startswith("invalid parameter: robot.kind is structural") for m in msgs), msgs

@@ -404,3 +404,73 @@ def test_stress_metrics_are_the_windows_and_the_start_has_its_own() -> None:
     assert m["t_max_stress_run"] == pytest.approx(0.5, abs=1e-12)
     assert m["yielded"] is False and m["success"] is True
     assert m["stress_ratio"] == pytest.approx(_sigma(p, k, dev) / p.design.sigma_y, rel=1e-9)
+
+
+# ------------------------------------------------------------------------------------------------
+# lateral motion (the spatial robot's kinematics keys foot_y, foot_yaw, foot_roll)
+
+
+class LateralStub(StubRobot):
+    """The stub robot plus the spatial robot's lateral keys, given as arrays over the samples."""
+
+    def __init__(self, p: HopperParams, lateral: dict[str, np.ndarray]):
+        super().__init__(p)
+        self.lateral = lateral
+
+    def kinematics(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
+        kin = super().kinematics(q, qt)
+        n = len(q)
+        kin.update({k: v[:n] for k, v in self.lateral.items()})
+        return kin
+
+
+def _circle(radius: float, speed: float = V_X, roll: np.ndarray | None = None) -> Result:
+    """The foot's middle on a circle of ``radius`` [m] turning left at ``speed`` [m/s]
+    (heading ψ = v·t/R, x = R·sin ψ, y = R·(1 − cos ψ)), the rotor turning once per 0.4 s,
+    the foot rolled by ``roll`` [rad] (0 by default)."""
+    res = synthetic(params())
+    t = res.trajectory.t
+    psi = speed * t / radius
+    q = res.trajectory.q
+    q[:, 0] = radius * np.sin(psi)
+    y = radius * (1.0 - np.cos(psi))
+    roll = np.zeros_like(t) if roll is None else roll
+    res.robot = LateralStub(res.params, {"foot_y": y, "foot_yaw": psi, "foot_roll": roll})
+    return res
+
+
+def test_planar_robot_has_no_lateral_motion() -> None:
+    """Kinematics without lateral keys (every planar robot): exactly 0, False; the path along
+    x is the forward distance."""
+    m = compute_metrics(synthetic(params()))
+    assert m["lateral_drift"] == 0.0 and m["heading_change"] == 0.0 and m["max_roll"] == 0.0
+    assert m["heading_per_metre"] == 0.0 and m["fell_sideways"] is False
+    assert m["path_speed"] == pytest.approx(V_X, rel=1e-9)
+
+
+def test_a_circle_gives_its_curvature_and_its_path_speed() -> None:
+    """R = 1.8 m at 0.1 m/s over the 8 s window [2, 10] s: heading change v·8/R, curvature 1/R
+    and the speed along the path v (chords once per rotor turn: 1 − θ²/24 ≈ 1 − 2e-5 of the
+    arc), the lateral drift R·(cos ψ(2) − cos ψ(10)); the x chord is shorter than the path."""
+    radius = 1.8
+    m = compute_metrics(_circle(radius))
+    psi0, psi1 = V_X * 2.0 / radius, V_X * 10.0 / radius
+    assert m["heading_change"] == pytest.approx(V_X * 8.0 / radius, rel=1e-12)
+    assert m["heading_per_metre"] == pytest.approx(1.0 / radius, rel=1e-4)
+    assert m["path_speed"] == pytest.approx(V_X, rel=1e-4)
+    assert m["lateral_drift"] == pytest.approx(radius * (math.cos(psi0) - math.cos(psi1)),
+                                               rel=1e-12)
+    assert m["speed"] == pytest.approx(radius * (math.sin(psi1) - math.sin(psi0)) / 8.0,
+                                       rel=1e-9)
+    assert m["speed"] < 0.99 * m["path_speed"]
+    assert m["success"] is True and m["fell_sideways"] is False
+
+
+@pytest.mark.parametrize("final,tipped", [(1.5, False), (1.6, True), (-1.6, True)])
+def test_standing_on_the_foot_edge_is_falling_sideways(final: float, tipped: bool) -> None:
+    """The roll grows linearly to ``final``: fell_sideways once |roll| reached π/2 (the foot on
+    its long edge), no success then; max_roll is the largest |roll|."""
+    t = np.arange(10001) / 1000.0
+    m = compute_metrics(_circle(1e3, roll=final * t / 10.0))
+    assert m["max_roll"] == pytest.approx(abs(final), rel=1e-12)
+    assert m["fell_sideways"] is tipped and m["success"] is (not tipped)

@@ -526,6 +526,23 @@ def test_ten_second_hop_of_the_symmetric_spatial_robot_is_the_planar_hop(kind: s
 
 
 @pytest.mark.slow
+def test_ten_second_hop_in_the_converged_model_is_the_planar_hop() -> None:
+    """The converged model (Hencky chain of 24, the static start and the 0.5 s spin-up) at
+    21 rad/s, where it hops: speed within 0.5 % of the planar robot's (measured 2e-8
+    relative), lateral displacement and yaw below 1e-6 (measured exactly 0), the same steps."""
+    p = apply_model(HopperParams().replace(design={"omega": 21.0}), "converged")
+    a, b = run(p), run(spatial(p))
+    ma, mb = compute_metrics(a), compute_metrics(b)
+    assert ma["gait"] == mb["gait"] == "hop_1to1"
+    assert mb["speed"] == pytest.approx(ma["speed"], rel=5e-3)
+    kin = b.robot.kinematics(b.trajectory.q, b.trajectory.qt)
+    assert np.max(np.abs(kin["foot_y"])) < 1e-6 and np.max(np.abs(kin["foot_yaw"])) < 1e-6
+    assert np.max(np.abs(kin["nodes_3d"][..., 1])) < 1e-6
+    assert mb["lateral_drift"] == 0.0 and mb["heading_change"] == 0.0
+    assert mb["fell_sideways"] is False and mb["max_roll"] < 1e-6
+
+
+@pytest.mark.slow
 def test_mirrored_rotor_offsets_turn_and_drift_the_other_way() -> None:
     """head.rotor_offset_y = ±5 mm over 10 s: the same heading change and lateral drift (within
     2 %; measured to all printed digits), opposite signs; the robot stays upright."""
@@ -540,3 +557,47 @@ def test_mirrored_rotor_offsets_turn_and_drift_the_other_way() -> None:
     assert abs(yaw_a) > 0.05 and abs(y_a) > 0.01  # it really turns and drifts
     assert yaw_b == pytest.approx(-yaw_a, rel=0.02)
     assert y_b == pytest.approx(-y_a, rel=0.02)
+
+
+@pytest.mark.slow
+def test_a_robot_released_far_enough_rolled_falls_sideways() -> None:
+    """Table 4.1 (centre of mass h = 0.186 m above the foot: statically it tips beyond
+    atan(W/2/h) = 0.587 rad) released from rest rolled by 0.3 rad comes back upright; released at
+    0.85 rad it goes over its edge (|roll| passes π/2, then the foot-corner contact lets it roll
+    on): fell_sideways, no success. The metrics' max_roll is the largest |roll|."""
+    p = spatial(HopperParams().replace(design={"omega": 20.0}, sim={"t_end": 1.5}))
+    kin0 = _initial_kinematics(p)
+    h = kin0["com_3d"][0, 2] - kin0["foot_3d"][0, 2]
+    assert math.atan(0.5 * p.foot.width_W / h) == pytest.approx(0.587, abs=2e-3)
+    up = run(p.replace(robot={"initial_roll": 0.3}))
+    m = compute_metrics(up)
+    assert m["fell_sideways"] is False and m["max_roll"] == pytest.approx(0.3, abs=1e-6)
+    kin = up.robot.kinematics(up.trajectory.q[-1:], up.trajectory.qt[-1:])
+    assert abs(kin["foot_roll"][0]) < 0.05
+    over = compute_metrics(run(p.replace(robot={"initial_roll": 0.85})))
+    assert over["fell_sideways"] is True and over["success"] is False
+    assert over["max_roll"] > 0.5 * math.pi
+
+
+# ================================================================== signals in the run's files
+def test_trajectory_files_carry_the_lateral_signals(tmp_path) -> None:
+    """trajectory.npz/.csv of a spatial run: foot_y [m], foot_yaw, foot_roll [rad] as the
+    kinematics give them; a planar run's files have no such columns."""
+    from cbh_exu.app.outputs import write_trajectory
+
+    p = HopperParams().replace(design={"omega": 20.0}, head={"rotor_offset_y": 0.01},
+                               sim={"t_end": 0.1})
+    res = run(spatial(p))
+    files = write_trajectory(res, tmp_path / "s.npz", tmp_path / "s.csv")
+    header = files["csv"].read_text().splitlines()[0].split(",")
+    for col in ("foot_y [m]", "foot_yaw [rad]", "foot_roll [rad]"):
+        assert col in header
+    data = np.loadtxt(files["csv"], delimiter=",", skiprows=1)
+    kin = res.robot.kinematics(res.trajectory.q, res.trajectory.qt)
+    np.testing.assert_allclose(data[:, header.index("foot_y [m]")], kin["foot_y"], atol=1e-14)
+    npz = np.load(files["npz"])
+    assert np.array_equal(npz["foot_roll"], kin["foot_roll"]) and np.max(np.abs(kin["foot_y"])) > 0
+    planar = write_trajectory(run(p.replace(head={"rotor_offset_y": 0.0})), tmp_path / "p.npz",
+                              tmp_path / "p.csv")
+    assert "foot_y" not in planar["csv"].read_text().splitlines()[0]
+    assert "foot_y" not in np.load(planar["npz"]).files

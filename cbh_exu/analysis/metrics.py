@@ -14,6 +14,11 @@ peaks far above or below the hop's, depending on the beam model: bench/RESULTS.m
 "The converged model (issue 17)"). ``success`` uses the window's yield. The whole run's peak,
 the start included, is ``max_bending_stress_run`` (and ``t_max_stress_run``).
 
+The lateral metrics (``lateral_drift``, ``heading_change``, ``path_speed``, ``heading_per_metre``,
+``max_roll``, ``fell_sideways``: :func:`lateral_metrics`) come from the kinematics' ``foot_y``,
+``foot_yaw`` and ``foot_roll`` (the spatial robot, ``robot.kind=spatial``); a planar
+robot has none of them and its lateral metrics are exactly 0 and False.
+
 Gait detection uses the contact states the simulation recorded (the report's contact law decides
 stance per point): the CBH hops on one foot edge (Table 4.1: the back edge lifts 2-3 cm once per
 rotor turn while the front edge slides), so a hop is counted per edge, not as a flight of the
@@ -41,14 +46,18 @@ HOP_1TO1_TOLERANCE = 0.1
 HOP_MIN_HEIGHT = 5e-3
 
 
+#: [rad] |roll| of the foot from which a run fell sideways (the foot on its long edge)
+FELL_ROLL = 0.5 * math.pi
+
+
 #: metric key → (unit, meaning): every key of :func:`compute_metrics` ("" unit: dimensionless,
 #: a flag or a word). The speed is the report's criterion; "the window" is the last
 #: ``sim.speed_window`` seconds of the run (:func:`window_start`).
 METRICS: dict[str, tuple[str, str]] = {
     "ok": ("", "solver status: false when the run failed (see reason)"),
     "reason": ("", "why the run failed ('' when ok)"),
-    "success": ("", "ran to the end, did not fall and the beam did not yield in the window"
-                    " (false for every failed run)"),
+    "success": ("", "ran to the end, did not fall (fallen, fell_sideways) and the beam did not"
+                    " yield in the window (false for every failed run)"),
     "speed": ("m/s", "forward (+x) distance of the foot's middle over the window divided by the"
                      " window; for a fallen run up to the fall (the report's MATLAB); NaN when the"
                      " run failed (the report's -1 with NaN performance) or fell before the window"
@@ -90,6 +99,29 @@ METRICS: dict[str, tuple[str, str]] = {
     "max_bending_stress_run": ("Pa", "largest bending stress over the whole run from t = 0 (up to"
                                      " a fall), the start included"),
     "t_max_stress_run": ("s", "when the whole run's peak stress occurred"),
+    # lateral motion (the spatial robot, robot.kind=spatial; the planar robot has no lateral
+    # coordinate: exactly 0 / False, path_speed its forward path)
+    "lateral_drift": ("m", "lateral (+y, to the left) displacement of the foot's middle over the"
+                           " window, end minus start (NaN where speed is NaN; planar: 0)"),
+    "heading_change": ("rad", "change of the foot's heading (yaw, + counter-clockwise seen from"
+                              " above) over the window, end minus start (NaN where speed is NaN;"
+                              " planar: 0)"),
+    "path_speed": ("m/s", "length of the foot middle's path in the ground plane over the window"
+                          " divided by the window (the path through its positions once per"
+                          " rotor turn, which leaves out the hop's back-and-forth; a turning"
+                          " robot's speed along its circle where speed is the x chord's); NaN"
+                          " where speed is NaN"),
+    "heading_per_metre": ("rad/m", "heading_change per metre of that path: the path's curvature"
+                                   " 1/R (+ turning left; 0 straight; NaN without a path)"),
+    "max_roll": ("rad", "largest |roll| of the foot (+ left side up) over the whole run from"
+                        " t = 0 (planar: 0)"),
+    "fell_sideways": ("", "the robot went over a long edge of its foot: |roll| reached pi/2 (the"
+                          " foot stood on its edge) at some time of the run. Statically it tips"
+                          " once its centre of mass h above the foot passes the lower edge,"
+                          " |roll| > atan(W/2/h) (0.59 rad for Table 4.1), but a run released"
+                          " just beyond that came back (bench/RESULTS.md); from pi/2 on the"
+                          " model (contact only at the foot's corners) cannot right it. A robot"
+                          " on its side is not hopping: no success (planar: False)"),
     "wall_time": ("s", "wall-clock time of the run (of an evaluation's runs: their sum)"),
     "steps": ("", "time steps taken"),
     "newton_iterations": ("", "Newton iterations over the run"),
@@ -108,6 +140,39 @@ def metric_label(key: str, text: str | None = None) -> str:
     (``text`` instead of the key's name; dimensionless: ``[-]``)."""
     unit = METRICS[key][0] or "-"
     return f"{text or key.replace('_', ' ')} [{unit}]"
+
+
+def lateral_metrics(kin: dict[str, np.ndarray], i0: int, i1: int, duration: float,
+                    measured: bool) -> dict[str, Any]:
+    """The lateral metrics of :data:`METRICS` from a robot's kinematics ``kin`` (the planar
+    robot's have no ``foot_y``: its lateral motion is 0): the window is the samples
+    ``i0``..``i1`` (``duration`` [s] the speed's window length), ``measured`` false where the
+    speed is NaN (a failed run, a fall before the window). ``fell_sideways``: |roll| reached
+    :data:`FELL_ROLL`."""
+    foot = kin["foot"]
+    n = len(foot)
+    zeros = np.zeros(n)
+    y = kin.get("foot_y", zeros)
+    yaw = kin.get("foot_yaw", zeros)
+    roll = kin.get("foot_roll", zeros)
+    max_roll = float(np.max(np.abs(roll))) if n else math.nan
+    out: dict[str, Any] = {"max_roll": max_roll, "fell_sideways": bool(max_roll >= FELL_ROLL)}
+    nan = math.nan
+    if not measured or i1 <= i0:
+        out.update(lateral_drift=nan, heading_change=nan, path_speed=nan, heading_per_metre=nan)
+        return out
+    sl = slice(i0, i1 + 1)
+    # the path through the positions once per rotor turn (and the window's ends)
+    turns = np.floor(np.abs(kin["rotor_rel_angle"][sl] - kin["rotor_rel_angle"][i0])
+                     / (2.0 * math.pi))
+    at = np.concatenate([[0], np.flatnonzero(np.diff(turns) > 0) + 1, [i1 - i0]])
+    xy = np.stack([foot[sl, 0], y[sl]], axis=1)[np.unique(at)]
+    path = float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+    heading = float(yaw[i1] - yaw[i0])
+    out.update(lateral_drift=float(y[i1] - y[i0]), heading_change=heading,
+               path_speed=path / duration,
+               heading_per_metre=heading / path if path > 0 else nan)
+    return out
 
 
 def gait_metrics(contact_state: np.ndarray, z_points: np.ndarray,
@@ -192,9 +257,10 @@ def compute_metrics(res: Result, window: tuple[float, float] | None = None) -> d
                               {"foot": kin["foot"][:i1 + 1], "angles": kin["angles"][:i1 + 1]},
                               window_from=i0 if i1 > i0 else i1 + 1))
     yielded = bool(out["stress_ratio"] >= 1.0)
+    out.update(lateral_metrics(kin, i0, i1, duration, math.isfinite(distance)))
     out.update(fallen=bool(fallen), t_fall=float(t[fallen_idx[0]]) if fallen else math.nan,
                speed=distance / duration, distance=distance, yielded=yielded,
-               success=bool(res.ok and not fallen and not yielded
+               success=bool(res.ok and not fallen and not yielded and not out["fell_sideways"]
                             and t_end_reached >= t_end - 0.5 * p.sim.dt))
 
     if i1 <= i0:  # ended (fell or failed) before the window: no window metrics

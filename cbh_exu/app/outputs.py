@@ -16,7 +16,13 @@ rotor_speed            rad/s      rotor speed relative to the head (what the mot
 rotor_speed_cmd        rad/s      commanded speed head.direction * design.omega
 contact_fx/fz_<i>      N          tangential / normal force of contact point i (back first)
 contact_state_<i>      --         0 airborne, 1 stick, 2 slide
+foot_y                 m          spatial robot: lateral position of the foot middle (+ left)
+foot_yaw, foot_roll    rad        spatial robot: heading (+ CCW from above), roll (+ left up)
 =====================  =========  ===========================================================
+
+The lateral series exist for the spatial robot only (``robot.kind=spatial``: its contact
+points are the four foot corners, back left, back right, front left, front right); a planar
+run's files are as before.
 """
 
 from __future__ import annotations
@@ -39,10 +45,14 @@ if TYPE_CHECKING:
     from ..evaluate import Evaluation
     from ..simulation.recording import Result
 
+#: the spatial robot's series beyond the planar ones (its kinematics' keys)
+LATERAL_SERIES = ("foot_y", "foot_yaw", "foot_roll")
+
 UNITS: dict[str, str] = {
     **{k: SIGNALS[k][0] or SIGNALS[k][1].split(": ")[-1]  # a code's unit is its meaning
        for k in ("t", "foot_x", "foot_z", "foot_pitch", "head_x", "head_z", "rotor_speed",
-                 "rotor_speed_cmd", "contact_fx", "contact_fz", "contact_state")},
+                 "rotor_speed_cmd", "contact_fx", "contact_fz", "contact_state")
+       + LATERAL_SERIES},
     "q": "generalized coordinates (SI: m, rad)", "qt": "their rates (m/s, rad/s)",
     "nodes": "m, beam joint positions (T, N+1, [x, z])",
 }
@@ -95,6 +105,7 @@ def series(result: Result) -> dict[str, np.ndarray]:
         "contact_fx": tr.contact_fx, "contact_fz": tr.contact_fz,
         "contact_state": tr.contact_state,
     }
+    out.update({k: np.asarray(kin[k], dtype=float) for k in LATERAL_SERIES if k in kin})
     return out
 
 
@@ -114,7 +125,7 @@ def write_trajectory(result: Result, npz_path: str | Path, csv_path: str | Path 
     if csv_path is not None:
         cols, header = [], []
         for key in ("t", "foot_x", "foot_z", "foot_pitch", "head_x", "head_z", "rotor_speed",
-                    "rotor_speed_cmd"):
+                    "rotor_speed_cmd", *(k for k in LATERAL_SERIES if k in s)):
             cols.append(s[key])
             header.append(f"{key} [{UNITS[key]}]")
         for key in ("contact_fx", "contact_fz", "contact_state"):

@@ -54,8 +54,9 @@ assert GROUPS == ("design", "foot", "head", "contact", "beam", "sim", "start",
 #: parameters that may be None in cbh_exu.params: 0 in the FMU means None
 OPTIONAL_FLOATS = ("design.youngs_modulus", "design.density", "design.yield_strength",
                    "design.poisson_ratio")
-#: parameters that fix the FMU's interface (number of outputs)
-STRUCTURAL = ("contact.points",)
+#: parameters that fix the FMU's interface (its outputs: the contact points, the spatial
+#: robot's four corners and lateral outputs)
+STRUCTURAL = ("contact.points", "robot.kind")
 
 #: what the FMU adds to a parameter's description (its own reading of it)
 FMU_NOTES: dict[str, str] = {
@@ -156,7 +157,8 @@ OUTPUT_UNITS: dict[str, tuple[str, str]] = {
         "foot_x": "foot_x", "foot_z": "foot_z", "foot_pitch": "foot_pitch", "head_x": "head_x",
         "head_z": "head_z", "rotor_angle": "rotor_angle", "rotor_speed": "rotor_speed",
         "forward_speed": "forward_speed", "fn": "contact_fz", "ft": "contact_fx",
-        "state": "contact_state"}.items()}
+        "state": "contact_state", "foot_y": "foot_y", "foot_yaw": "foot_yaw",
+        "foot_roll": "foot_roll"}.items()}
 
 #: unit name → exponents of SI base units for <BaseUnit>
 UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
@@ -194,12 +196,12 @@ def default_step_size(dt: float) -> float:
 
 def variable_units() -> dict[str, str]:
     """FMU variable name → unit, for every real variable that has one."""
-    from ..simulation.stepper import OUTPUT_NAMES
+    from ..simulation.stepper import LATERAL_OUTPUT_NAMES, OUTPUT_NAMES
 
     units = {k: u for k, (u, _) in PARAMETER_INFO.items() if u}
     units["omega_command"] = "rad/s"
     units["time"] = "s"  # FMI 3.0's independent variable
-    for name in OUTPUT_NAMES:
+    for name in OUTPUT_NAMES + LATERAL_OUTPUT_NAMES:
         if OUTPUT_UNITS[name][0]:
             units[name] = OUTPUT_UNITS[name][0]
     for j in range(4):

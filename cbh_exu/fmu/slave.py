@@ -40,7 +40,7 @@ from typing import Any
 
 from ..checks import problems
 from ..params import HopperParams
-from ..simulation.stepper import OUTPUT_NAMES, Stepper, contact_output_names
+from ..simulation.stepper import Stepper, n_contact_points, output_names
 from .build import (
     GROUPS,
     OPTIONAL_FLOATS,
@@ -154,7 +154,7 @@ class SlaveModel:
                     value = 0.0
                 self._values[key] = value
                 variables.append(self._parameter(key, value))
-        self._n_points = int(self._base.contact.points)
+        self._n_points = n_contact_points(self._base)
         self._omega_input = float(self._base.design.omega)
         self._omega_input_set = False
         variables.append(Variable(
@@ -164,12 +164,16 @@ class SlaveModel:
             " 0 stops it); until set, design.omega",
             getter=lambda: self._omega_input, setter=self._set_omega))
         self._out: dict[str, float] = {}
-        names = list(OUTPUT_NAMES) + contact_output_names(self._n_points)
+        names = output_names(self._base)
+        spatial = self._base.robot.kind == "spatial"
         initial = _initial_outputs(self._base)  # the outputs at t = 0 of the built defaults
         for name in names:
             self._out[name] = int(initial[name]) if name.endswith("_state") else initial[name]
             _, desc = OUTPUT_UNITS[name.split("_", 1)[1] if name.startswith("contact") else name]
-            if name.startswith("contact"):
+            if name.startswith("contact") and spatial:
+                desc = (f"foot corner {name[7]} (0 back left, 1 back right, 2 front left,"
+                        f" 3 front right): {desc}")
+            elif name.startswith("contact"):
                 desc = f"contact point {name[7]} (0 = back): {desc}"
             integer = name.endswith("_state")
             variables.append(Variable(
@@ -269,7 +273,11 @@ class SlaveModel:
                 value = None if float(value) == 0.0 else float(value)
             data[group][name] = value
         found = []
-        if int(self._values["contact.points"]) != self._n_points:
+        built = self._base.robot.kind
+        if self._values["robot.kind"] != built:
+            found.append(f"robot.kind is structural: this FMU was built for the {built} robot"
+                         f" (its outputs); rebuild it with robot.kind={self._values['robot.kind']}")
+        elif built != "spatial" and int(self._values["contact.points"]) != self._n_points:
             found.append(f"contact.points is structural: this FMU was built with"
                          f" {self._n_points} contact points"
                          f" (outputs contact0..{self._n_points - 1});"

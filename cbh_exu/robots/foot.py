@@ -177,6 +177,14 @@ class FootContact:
         if self.symbolic_contact is not None:
             self.symbolic_contact.set_states(self.points)
 
+    def foot_outputs(self, q: np.ndarray, qt: np.ndarray) -> dict[str, float]:
+        """The foot's signals of one state (the FMU's outputs, :data:`cbh_exu.simulation.
+        recording.SIGNALS`): ``foot_x``, ``foot_z`` [m], ``foot_pitch`` [rad] and
+        ``forward_speed`` [m/s], read from ``q[0:3]``, ``qt[0]`` (no lateral signals: the
+        plane has none)."""
+        return {"foot_x": float(q[0]), "foot_z": float(q[1]), "foot_pitch": float(q[2]),
+                "forward_speed": float(qt[0])}
+
     def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
         """Head centre x, z [m] and the rotor's angle [rad] and speed [rad/s] relative to the head
         (``kinematics`` keys ``head``, ``rotor_rel_angle``, ``rotor_rel_omega``) of one state."""

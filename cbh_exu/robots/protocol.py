@@ -69,6 +69,12 @@ class HopperModel(Protocol):
         """Initial contact states: airborne, anchored where each point is."""
         ...
 
+    def foot_outputs(self, q: np.ndarray, qt: np.ndarray) -> dict[str, float]:
+        """The foot's signals of one state: ``foot_x``, ``foot_z`` [m], ``foot_pitch`` [rad],
+        ``forward_speed`` [m/s] and, for the spatial robot, ``foot_y`` [m], ``foot_yaw`` and
+        ``foot_roll`` [rad] (:data:`cbh_exu.simulation.recording.SIGNALS`)."""
+        ...
+
     def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
         """Head centre x, z [m], rotor angle [rad] and speed [rad/s] relative to the head."""
         ...

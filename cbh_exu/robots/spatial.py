@@ -447,7 +447,8 @@ class SpatialChainRobot(SpatialFootContact):
         Lateral keys: ``foot_y`` [m] (lateral position of the foot's middle, + left), ``foot_yaw``
         [rad] (heading, + counter-clockwise from above, unwrapped along the samples),
         ``foot_roll`` [rad] (+ left side up), and 3-D positions (x, y, z) ``foot_3d``,
-        ``nodes_3d``, ``head_3d``, ``rotor_3d``.
+        ``nodes_3d``, ``head_3d``, ``rotor_3d`` and ``com_3d`` (the whole robot's centre of
+        mass).
         """
         pos, rot, vel, om = self._bodies(q, qt)
         b = self.beam
@@ -505,6 +506,8 @@ class SpatialChainRobot(SpatialFootContact):
             "foot_y": -pos[:, 0, 2], "foot_yaw": yaw, "foot_roll": roll,
             "foot_3d": xyz(pos[:, 0]), "nodes_3d": xyz(nodes3), "head_3d": xyz(head3),
             "rotor_3d": xyz(rotor_mass),
+            "com_3d": xyz(np.einsum("b,tbk->tk", self.body_masses(), pos)
+                          / float(self.body_masses().sum())),
         }
 
     def joint_rotations(self, q: np.ndarray) -> np.ndarray:
@@ -521,14 +524,21 @@ class SpatialChainRobot(SpatialFootContact):
         c = np.arctan2(-rel[..., 0, 1], rel[..., 0, 0])
         return np.stack([a, b, c], axis=-1)
 
+    def body_masses(self) -> np.ndarray:
+        """Mass [kg] of every body in coordinate order: foot, chain elements (the head's with
+        M_top), rotor with its link."""
+        p, b = self.p, self.beam
+        m_rot, _, _ = rotor_properties(p)
+        masses = np.concatenate([[p.foot.mass_M], b.masses, [m_rot]])
+        masses[-2] += p.head.mass_top_M
+        return masses
+
     def energy(self, q: np.ndarray, qt: np.ndarray) -> dict[str, np.ndarray]:
         """Kinetic, gravitational and elastic energy [J] of samples q, qt (T, n); the elastic
         energy is ½·θᵀ·K·θ of every joint's angles θ (:meth:`joint_rotations`)."""
         p, b = self.p, self.beam
         pos, _, vel, om = self._bodies(q, qt)
-        m_rot, _, _ = rotor_properties(p)
-        masses = np.concatenate([[p.foot.mass_M], b.masses, [m_rot]])
-        masses[-2] += p.head.mass_top_M
+        masses = self.body_masses()
         inertia = np.zeros((len(masses), 3))
         inertia[0] = p.foot.inertia_tensor
         w2t2 = p.design.width**2 + p.design.thickness**2
@@ -558,6 +568,17 @@ class SpatialChainRobot(SpatialFootContact):
         elastic = chain.lengths[:-1]
         pos = np.concatenate([[0.0], np.cumsum(elastic)]) / float(np.sum(elastic))
         return BeamStress(sigma, pos)
+
+    def foot_outputs(self, q: np.ndarray, qt: np.ndarray) -> dict[str, float]:
+        """The foot's signals of one state from :meth:`kinematics` (``q[2]`` is the lateral
+        coordinate here, not the pitch): ``foot_x``, ``foot_z`` [m], ``foot_pitch`` [rad],
+        ``forward_speed`` [m/s] (the foot's ẋ), ``foot_y`` [m], ``foot_yaw``, ``foot_roll``
+        [rad]."""
+        kin = self.kinematics(q, qt)
+        f = kin["foot"][0]
+        return {"foot_x": float(f[0]), "foot_z": float(f[1]), "foot_pitch": float(f[2]),
+                "forward_speed": float(qt[0]), "foot_y": float(kin["foot_y"][0]),
+                "foot_yaw": float(kin["foot_yaw"][0]), "foot_roll": float(kin["foot_roll"][0])}
 
     def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
         """Head centre x, z [m], rotor angle [rad] (wrapped to [−π, π): one sample) and speed

@@ -15,7 +15,8 @@ if TYPE_CHECKING:
 
 #: signal name → (unit, meaning): the one table of the recorded and streamed quantities; the
 #: trajectory files (:data:`cbh_exu.app.outputs.UNITS`) and the FMU's outputs
-#: (:data:`cbh_exu.fmu.build.OUTPUT_UNITS`) read it. Frames: x forward, z up; angles CCW.
+#: (:data:`cbh_exu.fmu.build.OUTPUT_UNITS`) read it. Frames: x forward, z up, y lateral to
+#: the left; angles CCW. The lateral signals exist for the spatial robot (robot.kind=spatial).
 SIGNALS: dict[str, tuple[str, str]] = {
     "t": ("s", "time"),
     "foot_x": ("m", "forward position x of the foot's middle"),
@@ -27,6 +28,11 @@ SIGNALS: dict[str, tuple[str, str]] = {
     "rotor_speed": ("rad/s", "rotor speed relative to the head, in the commanded sense"),
     "rotor_speed_cmd": ("rad/s", "commanded rotor speed"),
     "forward_speed": ("m/s", "forward speed: foot velocity vx"),
+    "foot_y": ("m", "lateral position y of the foot's middle, + = to the left (spatial robot)"),
+    "foot_yaw": ("rad", "heading (yaw) of the foot, + = counter-clockwise seen from above"
+                        " (spatial robot)"),
+    "foot_roll": ("rad", "roll of the foot about the forward axis, + = left side up (spatial"
+                         " robot)"),
     "contact_fz": ("N", "normal contact force"),
     "contact_fx": ("N", "tangential contact force (+ = forward)"),
     "contact_state": ("", "contact state: 0 air, 1 stick, 2 slide"),

@@ -81,6 +81,9 @@ log = logging.getLogger(__name__)
 #: Names of the scalar outputs of :meth:`Stepper.outputs` besides the per-contact-point ones.
 OUTPUT_NAMES = ("foot_x", "foot_z", "foot_pitch", "head_x", "head_z", "rotor_angle",
                 "rotor_speed", "forward_speed")
+#: the spatial robot's outputs beyond those (after the contact outputs: the planar outputs keep
+#: their order)
+LATERAL_OUTPUT_NAMES = ("foot_y", "foot_yaw", "foot_roll")
 
 
 #: [s] the solver's time counts as at a communication point within this distance of it: Exudyn
@@ -94,6 +97,20 @@ MIN_STEP = 1e-9
 def contact_output_names(n_points: int) -> list[str]:
     """``contact{j}_fn``, ``contact{j}_ft``, ``contact{j}_state`` for j = 0 … n_points-1."""
     return [f"contact{j}_{k}" for j in range(n_points) for k in ("fn", "ft", "state")]
+
+
+def n_contact_points(p: HopperParams) -> int:
+    """The robot's number of contact points: the spatial robot's four foot corners, the planar
+    robot's ``contact.points``."""
+    return 4 if p.robot.kind == "spatial" else int(p.contact.points)
+
+
+def output_names(p: HopperParams) -> list[str]:
+    """Every output of :meth:`Stepper.outputs` for the robot of ``p``, in the FMU's order:
+    :data:`OUTPUT_NAMES`, the contact points' (:func:`contact_output_names`) and, for the
+    spatial robot, :data:`LATERAL_OUTPUT_NAMES`."""
+    names = list(OUTPUT_NAMES) + contact_output_names(n_contact_points(p))
+    return names + list(LATERAL_OUTPUT_NAMES) if p.robot.kind == "spatial" else names
 
 
 _LIVE: weakref.WeakSet = weakref.WeakSet()
@@ -336,26 +353,33 @@ class Stepper:
         return np.array(sd.GetODE2Coordinates()), np.array(sd.GetODE2Coordinates_t())
 
     def outputs(self) -> dict[str, float]:
-        """Foot x, z, pitch, head x, z, rotor angle and speed, forward speed, contact data.
+        """Foot x, z, pitch, head x, z, rotor angle and speed, forward speed, contact data and,
+        for the spatial robot, the foot's y, yaw and roll (:func:`output_names`).
 
         Rotor angle and speed are relative to the head and counted in the commanded sense
         (``head.direction``·φ), so ``rotor_speed`` tends to ``omega_command``. ``contact{j}_fn`` /
-        ``_ft`` are the normal and tangential force [N] of contact point j (back to front), and
-        ``contact{j}_state`` its code (0 air, 1 stick, 2 slide).
+        ``_ft`` are the normal and tangential (forward) force [N] of contact point j (back to
+        front; the spatial robot's corners: back left, back right, front left, front right), and
+        ``contact{j}_state`` its code (0 air, 1 stick, 2 slide). The foot's signals are the
+        robot's (``foot_outputs``: a planar robot's ``q[0:3]``, the spatial robot's kinematics).
         """
         q, qt = self.state_vectors()
         head_x, head_z, rotor_angle, rotor_speed = self.robot.head_rotor(q, qt)
         d = self.p.head.direction
-        out = {  # the foot is q[0:3] (reference 0) in every robot
-            "foot_x": float(q[0]), "foot_z": float(q[1]), "foot_pitch": float(q[2]),
+        foot = self.robot.foot_outputs(q, qt)
+        out = {
+            "foot_x": foot["foot_x"], "foot_z": foot["foot_z"], "foot_pitch": foot["foot_pitch"],
             "head_x": head_x, "head_z": head_z,
             "rotor_angle": d * rotor_angle, "rotor_speed": d * rotor_speed,
-            "forward_speed": float(qt[0]),
+            "forward_speed": foot["forward_speed"],
         }
         for j, (fx, fz) in enumerate(self.robot.contact_forces(q, qt)):
             out[f"contact{j}_fn"] = float(fz)
             out[f"contact{j}_ft"] = float(fx)
             out[f"contact{j}_state"] = int(self.robot.points[j].state.code)
+        for name in LATERAL_OUTPUT_NAMES:
+            if name in foot:
+                out[name] = foot[name]
         return out
 
     # ----------------------------------------------------------------------------------------
