@@ -266,6 +266,48 @@ def run_robustness(cfg: Any, params: HopperParams, outdir: Path) -> int:
     return 0
 
 
+def run_lateral(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: lateral``: the spatial robot's perturbations of ``cfg.task`` (``lateral.csv``,
+    ``lateral_path.png``, the summary line); exit 1 when no perturbation ran."""
+    from ..files import atomic_write
+    from ..studies import lateral
+    from ..studies.plots import design_label
+    from ..studies.pool import Interrupted
+
+    refuse_sweep_keys(cfg, "lateral")
+    task = task_dict(cfg)
+    check_keys(task, ("perturbations", "robust"))
+    if params.robot.kind != "spatial":
+        raise StudyConfigError("task=lateral needs robot.kind=spatial (add robot=spatial): the"
+                               " planar robot has no lateral motion")
+    rows = lateral.parse_perturbations(task.get("perturbations"))
+    from ..checks import problems
+
+    for j, row in enumerate(rows):
+        found = problems(lateral.perturbed(params, row))
+        if found:
+            raise StudyConfigError(f"task.perturbations[{j}] ({lateral.label(row)}): {found[0]}")
+    robust = robust_of(cfg, task)
+    say(f"lateral: {len(rows)} perturbations x {robust or 1} start(s) of"
+        f" {params.sim.t_end:.3g} s", error=True)
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    text = config_text(cfg)
+    if text:
+        atomic_write(outdir / "config.yaml", text)
+    try:
+        res = lateral.run_lateral(params, rows, robust=robust, workers=workers_of(cfg))
+    except Interrupted as exc:
+        return _interrupted("lateral", outdir, exc)
+    files = lateral.write_outputs(res, outdir, design_label(params))
+    for r in res.rows:
+        say(f"  {r['perturbation']:<34} heading {r['heading_per_metre']:+.4g} rad/m, lateral"
+            f" drift {r['lateral_drift']:+.4g} m, max roll {r['max_roll']:.3g} rad,"
+            f" {'fell sideways' if r['fell_sideways'] else 'upright'}")
+    say(lateral.summary_line(res, files["csv"]))
+    return 0 if any(r.get("ok") for r in res.rows) else 1
+
+
 def run_search(cfg: Any, params: HopperParams, outdir: Path) -> int:
     """``kind: search``: the study of ``cfg.task`` from ``params``; 128 + signal after an
     interruption (the CLI prints how to resume)."""

@@ -50,6 +50,10 @@ TASKS: dict[str, TaskKind] = {
                          resumable=True, recording=True),
     "robustness": TaskKind(f"{_R}:run_robustness", "one design from K initial rotor phases:"
                            " robustness.csv, the speed's median and spread", recording=True),
+    "lateral": TaskKind(f"{_R}:run_lateral", "the spatial robot (robot=spatial) perturbed out"
+                        " of its plane (roll, heading, rotor offset, clamp yaw): heading drift"
+                        " per metre, lateral drift, max roll, upright; lateral.csv,"
+                        " lateral_path.png", recording=True),
     "search": TaskKind(f"{_R}:run_search", "all design parameters at once with Optuna"
                        " (CMA-ES, TPE, random): trials.csv, best_design.yaml, study.db",
                        resumable=True),

@@ -404,7 +404,9 @@ class Robot:
                       doc="planar (x-z plane) or spatial (3-D rigid bodies, lateral motion)")
     initial_roll: float = param(0.0, unit="rad", bounds=(-0.5 * math.pi, 0.5 * math.pi),
                                 doc="roll of the robot about the forward axis at t = 0, + = left"
-                                    " side up; it rests on the lower long edge (spatial)")
+                                    " side up; it rests on the lower long edge (a static start:"
+                                    " its equilibrium tilted onto that edge, released at rest)"
+                                    " (spatial)")
     initial_yaw: float = param(0.0, unit="rad",
                                doc="heading at t = 0, + = counter-clockwise seen from above"
                                    " (spatial)")
