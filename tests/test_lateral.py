@@ -91,3 +91,59 @@ def test_robust_k_goes_through_evaluate_and_the_path_is_the_median_starts() -> N
     assert ev.metrics["n_starts"] == 2 and path.shape[1] == 2
     assert np.array_equal(path, res.paths[1])
     assert math.isfinite(res.rows[1]["heading_per_metre"])
+
+
+# ------------------------------------------------------------------------------------------------
+# turning as a design variable: sweeps and searches reach every parameter group
+
+
+def test_tasks_and_search_boxes_reach_every_group() -> None:
+    """The task schema and the search box read the groups from params.GROUP_CLASSES: the
+    spatial robot's head.rotor_offset_y and design.clamp_yaw, start.* and robot.* keys, the
+    optional design.poisson_ratio (None: the material's, 0.33 for aluminium)."""
+    from cbh_exu.params import GROUP_CLASSES
+    from cbh_exu.studies.space import parse_space
+    from cbh_exu.studies.task_spec import numeric_parameters, task_from_dict
+
+    keys = numeric_parameters()
+    assert {k.split(".")[0] for k in keys} == set(GROUP_CLASSES)
+    for key in ("head.rotor_offset_y", "design.clamp_yaw", "design.poisson_ratio",
+                "start.spin_up_time", "robot.initial_roll", "robot.initial_yaw", "beam.n_elements"):
+        assert key in keys, key
+    assert "beam.n_elements" not in numeric_parameters(floats_only=True)
+    task = task_from_dict({"name": "t", "mode": "scale", "couplings": {
+        "head.rotor_offset_y": 1, "start.spin_up_time": 1, "design.clamp_yaw": -1}})
+    assert task.coupled == ["head.rotor_offset_y", "start.spin_up_time", "design.clamp_yaw"]
+    box = parse_space({"head.rotor_offset_y": {"abs": 0.01}, "design.poisson_ratio": {"rel": 0.1},
+                       "design.clamp_yaw": {"low": -0.05, "high": 0.05}}, P)
+    assert [d.low for d in box.dims] == pytest.approx([-0.01, 0.297, -0.05])
+    q = box.apply(P, box.from_unit([0.75, 0.5, 0.5]))
+    assert q.head.rotor_offset_y == pytest.approx(0.005) and q.design.poisson_ratio == \
+        pytest.approx(0.33)
+
+
+def test_the_rotor_offset_task_sweeps_the_offset_itself() -> None:
+    from cbh_exu.app.task_files import load_task
+    from cbh_exu.studies.task_points import coupled_point, eps_values
+
+    task = load_task("rotor_offset")
+    assert task.mode == "value" and task.parameter == "head.rotor_offset_y"
+    eps = eps_values(task, None, None)
+    assert eps[0] == -0.01 and eps[-1] == 0.01 and 0.0 in list(eps)
+    q, info = coupled_point(task, P, 0.004)
+    assert q.head.rotor_offset_y == 0.004 and info == {"head.rotor_offset_y": 0.004}
+
+
+def test_a_spatial_study_is_confirmed_by_a_chain_model() -> None:
+    """A converged-model study of the spatial robot is confirmed by the Hencky chain of 48 (its
+    beam must be a chain: no ANCF); the planar robot's by ANCF-16 as before."""
+    from cbh_exu.checks import problems
+    from cbh_exu.params.models import apply_model, confirming_model
+    from cbh_exu.studies.confirm import confirming_params
+
+    conv = apply_model(P, "converged")
+    assert confirming_model(conv) == "hencky48"
+    assert confirming_model(conv.replace(robot={"kind": "planar"})) == "ancf16"
+    q = confirming_params(conv)
+    assert q.beam.kind == "hencky_chain" and q.beam.n_elements == 48 and problems(q) == []
+    assert confirming_model(q) == "converged"

@@ -18,7 +18,8 @@ The presets live here once; ``conf/model/<name>.yaml`` selects the same config-g
 :data:`CONFIRMED_BY` names the model that confirms a study's recommended design: a study in the
 report model is confirmed in the converged one; a study in the converged model by ``ancf16``,
 the ANCF beam of 16 elements with the physical start (a different discretization of the same
-continuum beam).
+continuum beam); the spatial robot's (a chain robot: no ANCF) by ``hencky48``, its Hencky chain
+refined twice.
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ from typing import Any
 
 from .groups import BeamModel, HopperParams, Start
 
-__all__ = ["CONFIRMED_BY", "DEFAULT_MODEL", "MODELS", "apply_model", "confirming_model",
-           "model_of"]
+__all__ = ["CONFIRMED_BY", "DEFAULT_MODEL", "MODELS", "SPATIAL_CONFIRMED_BY", "apply_model",
+           "confirming_model", "model_of"]
 
 #: model name -> the groups it sets (group -> field -> value)
 MODELS: dict[str, dict[str, dict[str, Any]]] = {
@@ -39,13 +40,20 @@ MODELS: dict[str, dict[str, dict[str, Any]]] = {
     # the check of the converged model (not a config preset): ANCF-16 with the physical start
     "ancf16": {"beam": {"kind": "ancf", "n_elements": 16},
                "start": {"kind": "static", "spin_up_time": 0.5}},
+    # the spatial robot's check of the converged model (its beam is a chain: no ANCF): the
+    # Hencky chain refined twice, the physical start
+    "hencky48": {"beam": {"kind": "hencky_chain", "n_elements": 48},
+                 "start": {"kind": "static", "spin_up_time": 0.5}},
 }
 #: the presets of ``conf/model/`` (the others are checks)
 PRESETS = ("report", "converged")
 DEFAULT_MODEL = "converged"
 #: a study's model -> the model that confirms its recommended design
 CONFIRMED_BY: dict[str, str] = {"report": "converged", "converged": "ancf16",
-                                "custom": "converged", "ancf16": "converged"}
+                                "custom": "converged", "ancf16": "converged",
+                                "hencky48": "converged"}
+#: the spatial robot's (robot.kind=spatial, chain beams only): ANCF's place taken by hencky48
+SPATIAL_CONFIRMED_BY: dict[str, str] = {**CONFIRMED_BY, "converged": "hencky48"}
 
 
 def apply_model(p: HopperParams, name: str) -> HopperParams:
@@ -66,8 +74,10 @@ def model_of(p: HopperParams) -> str:
 
 
 def confirming_model(p: HopperParams) -> str:
-    """The model that confirms a design recommended by a study computed like ``p``."""
-    return CONFIRMED_BY[model_of(p)]
+    """The model that confirms a design recommended by a study computed like ``p`` (the spatial
+    robot's: :data:`SPATIAL_CONFIRMED_BY`, its beam being a chain)."""
+    table = SPATIAL_CONFIRMED_BY if p.robot.kind == "spatial" else CONFIRMED_BY
+    return table[model_of(p)]
 
 
 # the presets name real fields

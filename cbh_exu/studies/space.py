@@ -25,8 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from ..params import GROUP_CLASSES, HopperParams
+from ..params import HopperParams
 from .task_points import get_value
+from .task_spec import numeric_parameters
 
 #: parameters that only the ellipse shape uses
 _ELLIPSE_ONLY = ("design.depth", "design.height")
@@ -111,15 +112,11 @@ class SearchSpace:
         return [{"path": d.path, "low": d.low, "high": d.high, "log": d.log} for d in self.dims]
 
 
-def _float_parameters(base: HopperParams) -> set[str]:
-    out = set()
-    for group in GROUP_CLASSES:
-        node = getattr(base, group)
-        for name, value in vars(node).items():
-            if isinstance(value, float) or (group == "design" and name in (
-                    "youngs_modulus", "density", "yield_strength")):
-                out.add(f"{group}.{name}")
-    return out
+def _float_parameters() -> set[str]:
+    """The float parameters of every group (:func:`cbh_exu.studies.task_spec.numeric_parameters`:
+    the spatial robot's ``head.rotor_offset_y``, ``design.clamp_yaw`` and the optional
+    ``design.poisson_ratio`` as well)."""
+    return set(numeric_parameters(floats_only=True))
 
 
 def _num(where: str, key: str, value: Any) -> float:
@@ -133,7 +130,7 @@ def parse_space(spec: Any, base: HopperParams, where: str = "task.params") -> Se
     if not isinstance(spec, Mapping) or not spec:
         raise SpaceError(f"{where} must map parameters to ranges, e.g. {{design.thickness:"
                          f" {{low: 0.8e-3, high: 1.6e-3, log: true}}}} (got {spec!r})")
-    allowed = _float_parameters(base)
+    allowed = _float_parameters()
     dims = []
     for path, rng in spec.items():
         if path not in allowed:

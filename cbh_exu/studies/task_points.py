@@ -152,6 +152,8 @@ def get_value(p: HopperParams, path: str) -> float:
         return p.design.rho
     if v is None and path == "design.yield_strength":
         return p.design.sigma_y
+    if v is None and path == "design.poisson_ratio":
+        return p.design.nu
     return float(v)
 
 

@@ -24,7 +24,9 @@ Schema of a sweep task (every key but ``name`` has a default)::
     description: "..."
 
 Parameter paths are ``group.field`` of :class:`cbh_exu.params.HopperParams` with a numeric
-field (``design.width``, ``design.omega``, ``beam.joint_damping_d``, ``head.mass_top_M``, ...).
+field, of any group (:func:`numeric_parameters`: ``design.width``, ``design.omega``,
+``beam.joint_damping_d``, ``head.mass_top_M``, ``head.rotor_offset_y``, ``start.spin_up_time``,
+``robot.initial_roll``, ...).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from ..params import BeamModel, Contact, Design, Foot, Head, HopperParams, Sim
+from ..params import GROUP_CLASSES
 
 __all__ = [
     "FOLLOW",
@@ -49,25 +51,25 @@ __all__ = [
 MODES = ("scale", "value")
 KINDS = ("sweep", "optimize")
 FOLLOW = ("scale", "add", "none")
-_GROUPS = {"design": Design, "foot": Foot, "head": Head, "contact": Contact, "beam": BeamModel,
-           "sim": Sim}
+#: a field's type (its annotation) that holds a number: an int, a float or an optional float
+#: (None: the material's value)
+_NUMERIC_TYPES = {"int": int, "float": float, "float | None": float}
 
 
 class TaskError(ValueError):
     """A task definition or a sweep request is invalid; the message is one line."""
 
 
-def numeric_parameters() -> list[str]:
-    """Every ``group.field`` path with a float/int value that a task may couple."""
+def numeric_parameters(*, floats_only: bool = False) -> list[str]:
+    """Every ``group.field`` path with a numeric value that a task may couple or a search may
+    vary: the numeric fields of every parameter group (:data:`cbh_exu.params.GROUP_CLASSES`:
+    design, foot, head, contact, beam, sim, start, robot), the optional floats (E, ρ, σ_y, ν:
+    None = the material's) included; ``floats_only`` leaves the integers out."""
     out = []
-    defaults = HopperParams()
-    for gname in _GROUPS:
-        group = getattr(defaults, gname)
-        for f in fields(group):
-            v = getattr(group, f.name)
-            if isinstance(v, (int, float)) and not isinstance(v, bool):
-                out.append(f"{gname}.{f.name}")
-            elif f.name in ("youngs_modulus", "density", "yield_strength"):  # Optional
+    for gname, cls in GROUP_CLASSES.items():
+        for f in fields(cls):
+            kind = _NUMERIC_TYPES.get(str(f.type))
+            if kind is float or (kind is int and not floats_only):
                 out.append(f"{gname}.{f.name}")
     return out
 
