@@ -18,8 +18,13 @@ with ``robot.kind = spatial``; the lateral signals come from its kinematics (``f
 
     PYTHONPATH=. nice python bench/spatial_study.py [--parts equivalence heading clamp turn]
         [--offsets 0.001 0.002 0.005 0.01] [--clamp-yaws 0.02 0.05] [--turn-offset 0.01]
-        [--turn-t 30] [--json out.json]
+        [--turn-t 30] [--json out.json] [--model report|converged] [--omega W]
         [--plot bench/spatial_turn.png]
+
+``--model converged`` computes every run in that model (Hencky chain of 24, the static start and
+the 0.5 s spin-up; :mod:`cbh_exu.params.models`) at ``--omega`` (default 21 rad/s, where its
+robot hops; the report's start and chain otherwise, at 20 rad/s); the heading rows then also
+give the metrics ``heading_per_metre`` [rad/m] and ``path_speed`` [m/s] of the 8 s window.
 
 Figures: bench/RESULTS.md, section "The spatial robot (issue 20)".
 """
@@ -36,15 +41,25 @@ import numpy as np
 
 from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.params import HopperParams
+from cbh_exu.params.models import apply_model
 from cbh_exu.simulation import simulate
 
 OMEGA = {"rigid_chain": 20.0, "hencky_chain": 21.0}
+#: the model of every run (None: the report's start with the beam kind asked for)
+MODEL: list[str | None] = [None]
+#: the lateral metrics printed and stored per run
+LATERAL = ("heading_per_metre", "path_speed", "lateral_drift", "heading_change", "max_roll",
+           "fell_sideways")
 
 
 def run(kind: str, robot: str, omega: float, t_end: float = 10.0, **groups) -> dict:
     """One run: metrics and lateral figures."""
-    p = HopperParams().replace(
-        robot={"kind": robot, **groups.pop("robot", {})}, beam={"kind": kind},
+    p = HopperParams().replace(beam={"kind": kind})
+    if MODEL[0] is not None:
+        p = apply_model(p, MODEL[0])
+        kind = p.beam.kind
+    p = p.replace(
+        robot={"kind": robot, **groups.pop("robot", {})},
         design={"omega": omega, **groups.pop("design", {})},
         sim={"t_end": t_end, "record_every": 10 if t_end > 10 else 1},
         **groups)
@@ -54,7 +69,7 @@ def run(kind: str, robot: str, omega: float, t_end: float = 10.0, **groups) -> d
     m = compute_metrics(res)
     out = {"kind": kind, "robot": robot, "omega": omega, "ok": res.ok, "reason": res.reason,
            "cpu": cpu, "wall": wall,
-           **{k: m.get(k) for k in ("speed", "gait", "fallen", "success")}}
+           **{k: m.get(k) for k in ("speed", "gait", "fallen", "success", *LATERAL)}}
     tr = res.trajectory
     kin = res.robot.kinematics(tr.q, tr.qt)
     out["x_end"] = float(kin["foot"][-1, 0])
@@ -82,6 +97,9 @@ def _row(r: dict, extra: str = "") -> str:
         lat = (f" y_end {1e3 * r['y_end']:+9.3f} mm  yaw_end {r['yaw_end']:+.5f} rad"
                f"  max|y| {r['max_abs_y']:.2e}  max|yaw| {r['max_abs_yaw']:.2e}"
                f"  max|roll| {r['max_abs_roll']:.2e}")
+    if r["robot"] == "spatial" and r.get("heading_per_metre") is not None:
+        lat += (f"  heading {r['heading_per_metre']:+.5f} rad/m  path_speed"
+                f" {r['path_speed']:.5f} m/s")
     return (f"{r['kind']:<13} {r['robot']:<8} {extra}omega {r['omega']:5.2f}"
             f" speed {r['speed']:.6f} m/s  {r['gait']}{lat}  cpu {r['cpu']:.1f} s"
             f"{'' if r['ok'] else '  FAILED: ' + r['reason']}")
@@ -97,13 +115,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--turn-t", type=float, default=30.0)
     ap.add_argument("--json", default="")
     ap.add_argument("--plot", default="")
+    ap.add_argument("--model", choices=["report", "converged"], default=None)
+    ap.add_argument("--omega", type=float, default=None)
     a = ap.parse_args(argv)
-    store: dict = {}
+    MODEL[0] = a.model
+    if a.model == "converged":
+        a.kinds = ["hencky_chain"]  # the model's chain (Hencky, N = 24)
+    omega = dict(OMEGA)
+    if a.omega is not None:
+        omega = dict.fromkeys(OMEGA, a.omega)
+    elif a.model == "converged":
+        omega["hencky_chain"] = 21.0
+    kind0 = a.kinds[0]
+    store: dict = {"model": a.model, "omega": omega}
     if "equivalence" in a.parts:
         print("== planar equivalence (symmetric design, 10 s)", flush=True)
         for kind in a.kinds:
-            pl = run(kind, "planar", OMEGA[kind])
-            sp = run(kind, "spatial", OMEGA[kind])
+            pl = run(kind, "planar", omega[kind])
+            sp = run(kind, "spatial", omega[kind])
             print(_row(pl), flush=True)
             print(_row(sp), flush=True)
             dv = 100.0 * (sp["speed"] - pl["speed"]) / pl["speed"]
@@ -115,27 +144,26 @@ def main(argv: list[str] | None = None) -> int:
                                             "max_abs_yaw": sp["max_abs_yaw"],
                                             "max_abs_roll": sp["max_abs_roll"]}
     if "heading" in a.parts:
-        print("== heading sensitivity to head.rotor_offset_y (rigid chain, 10 s)", flush=True)
-        for d in a.offsets:
-            for sign in (1.0, -1.0):
-                r = run("rigid_chain", "spatial", OMEGA["rigid_chain"],
-                        head={"rotor_offset_y": sign * d})
+        print(f"== heading sensitivity to head.rotor_offset_y ({kind0}, 10 s)", flush=True)
+        for d in [0.0, *a.offsets]:
+            for sign in ((1.0,) if d == 0 else (1.0, -1.0)):
+                r = run(kind0, "spatial", omega[kind0], head={"rotor_offset_y": sign * d})
                 print(_row(r, f"d {1e3 * sign * d:+6.1f} mm "), flush=True)
                 store[f"heading/{sign * d:+.4f}"] = {
                     k: r.get(k) for k in ("speed", "gait", "y_end", "yaw_end", "max_abs_roll",
-                                          "fallen", "success", "ok")}
+                                          "fallen", "success", "ok", *LATERAL)}
     if "clamp" in a.parts:
-        print("== heading sensitivity to design.clamp_yaw (rigid chain, 10 s)", flush=True)
+        print(f"== heading sensitivity to design.clamp_yaw ({kind0}, 10 s)", flush=True)
         for c in a.clamp_yaws:
-            r = run("rigid_chain", "spatial", OMEGA["rigid_chain"], design={"clamp_yaw": c})
+            r = run(kind0, "spatial", omega[kind0], design={"clamp_yaw": c})
             print(_row(r, f"clamp_yaw {c:+.3f} rad "), flush=True)
             store[f"clamp/{c:+.4f}"] = {k: r.get(k) for k in (
-                "speed", "gait", "y_end", "yaw_end", "max_abs_roll", "fallen", "success", "ok")}
+                "speed", "gait", "y_end", "yaw_end", "max_abs_roll", "fallen", "success", "ok",
+                *LATERAL)}
     if "turn" in a.parts:
         d = a.turn_offset
         print(f"== turning: rotor_offset_y = {1e3 * d:.1f} mm, {a.turn_t:g} s", flush=True)
-        r = run("rigid_chain", "spatial", OMEGA["rigid_chain"], t_end=a.turn_t,
-                head={"rotor_offset_y": d})
+        r = run(kind0, "spatial", omega[kind0], t_end=a.turn_t, head={"rotor_offset_y": d})
         print(_row(r), flush=True)
         path, t = r["path"], r["t"]
         half = t >= 0.5 * t[-1]

@@ -129,7 +129,8 @@ def test_the_rotor_offset_task_sweeps_the_offset_itself() -> None:
     task = load_task("rotor_offset")
     assert task.mode == "value" and task.parameter == "head.rotor_offset_y"
     eps = eps_values(task, None, None)
-    assert eps[0] == -0.01 and eps[-1] == 0.01 and 0.0 in list(eps)
+    assert eps[0] == -0.01 and eps[-1] == 0.01 and len(eps) == 11
+    assert np.min(np.abs(eps)) < 1e-15  # the symmetric design is a point
     q, info = coupled_point(task, P, 0.004)
     assert q.head.rotor_offset_y == 0.004 and info == {"head.rotor_offset_y": 0.004}
 

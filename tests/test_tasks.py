@@ -164,7 +164,7 @@ def test_every_shipped_task_file_loads():
             continue  # simulate, optimize, fidelity, fmu, robustness, ...: their own runners
         assert load_task(path.stem).n_points == 11
         sweeps += 1
-    assert sweeps == 6  # frequency, stiffness, size, shape, offset_angle, leg_weight
+    assert sweeps == 7  # frequency, stiffness, size, shape, offset_angle, leg_weight, rotor_offset
     stages, rounds, accept = parse_stages(load_task_dict("optimize"), load_task)
     assert [s.task.name for s in stages] == ["frequency", "stiffness", "size", "shape"]
     assert rounds == 1 and accept == "improve"

@@ -8,7 +8,7 @@ kind: sweep
 mode: value
 parameter: head.rotor_offset_y
 eps_range: [-0.01, 0.01]  # [m] +-10 mm (the rotor's radius is 35 mm, the beam 30 mm wide)
-n_points: 5
+n_points: 11              # 2 mm apart
 follow: add               # in task=optimize: eps_range + (current offset - nominal)
 nominal: 0.0
 description: lateral rotor offset head.rotor_offset_y [m], swept directly (robot=spatial)
