@@ -78,3 +78,17 @@ def test_report_reproduction_gives_a_verdict_per_statement(executed) -> None:
     for t in topics:
         assert any(t in s for s in verdicts), (t, verdicts)
     assert len(verdicts) == len(topics)
+
+
+def test_spatial_notebook_turns_and_measures_its_heading_sensitivity(executed) -> None:
+    """notebooks/spatial.ipynb: the straight design has no heading drift, the turning one turns
+    clockwise (a rotor to the left), and the sensitivity to the offset is negative and mirror
+    symmetric."""
+    lines = stream_text(executed(NB_DIR / "spatial.ipynb"))
+    straight = next(s for s in lines if s.startswith("straight (d = 0):"))
+    assert "heading +0.0000 rad/m" in straight and "upright" in straight
+    radius = next(s for s in lines if s.startswith("turning radius R ="))
+    assert float(radius.split()[3]) > 0 and "clockwise" in radius
+    sens = next(s for s in lines if s.startswith("heading sensitivity:"))
+    assert float(sens.split()[2]) < 0
+    assert abs(float(sens.split("=")[-1].split()[0])) < 1e-6  # k(+d) + k(-d)
