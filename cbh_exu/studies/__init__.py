@@ -20,6 +20,8 @@ plain values; only their CLI adapters (``run_from_config``) read a DictConfig, a
 - :mod:`cbh_exu.studies.plots` -- speed versus ε, the best point and the edge of the range;
 - :mod:`cbh_exu.studies.robustness`, :mod:`cbh_exu.studies.continuation` -- K rotor phases of
   one design; a frequency sweep carried in one run;
+- :mod:`cbh_exu.studies.lateral` -- the spatial robot perturbed out of its plane
+  (``task=lateral``): heading drift per metre, lateral drift, roll, upright;
 - ``task=search`` (Optuna): :mod:`~cbh_exu.studies.search` (the study loop, outputs),
   :mod:`~cbh_exu.studies.study` (storage, sampler, budget, stale trials),
   :mod:`~cbh_exu.studies.space` (the box of parameters), :mod:`~cbh_exu.studies.constraints`
