@@ -11,6 +11,10 @@ with ``robot.kind = spatial``; the lateral signals come from its kinematics (``f
   heading change and lateral drift of the foot's middle over 10 s, speed, whether it stays
   upright (largest |roll|, the head never down), the gait;
 - ``clamp``: ``design.clamp_yaw`` for each ``--clamp-yaws`` [rad] instead of an offset rotor;
+- ``tip``: the symmetric design released from rest rolled by each ``--rolls`` [rad] (1.5 s):
+  the static tip-over angle atan(W/2/h) of its centre of mass h above the foot, and per roll the
+  largest |roll|, the roll at the end and ``fell_sideways`` (the criterion |roll| >= π/2 of
+  :data:`cbh_exu.analysis.metrics.FELL_ROLL`);
 - ``turn``: one perturbed design run longer (``--turn-t`` s): the foot's path from above, a
   least-squares circle through its second half (radius [m], the rms distance of the path from
   it), the rate at which the foot goes round the centre against its heading rate, and the speed
@@ -52,14 +56,14 @@ LATERAL = ("heading_per_metre", "path_speed", "lateral_drift", "heading_change",
            "fell_sideways")
 
 
-def run(kind: str, robot: str, omega: float, t_end: float = 10.0, **groups) -> dict:
+def run(kind: str, robot_kind: str, omega: float, t_end: float = 10.0, **groups) -> dict:
     """One run: metrics and lateral figures."""
     p = HopperParams().replace(beam={"kind": kind})
     if MODEL[0] is not None:
         p = apply_model(p, MODEL[0])
         kind = p.beam.kind
     p = p.replace(
-        robot={"kind": robot, **groups.pop("robot", {})},
+        robot={"kind": robot_kind, **groups.pop("robot", {})},
         design={"omega": omega, **groups.pop("design", {})},
         sim={"t_end": t_end, "record_every": 10 if t_end > 10 else 1},
         **groups)
@@ -67,7 +71,7 @@ def run(kind: str, robot: str, omega: float, t_end: float = 10.0, **groups) -> d
     res = simulate(p)
     cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     m = compute_metrics(res)
-    out = {"kind": kind, "robot": robot, "omega": omega, "ok": res.ok, "reason": res.reason,
+    out = {"kind": kind, "robot": robot_kind, "omega": omega, "ok": res.ok, "reason": res.reason,
            "cpu": cpu, "wall": wall,
            **{k: m.get(k) for k in ("speed", "gait", "fallen", "success", *LATERAL)}}
     tr = res.trajectory
@@ -77,7 +81,7 @@ def run(kind: str, robot: str, omega: float, t_end: float = 10.0, **groups) -> d
         y, yaw, roll = kin["foot_y"], kin["foot_yaw"], kin["foot_roll"]
         out.update(y_end=float(y[-1]), yaw_end=float(yaw[-1]), max_abs_y=float(np.max(np.abs(y))),
                    max_abs_yaw=float(np.max(np.abs(yaw))),
-                   max_abs_roll=float(np.max(np.abs(roll))),
+                   max_abs_roll=float(np.max(np.abs(roll))), roll_end=float(roll[-1]),
                    path=np.stack([kin["foot"][:, 0], y, yaw], axis=1), t=tr.t)
     return out
 
@@ -115,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--turn-t", type=float, default=30.0)
     ap.add_argument("--json", default="")
     ap.add_argument("--plot", default="")
+    ap.add_argument("--rolls", nargs="*", type=float, default=[0.3, 0.55, 0.6, 0.75, 0.85])
     ap.add_argument("--model", choices=["report", "converged"], default=None)
     ap.add_argument("--omega", type=float, default=None)
     a = ap.parse_args(argv)
@@ -160,6 +165,28 @@ def main(argv: list[str] | None = None) -> int:
             store[f"clamp/{c:+.4f}"] = {k: r.get(k) for k in (
                 "speed", "gait", "y_end", "yaw_end", "max_abs_roll", "fallen", "success", "ok",
                 *LATERAL)}
+    if "tip" in a.parts:
+        from cbh_exu.robots.registry import build_robot
+
+        q = HopperParams().replace(robot={"kind": "spatial"}, beam={"kind": kind0})
+        q = apply_model(q, MODEL[0]) if MODEL[0] else q
+        robot = build_robot(q)
+        robot.mbs.Assemble()
+        z = np.zeros((1, robot.n))
+        kin0 = robot.kinematics(z, z)
+        h = float(kin0["com_3d"][0, 2] - kin0["foot_3d"][0, 2])
+        tip = math.atan(0.5 * q.foot.width_W / h)
+        print(f"== released rolled ({kind0}, 1.5 s): centre of mass {1e3 * h:.1f} mm above the"
+              f" foot, static tip-over angle {tip:.4f} rad", flush=True)
+        store["tip"] = {"h_com": h, "tip_angle": tip}
+        for roll in a.rolls:
+            r = run(kind0, "spatial", omega[kind0], t_end=1.5, robot={"initial_roll": roll})
+            print(f"  roll {roll:.3f} rad: max_roll {r.get('max_roll'):.4f} rad, roll at the end"
+                  f" {r['roll_end']:+.4f} rad, fell_sideways {r.get('fell_sideways')}, success"
+                  f" {r.get('success')}, fallen (head down) {r.get('fallen')}", flush=True)
+            store[f"tip/{roll:.3f}"] = {k: r.get(k) for k in ("max_roll", "roll_end",
+                                                                "fell_sideways", "success",
+                                                                "fallen", "ok")}
     if "turn" in a.parts:
         d = a.turn_offset
         print(f"== turning: rotor_offset_y = {1e3 * d:.1f} mm, {a.turn_t:g} s", flush=True)
