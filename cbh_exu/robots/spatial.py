@@ -149,9 +149,8 @@ class SpatialChainRobot(SpatialFootContact):
     HopperModel` whose kinematics carry the planar keys plus the lateral signals."""
 
     def __init__(self, p: HopperParams, beam: ChainBeam | None = None, *, static: bool = False):
-        #: a static twin (:meth:`static_twin`): the parameters of the robot it stands in for
+        #: a static twin (:meth:`static_twin`), not the simulated robot
         self.static = bool(static)
-        self.target_p = p
         if self.static:  # upright, heading 0, the Python contact (placement: static_placement)
             p = p.replace(robot={"initial_roll": 0.0, "initial_yaw": 0.0},
                           contact={"backend": "python"})
@@ -198,12 +197,12 @@ class SpatialChainRobot(SpatialFootContact):
         return cls.from_params(p, static=True)
 
     # ----------------------------------------------------------------------------------------
-    def _body(self, pos, rotvec, mass: float, inertia, *, q0=None, v0=(0.0,) * 6
-              ) -> tuple[int, int]:
+    def _body(self, pos, rotvec, mass: float, inertia, *, q0=None, v0=(0.0,) * 6,
+              foot: bool = False) -> tuple[int, int]:
         """A Lie-group rigid body with its centre of mass at its node, and its weight (a static
-        twin's bodies other than the foot: on a Tait-Bryan node, :meth:`static_twin`)."""
+        twin's bodies but the ``foot``: on a Tait-Bryan node, :meth:`static_twin`)."""
         mbs = self.mbs
-        if self.static and self.foot_node is not None:
+        if self.static and not foot:
             node = mbs.AddNode(eii.NodeRigidBodyRxyz(
                 referenceCoordinates=[float(c) for c in (*pos, *self._reference_rotation(rotvec))],
                 initialCoordinates=[0.0] * 6, initialVelocities=[0.0] * 6,
@@ -224,10 +223,10 @@ class SpatialChainRobot(SpatialFootContact):
         return node, body
 
     def _reference_rotation(self, rotvec) -> list[float]:
-        """The reference rotation coordinates of a body whose rotation vector is ``rotvec``: the
-        rotation vector itself on a Lie-group node, the Tait-Bryan angles x-y-z on a static
-        twin's node (:meth:`static_twin`)."""
-        if not (self.static and self.foot_node is not None):
+        """The reference rotation coordinates of a chain element or the rotor whose rotation
+        vector is ``rotvec``: the rotation vector itself on a Lie-group node, the Tait-Bryan
+        angles x-y-z on a static twin's node (:meth:`static_twin`)."""
+        if not self.static:
             return [float(c) for c in rotvec]
         return [float(c) for c in Rotation.from_rotvec(np.asarray(rotvec, float)).as_euler("XYZ")]
 
@@ -260,10 +259,9 @@ class SpatialChainRobot(SpatialFootContact):
 
         foot_rv = [0.0, 0.0, 0.0] if planar else [float(v) for v in
                                                  Rotation.from_matrix(a0).as_rotvec()]
-        self.foot_node = None
         self.foot_node, self.foot = self._body(
             [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], p.foot.mass_M, p.foot.inertia_tensor,
-            q0=[0.0, lift, 0.0, *foot_rv])
+            q0=[0.0, lift, 0.0, *foot_rv], foot=True)
 
         self.theta_ref = np.cumsum(b.rest_angles)  # rest absolute angles in the beam plane
         k_rot, d_rot = joint_stiffness(p, b)
