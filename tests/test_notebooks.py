@@ -88,7 +88,7 @@ def test_spatial_notebook_turns_and_measures_its_heading_sensitivity(executed) -
     straight = next(s for s in lines if s.startswith("straight (d = 0):"))
     assert "heading +0.0000 rad/m" in straight and "upright" in straight
     radius = next(s for s in lines if s.startswith("turning radius R ="))
-    assert float(radius.split()[3]) > 0 and "clockwise" in radius
+    assert float(radius.split()[4]) > 0 and "turns clockwise" in radius
     sens = next(s for s in lines if s.startswith("heading sensitivity:"))
     assert float(sens.split()[2]) < 0
     assert abs(float(sens.split("=")[-1].split()[0])) < 1e-6  # k(+d) + k(-d)
