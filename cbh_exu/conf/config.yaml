@@ -54,6 +54,9 @@ hydra:
         compare_methods  the report's procedure vs CMA-ES/TPE/random at equal budgets
         sensitivity      Sobol indices (SALib) of speed, hop height, CoT (task=gait_map: speed
                    over omega x stiffness with the structure's eigenfrequencies)
+        lateral    the spatial robot (robot=spatial) perturbed out of its plane: heading drift
+                   per metre, lateral drift, roll, upright (lateral.csv, lateral_path.png);
+                   task=rotor_offset robot=spatial: turning as a sweep of head.rotor_offset_y
         Available task files: see "task:" below.
 
       Parameters (KEY=VALUE; unit, report symbol, meaning (bounds); now = the value of this run;
