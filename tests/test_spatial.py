@@ -25,11 +25,12 @@ from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.analysis.structure import _static_settings
 from cbh_exu.checks import problems
 from cbh_exu.params import LATERAL_KEYS, HopperParams, ParameterError
+from cbh_exu.params.models import apply_model
 from cbh_exu.robots.chain_tree import Robot
 from cbh_exu.robots.protocol import ClampedModel, HopperModel
 from cbh_exu.robots.registry import build_robot
 from cbh_exu.robots.spatial import SpatialChainRobot, joint_stiffness, static_response_3d
-from cbh_exu.simulation import Result, simulate
+from cbh_exu.simulation import Result, simulate, start
 
 SPATIAL = {"kind": "spatial"}
 CHAINS = ("rigid_chain", "hencky_chain")
@@ -226,6 +227,126 @@ def test_out_of_plane_bending_and_torsion_of_a_clamped_straight_beam(kind: str) 
     assert inplane.displacement[0] == pytest.approx(delta / ratio, rel=1e-4)
 
 
+# ================================================================== the physical start
+STATIC = {"kind": "static", "spin_up_time": 0.5}
+
+
+def _static_kinematics(p: HopperParams) -> tuple[start.StaticStart, dict]:
+    st = start.static_equilibrium(p)
+    robot = build_robot(p)
+    return st, robot.kinematics(st.q[None], np.zeros((1, robot.n)))
+
+
+@pytest.mark.parametrize("model,backend", [("converged", "python"), ("report", "python"),
+                                           ("converged", "symbolic")])
+def test_static_start_of_the_symmetric_spatial_robot_is_the_planar_one(model, backend) -> None:
+    """Hencky-24 (the converged model) and the report's chain, both contact backends: the
+    spatial robot stands as the planar one (foot, every joint and the head to 1e-6 m, the
+    foot's pitch to 1e-6 rad; measured ~1e-12), upright and straight (lateral coordinates,
+    yaw and roll 0), its four corners carrying what the planar two edges carry."""
+    p = apply_model(HopperParams(), model).replace(start={"kind": "static"},
+                                                   contact={"backend": backend})
+    (sa, ka), (sb, kb) = _static_kinematics(p), _static_kinematics(spatial(p))
+    assert kb["head"][0, 1] - ka["head"][0, 1] == pytest.approx(0.0, abs=1e-6)
+    assert ka["head"][0, 1] < -0.04 + build_robot(p).kinematics(
+        np.zeros((1, len(sa.q))), np.zeros((1, len(sa.q))))["head"][0, 1]  # it sank ~43 mm
+    np.testing.assert_allclose(kb["nodes"], ka["nodes"], atol=1e-6)
+    np.testing.assert_allclose(kb["foot"], ka["foot"], atol=1e-6)
+    assert np.max(np.abs(kb["nodes_3d"][..., 1])) < 1e-12
+    assert abs(kb["foot_yaw"][0]) < 1e-12 and abs(kb["foot_roll"][0]) < 1e-12
+    assert all(s.stance and not s.sliding for s in sb.states)
+    fa = np.array(sa.contact_forces(build_robot(p)))
+    fb = np.array(sb.contact_forces(build_robot(spatial(p))))
+    np.testing.assert_allclose(fb[[0, 2]][:, [0, 2]] * 2, fa, atol=1e-8)  # (F_x, F_z) per edge
+    np.testing.assert_allclose(fb[:, 1], 0.0, atol=1e-12)
+
+
+def test_static_start_of_a_rotor_offset_is_mirror_symmetric() -> None:
+    """±5 mm rotor offset: the robot leans toward the rotor (its centre of mass moves to it,
+    the foot rolls down on that side) by the same amount either way; the four normal forces
+    carry the weight, the two sides swap them."""
+    p = spatial(apply_model(HopperParams(), "converged"))
+    (sa, ka), (sb, kb) = (_static_kinematics(p.replace(head={"rotor_offset_y": d}))
+                          for d in (0.005, -0.005))
+    assert ka["foot_roll"][0] < -1e-4  # + offset (rotor to the left): the left side goes down
+    assert kb["foot_roll"][0] == pytest.approx(-ka["foot_roll"][0], rel=1e-6)
+    assert kb["head_3d"][0, 1] == pytest.approx(-ka["head_3d"][0, 1], rel=1e-6)
+    robot = build_robot(p.replace(head={"rotor_offset_y": 0.005}))
+    fa = np.array(sa.contact_forces(robot))
+    weight = robot.total_mass() * p.sim.gravity_g
+    assert fa[:, 2].sum() == pytest.approx(weight, rel=1e-8)
+    fb = np.array(sb.contact_forces(robot))
+    np.testing.assert_allclose(fb[[1, 0, 3, 2], 2], fa[:, 2], rtol=1e-6)  # left <-> right
+    assert fa[0, 2] > fa[1, 2]  # the left corners (rotor side) carry more
+
+
+def test_static_start_turned_by_an_initial_yaw_is_the_turned_equilibrium() -> None:
+    """The law has no preferred ground direction: the equilibrium of a robot started with
+    heading ψ is the unturned one turned by ψ about the vertical through the foot's middle
+    (every body, to 1e-9 m), its stick anchors turned with it (the corners' forces too)."""
+    psi = 0.7
+    p = spatial(apply_model(HopperParams(), "converged")).replace(
+        head={"rotor_offset_y": 0.004}, design={"clamp_yaw": 0.02})
+    (sa, ka), (sb, kb) = _static_kinematics(p), _static_kinematics(p.replace(
+        robot={"initial_yaw": psi}))
+    c, s = math.cos(psi), math.sin(psi)
+    xa, ya = ka["nodes_3d"][..., 0], ka["nodes_3d"][..., 1]
+    np.testing.assert_allclose(kb["nodes_3d"][..., 0], c * xa - s * ya, atol=1e-9)
+    np.testing.assert_allclose(kb["nodes_3d"][..., 1], s * xa + c * ya, atol=1e-9)
+    np.testing.assert_allclose(kb["nodes_3d"][..., 2], ka["nodes_3d"][..., 2], atol=1e-12)
+    assert kb["foot_yaw"][0] == pytest.approx(ka["foot_yaw"][0] + psi, abs=1e-9)
+    fa = np.array(sa.contact_forces(build_robot(p)))
+    fb = np.array(sb.contact_forces(build_robot(p.replace(robot={"initial_yaw": psi}))))
+    np.testing.assert_allclose(fb[:, 2], fa[:, 2], atol=1e-9)
+    np.testing.assert_allclose(fb[:, 0], c * fa[:, 0] - s * fa[:, 1], atol=1e-9)
+    np.testing.assert_allclose(fb[:, 1], s * fa[:, 0] + c * fa[:, 1], atol=1e-9)
+
+
+def test_static_start_rolled_is_the_equilibrium_tilted_onto_its_edge() -> None:
+    """``robot.initial_roll`` with the static start: the equilibrium tilted about the foot's
+    middle by the roll and lifted by W/2·sin(roll), released at rest: the lower (right) edge as
+    deep in the ground as in the equilibrium and in stick, the upper edge airborne."""
+    roll = 0.05
+    p = spatial(apply_model(HopperParams(), "converged"))
+    (sa, _), (sb, kb) = _static_kinematics(p), _static_kinematics(p.replace(
+        robot={"initial_roll": roll}))
+    assert kb["foot_roll"][0] == pytest.approx(roll, abs=1e-6)  # (its pitch, 2 mrad, couples)
+    robot = build_robot(p.replace(robot={"initial_roll": roll}))
+    corners = {(pt.local_x > 0, pt.local_y > 0): k for pt, *k in
+               robot.points_kinematics(sb.q, np.zeros_like(sb.q))}
+    up = build_robot(p)
+    z0 = {(pt.local_x > 0, pt.local_y > 0): k[2] for pt, *k in
+          up.points_kinematics(sa.q, np.zeros_like(sa.q))}
+    for front in (False, True):
+        right, left = corners[(front, False)], corners[(front, True)]
+        assert right[2] == pytest.approx(z0[(front, False)], abs=2e-5)  # [m]
+        assert left[2] - right[2] == pytest.approx(p.foot.width_W * math.sin(roll), rel=1e-4)
+    assert [s.code for s in sb.states] == [0, 1, 0, 1]  # back left, back right, front l, front r
+
+
+@pytest.mark.slow
+def test_static_start_of_a_perturbed_robot_is_at_rest_in_the_simulated_robot() -> None:
+    """The twin's equilibrium (Tait-Bryan nodes, cbh_exu/robots/spatial.py static_twin) mapped
+    onto the simulated Lie-group robot is its equilibrium: rotor offset, clamp yaw and heading
+    all set, the rotor off and hanging below its axis, nothing moves over 0.3 s (velocities
+    below 1e-4 (measured 7e-9), coordinates within 1e-7; the stress-free shape falls)."""
+    p = spatial(apply_model(HopperParams(), "converged")).replace(
+        head={"rotor_offset_y": 0.01}, design={"clamp_yaw": 0.03},
+        robot={"initial_yaw": 0.4}, start={"spin_up_time": 1e6}, sim={"t_end": 0.3})
+    for _ in range(4):  # the rotor hanging: its weight has no moment about its axis
+        _, kin = _static_kinematics(p)
+        p = p.replace(head={"initial_angle": p.head.initial_angle - math.pi / 2
+                            - float(kin["rotor_abs_angle"][0])})
+    res = simulate(p)
+    assert res.ok, res.reason
+    tr = res.trajectory
+    assert np.max(np.abs(tr.qt)) < 1e-4
+    assert np.max(np.abs(tr.q - tr.q[0])) < 1e-7
+    assert (tr.contact_state == 1).all()
+    fall = simulate(p.replace(start={"kind": "stress_free"})).trajectory
+    assert np.max(np.abs(fall.qt[:, 6:-6])) > 0.05  # the beam falls
+
+
 # ================================================================== motion
 @pytest.fixture(scope="module")
 def short_pair() -> tuple[Result, Result]:
@@ -405,6 +526,23 @@ def test_ten_second_hop_of_the_symmetric_spatial_robot_is_the_planar_hop(kind: s
 
 
 @pytest.mark.slow
+def test_ten_second_hop_in_the_converged_model_is_the_planar_hop() -> None:
+    """The converged model (Hencky chain of 24, the static start and the 0.5 s spin-up) at
+    21 rad/s, where it hops: speed within 0.5 % of the planar robot's (measured 2e-8
+    relative), lateral displacement and yaw below 1e-6 (measured exactly 0), the same steps."""
+    p = apply_model(HopperParams().replace(design={"omega": 21.0}), "converged")
+    a, b = run(p), run(spatial(p))
+    ma, mb = compute_metrics(a), compute_metrics(b)
+    assert ma["gait"] == mb["gait"] == "hop_1to1"
+    assert mb["speed"] == pytest.approx(ma["speed"], rel=5e-3)
+    kin = b.robot.kinematics(b.trajectory.q, b.trajectory.qt)
+    assert np.max(np.abs(kin["foot_y"])) < 1e-6 and np.max(np.abs(kin["foot_yaw"])) < 1e-6
+    assert np.max(np.abs(kin["nodes_3d"][..., 1])) < 1e-6
+    assert mb["lateral_drift"] == 0.0 and mb["heading_change"] == 0.0
+    assert mb["fell_sideways"] is False and mb["max_roll"] < 1e-6
+
+
+@pytest.mark.slow
 def test_mirrored_rotor_offsets_turn_and_drift_the_other_way() -> None:
     """head.rotor_offset_y = ±5 mm over 10 s: the same heading change and lateral drift (within
     2 %; measured to all printed digits), opposite signs; the robot stays upright."""
@@ -419,3 +557,47 @@ def test_mirrored_rotor_offsets_turn_and_drift_the_other_way() -> None:
     assert abs(yaw_a) > 0.05 and abs(y_a) > 0.01  # it really turns and drifts
     assert yaw_b == pytest.approx(-yaw_a, rel=0.02)
     assert y_b == pytest.approx(-y_a, rel=0.02)
+
+
+@pytest.mark.slow
+def test_a_robot_released_far_enough_rolled_falls_sideways() -> None:
+    """Table 4.1 (centre of mass h = 0.186 m above the foot: statically it tips beyond
+    atan(W/2/h) = 0.587 rad) released from rest rolled by 0.3 rad comes back upright; released at
+    0.85 rad it goes over its edge (|roll| passes π/2, then the foot-corner contact lets it roll
+    on): fell_sideways, no success. The metrics' max_roll is the largest |roll|."""
+    p = spatial(HopperParams().replace(design={"omega": 20.0}, sim={"t_end": 1.5}))
+    kin0 = _initial_kinematics(p)
+    h = kin0["com_3d"][0, 2] - kin0["foot_3d"][0, 2]
+    assert math.atan(0.5 * p.foot.width_W / h) == pytest.approx(0.587, abs=2e-3)
+    up = run(p.replace(robot={"initial_roll": 0.3}))
+    m = compute_metrics(up)
+    assert m["fell_sideways"] is False and m["max_roll"] == pytest.approx(0.3, abs=1e-6)
+    kin = up.robot.kinematics(up.trajectory.q[-1:], up.trajectory.qt[-1:])
+    assert abs(kin["foot_roll"][0]) < 0.05
+    over = compute_metrics(run(p.replace(robot={"initial_roll": 0.85})))
+    assert over["fell_sideways"] is True and over["success"] is False
+    assert over["max_roll"] > 0.5 * math.pi
+
+
+# ================================================================== signals in the run's files
+def test_trajectory_files_carry_the_lateral_signals(tmp_path) -> None:
+    """trajectory.npz/.csv of a spatial run: foot_y [m], foot_yaw, foot_roll [rad] as the
+    kinematics give them; a planar run's files have no such columns."""
+    from cbh_exu.app.outputs import write_trajectory
+
+    p = HopperParams().replace(design={"omega": 20.0}, head={"rotor_offset_y": 0.01},
+                               sim={"t_end": 0.1})
+    res = run(spatial(p))
+    files = write_trajectory(res, tmp_path / "s.npz", tmp_path / "s.csv")
+    header = files["csv"].read_text().splitlines()[0].split(",")
+    for col in ("foot_y [m]", "foot_yaw [rad]", "foot_roll [rad]"):
+        assert col in header
+    data = np.loadtxt(files["csv"], delimiter=",", skiprows=1)
+    kin = res.robot.kinematics(res.trajectory.q, res.trajectory.qt)
+    np.testing.assert_allclose(data[:, header.index("foot_y [m]")], kin["foot_y"], atol=1e-14)
+    npz = np.load(files["npz"])
+    assert np.array_equal(npz["foot_roll"], kin["foot_roll"]) and np.max(np.abs(kin["foot_y"])) > 0
+    planar = write_trajectory(run(p.replace(head={"rotor_offset_y": 0.0})), tmp_path / "p.npz",
+                              tmp_path / "p.csv")
+    assert "foot_y" not in planar["csv"].read_text().splitlines()[0]
+    assert "foot_y" not in np.load(planar["npz"]).files

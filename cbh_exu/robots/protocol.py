@@ -69,6 +69,12 @@ class HopperModel(Protocol):
         """Initial contact states: airborne, anchored where each point is."""
         ...
 
+    def foot_outputs(self, q: np.ndarray, qt: np.ndarray) -> dict[str, float]:
+        """The foot's signals of one state: ``foot_x``, ``foot_z`` [m], ``foot_pitch`` [rad],
+        ``forward_speed`` [m/s] and, for the spatial robot, ``foot_y`` [m], ``foot_yaw`` and
+        ``foot_roll`` [rad] (:data:`cbh_exu.simulation.recording.SIGNALS`)."""
+        ...
+
     def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
         """Head centre x, z [m], rotor angle [rad] and speed [rad/s] relative to the head."""
         ...
@@ -76,6 +82,14 @@ class HopperModel(Protocol):
     def hold_rotor(self) -> int:
         """Add a constraint that holds the rotor at its initial angle relative to the head (a
         static solve with the rotor at rest); returns its object number."""
+        ...
+
+    def static_placement(self, q: np.ndarray, states: list, target: HopperModel
+                         ) -> tuple[np.ndarray, list]:
+        """A static solution ``q`` and contact ``states`` of this robot (the static twin of
+        :func:`cbh_exu.robots.registry.build_robot` with ``static=True``) as the coordinates and
+        states of ``target``, the robot the simulation builds from the same parameters (the
+        planar robots: unchanged; the spatial robot's twin has its own parametrization)."""
         ...
 
     def set_omega_command(self, omega: float) -> None:
