@@ -221,6 +221,10 @@ def static_equilibrium(p: HopperParams, target: HopperModel | None = None) -> St
     return StaticStart(q, states, iterations, passes)
 
 
+#: the start warnings this process has logged (each once)
+_WARNED: set[str] = set()
+
+
 def place(robot: HopperModel, p: HopperParams) -> list | None:
     """Put the assembled ``robot`` (built from ``p``) into the state ``p.start`` asks for.
 
@@ -230,7 +234,9 @@ def place(robot: HopperModel, p: HopperParams) -> list | None:
     the contact states the run starts from. Logs :func:`cbh_exu.params.start_warnings`.
     """
     for msg in start_warnings(p):
-        log.warning("%s", msg)
+        if msg not in _WARNED:  # once per process: a study's runs share their settings
+            _WARNED.add(msg)
+            log.warning("%s", msg)
     if p.start.kind != "static":
         return None
     st = static_equilibrium(p, robot)
