@@ -98,8 +98,11 @@ def fake_rows() -> list[dict]:
                          "f2_hz": 4.0 + i, "f3_hz": 28.0 + i, "speed": 0.05 + 0.01 * i,
                          "hop_height_mean": 0.01, "wall_time": 0.1, "success": True,
                          "ok": True})
+    for r in rows:
+        r["gait"] = "hop_1to1"
     rows[1].update(success=False)  # rigid 16 fell
-    rows[4].update(success=False, ok=False, speed=math.nan)  # ancf 4 failed
+    rows[2].update(gait="shuffle", speed=0.0002)  # hencky 8 stands nearly still
+    rows[4].update(success=False, ok=False, speed=math.nan, gait="undefined")  # ancf 4 failed
     return rows
 
 
@@ -146,8 +149,10 @@ def test_success_plot_shows_each_run_as_a_mark_in_its_model_row() -> None:
              for line in ax.get_lines() if len(line.get_xdata())]
     assert len(marks) == 6 and len({(x, y) for x, y, _, _ in marks}) == 6  # none on another
     by = {(x, y): (mk, mfc) for x, y, mk, mfc in marks}
-    assert by[(16, 0)][1] == "none"  # fell: open
+    assert by[(16, 0)][1] == "none" and by[(16, 0)][0] == "v"  # fell: open triangle
     assert by[(4, 2)][0] == "x"  # failed: x
-    assert by[(8, 1)][1] not in ("none",)  # success: filled
+    assert by[(16, 1)][1] not in ("none",)  # a 1:1 hop: filled
+    assert by[(8, 1)][1] == "none" and by[(8, 1)][0] == "o"  # a shuffle: open, not a "success"
     legend = texts(fig)
-    assert "success" in legend and "fell" in legend and "failed" in legend
+    assert "1:1 hop" in legend and "shuffle" in legend and "fell" in legend
+    assert "failed" in legend

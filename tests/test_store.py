@@ -234,3 +234,18 @@ def test_a_robust_sweep_scores_its_own_evaluation_and_resumes(tmp_path, monkeypa
     with pytest.raises(StoreError, match="robust"):
         run_sweep(task, BASE, EPS, tmp_path / "a", workers=1, progress=False, plot=False,
                   robust=3)
+
+
+def test_every_table_codes_success_as_1_0_minus_1(tmp_path):
+    """The one CSV writer writes a metrics row's success flag as the tables' one code (issue 21:
+    1/0/-1 in results and trials, True/False in the other tables before)."""
+    from cbh_exu.evaluate import failed_metrics
+    from cbh_exu.studies.store import read_csv, write_csv
+
+    rows = [{"name": "hop", "ok": True, "success": True},
+            {"name": "fell", "ok": True, "success": False, "fallen": True},
+            {"name": "failed", **failed_metrics("solver diverged")},
+            {"name": "coded", "success": -1}]  # already a code: unchanged
+    path = write_csv(tmp_path / "t.csv", rows, ["name", "success"])
+    assert [r["success"] for r in read_csv(path)] == ["1", "0", "-1", "-1"]
+    assert [r["ok"] for r in read_csv(path)] == ["1", "1", "0", ""]

@@ -29,6 +29,7 @@ ends in (``task=robustness``).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -57,7 +58,8 @@ METRICS: dict[str, tuple[str, str]] = {
     "ok": ("", "solver status: false when the run failed (see reason)"),
     "reason": ("", "why the run failed ('' when ok)"),
     "success": ("", "ran to the end, did not fall (fallen, fell_sideways) and the beam did not"
-                    " yield in the window (false for every failed run)"),
+                    " yield in the window (false for every failed run); in every CSV table"
+                    " (success_code): 1 succeeded, 0 ran but fell or yielded, -1 failed"),
     "speed": ("m/s", "forward (+x) distance of the foot's middle over the window divided by the"
                      " window; for a fallen run up to the fall (the report's MATLAB); NaN when the"
                      " run failed (the report's -1 with NaN performance) or fell before the window"
@@ -173,6 +175,16 @@ def lateral_metrics(kin: dict[str, np.ndarray], i0: int, i1: int, duration: floa
                path_speed=path / duration,
                heading_per_metre=heading / path if path > 0 else nan)
     return out
+
+
+def success_code(m: Mapping[str, Any]) -> int:
+    """The ``success`` column of every table: 1 succeeded, 0 ran through but fell or yielded,
+    -1 failed (did not run through: ``ok`` false). One encoding for results.csv, trials.csv,
+    robustness.csv, continuation.csv, fidelity.csv, gait_map.csv, lateral.csv (the report's
+    MATLAB returns -1 for a failed run)."""
+    if not m.get("ok", False):
+        return -1
+    return 1 if m.get("success", False) else 0
 
 
 def gait_metrics(contact_state: np.ndarray, z_points: np.ndarray,

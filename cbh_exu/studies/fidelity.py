@@ -210,7 +210,7 @@ PLOTS = (("k_zz", "static stiffness k_zz of the head [N/m]", "stiffness",
          ("hop_height_mean", metric_label("hop_height_mean", "mean hop height of a foot edge"),
           "hop_height",
           "mean hop height"),
-         ("success", "", "success", "outcome of each run"),
+         ("success", "", "success", "gait of each run (the outcome of each model)"),
          ("wall_time", metric_label("wall_time", "wall time of the run"), "wall_time",
           "wall time of each simulation"))
 #: line colours and markers of the models, in the registry's order (C3, red, marks failures)
@@ -236,11 +236,33 @@ def _subtitle(params: HopperParams | None, t_end: float | None) -> str:
 
 
 def _outcome(r: dict[str, Any]) -> str:
-    if _truthy(r.get("success")):
-        return "success"
-    if not _truthy(r.get("ok")):
+    """"success" (ran through, did not fall, elastic), "fell" or "failed" (did not run
+    through); the success column's codes 1 / 0 / -1 or the flags of the metrics."""
+    code = str(r.get("success"))
+    if code == "-1" or not _truthy(r.get("ok", code != "-1")):
         return "failed"
-    return "fell"
+    return "success" if _truthy(r.get("success")) else "fell"
+
+
+#: how a run moved (the gait of its measurement window, :data:`cbh_exu.analysis.metrics.METRICS`)
+#: → (legend text, marker, filled): the outcome plot marks every run with its gait, so that a
+#: model whose robot stands still is not read as a model that hops
+GAIT_MARKS: dict[str, tuple[str, str, bool]] = {
+    "hop_1to1": ("1:1 hop (one lift per rotor turn)", "o", True),
+    "hop_other": ("other hop (lifts, not one per turn)", "D", True),
+    "shuffle": ("shuffle: no lift >= 5 mm\n(slides or stands nearly still)", "o", False),
+    "fell": ("fell: head touched the ground", "v", False),
+    "failed": ("failed: solver error\nor invalid model", "x", False),
+}
+
+
+def run_mark(r: dict[str, Any]) -> str:
+    """The key of :data:`GAIT_MARKS` of a row: its gait when it succeeded, else its outcome."""
+    oc = _outcome(r)
+    if oc != "success":
+        return oc
+    gait = str(r.get("gait"))
+    return gait if gait in GAIT_MARKS else "shuffle"
 
 
 def _truthy(v: Any) -> bool:
@@ -264,9 +286,10 @@ def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
     for each model.
 
     Titles name the quantity and (with ``params``) the design; the eigenfrequencies get one
-    panel each (f1 is ten times smaller than f3); the outcome plot marks every run in a row per
-    model (filled: success, open: fell, x: failed), unsuccessful runs are also marked with an x
-    on the value plots.
+    panel each (f1 is ten times smaller than f3); the outcome plot (``fidelity_success.png``)
+    marks every run in a row per model with its gait (:data:`GAIT_MARKS`: 1:1 hop, other hop,
+    shuffle) or why it did not succeed (fell, failed); unsuccessful runs are also marked with an
+    x on the value plots.
     """
     from .plots import figure
 
@@ -287,10 +310,9 @@ def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
             if name == "success":
                 y = models.index(model)
                 for r in sel:
-                    oc = _outcome(r)
-                    axes[0].plot([r["n_elements"]], [y], "x" if oc == "failed" else mk,
-                                 color=color, ms=10, mew=2,
-                                 mfc=color if oc == "success" else "none")
+                    _, marker, filled = GAIT_MARKS[run_mark(r)]
+                    axes[0].plot([r["n_elements"]], [y], marker, color=color, ms=10, mew=2,
+                                 mfc=color if filled else "none")
                 continue
             cols = ("f1_hz", "f2_hz", "f3_hz") if name == "frequencies" else (key,)
             for ax, col in zip(axes, cols, strict=True):
@@ -307,12 +329,10 @@ def figures(rows: list[dict[str, Any]], params: HopperParams | None = None,
             ax.set_ylim(-0.6, len(models) - 0.4)
             from matplotlib.lines import Line2D
 
-            handles = [Line2D([], [], ls="", marker="o", color="k", label="success: ran to the"
-                              " end,\nhead never on the ground"),
-                       Line2D([], [], ls="", marker="o", mfc="none", color="k",
-                              label="fell: head touched\nthe ground"),
-                       Line2D([], [], ls="", marker="x", mew=2, color="k",
-                              label="failed: solver error\nor invalid model")]
+            seen = {run_mark(r) for r in rows}
+            handles = [Line2D([], [], ls="", marker=marker, mew=2, color="k",
+                              mfc="k" if filled else "none", label=text)
+                       for key_, (text, marker, filled) in GAIT_MARKS.items() if key_ in seen]
             ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0),
                       frameon=False, labelspacing=1.2)
         elif name == "frequencies":

@@ -52,6 +52,8 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.metrics import success_code
+
 __all__ = [
     "DB_NAME",
     "ResultsStore",
@@ -121,11 +123,21 @@ def format_value(v: Any) -> str:
     return str(v).replace("\r", " ").replace("\n", " ")
 
 
+def _coded(row: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``row`` with a metrics flag ``success`` (a bool beside ``ok``) as the tables' one code
+    (:func:`cbh_exu.analysis.metrics.success_code`: 1 / 0 / -1)."""
+    s = row.get("success")
+    if isinstance(s, (bool, np.bool_)) and "ok" in row:
+        return {**row, "success": success_code(row)}
+    return row
+
+
 def write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> Path:
     """Write ``rows`` atomically: a temporary file in the same folder, then ``os.replace``.
 
-    Columns: ``columns`` first, then any other key of the rows (sorted). A reader sees the old
-    file or the new one, never a part; concurrent writers each use their own temporary file.
+    Columns: ``columns`` first, then any other key of the rows (sorted); a row's ``success``
+    flag is written as the one code of every table (1 / 0 / -1, :func:`_coded`). A reader sees the
+    old file or the new one, never a part; concurrent writers each use their own temporary file.
     """
     path = Path(path)
     cols = list(columns) + sorted({k for r in rows for k in r} - set(columns))
@@ -135,7 +147,7 @@ def write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]], columns: Sequ
             w = csv.DictWriter(fh, fieldnames=cols, restval="", extrasaction="ignore")
             w.writeheader()
             for r in rows:
-                w.writerow({k: format_value(v) for k, v in r.items()})
+                w.writerow({k: format_value(v) for k, v in _coded(r).items()})
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

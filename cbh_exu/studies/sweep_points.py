@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ..analysis.metrics import METRICS
+from ..analysis.metrics import METRICS, success_code
 from ..evaluate import one_line
 from ..params import HopperParams
 from .store import config_hash
@@ -90,13 +90,6 @@ def row_hash(task: TaskSpec, base: HopperParams, pt: SweepPoint,
                else {"base": base.to_dict(), "eps": pt.eps})
     one = config_hash({"task": _task_map(task), **made_of})
     return one if robust is None else config_hash({"row": one, "robust": robust})
-
-
-def success_code(m: Mapping[str, Any]) -> int:
-    """The ``success`` column: 1 succeeded, 0 fell or yielded, -1 failed (did not run through)."""
-    if not m.get("ok", False):
-        return -1
-    return 1 if m.get("success", False) else 0
 
 
 def columns_for(task: TaskSpec) -> list[str]:
