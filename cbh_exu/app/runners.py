@@ -240,7 +240,8 @@ def run_robustness(cfg: Any, params: HopperParams, outdir: Path) -> int:
 
 def run_search(cfg: Any, params: HopperParams, outdir: Path) -> int:
     """``kind: search``: the study of ``cfg.task`` from ``params``; 128 + signal after an
-    interruption (the CLI prints how to resume)."""
+    interruption (the CLI prints how to resume); 1 when every trial of the study failed to run
+    (the line says so)."""
     from ..studies.search import run_search as search
     from ..studies.search import settings_from_task, summary_line
 
@@ -249,7 +250,9 @@ def run_search(cfg: Any, params: HopperParams, outdir: Path) -> int:
     res = search(params, s, outdir, workers=workers_of(cfg), progress=progress_enabled(),
                  config_text=config_text(cfg))
     say(summary_line(res))
-    return 128 + res.interrupted if res.interrupted else 0
+    if res.interrupted:
+        return 128 + res.interrupted
+    return 1 if res.all_failed else 0
 
 
 def run_compare(cfg: Any, params: HopperParams, outdir: Path) -> int:

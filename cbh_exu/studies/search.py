@@ -7,28 +7,36 @@ Table 4.1 in a factor-2 box around it (``conf/task/search.yaml``).
 
 - **Samplers** (``task.sampler``): ``cmaes`` (CMA-ES through the ``cmaes`` package), ``tpe``
   (multivariate TPE with the constant liar for trials in flight), ``random``; ``task.seed``.
-- **Objective**: :func:`cbh_exu.studies.constraints.score` of the run's metrics: the speed
-  [m/s] of a feasible run (it ran, did not fall, the beam did not yield, the gait limits
-  ``task.min_hop_height`` / ``task.max_slide_share`` hold), a penalty below every feasible speed
-  otherwise (``task.constraint_mode=filter``: the trial fails instead). ``task.robust=K`` scores
-  the median speed over K initial rotor phases (:mod:`cbh_exu.studies.evaluation`).
+- **Objective**: the speed [m/s] (the study's metric ``speed [m/s]``), maximized over the
+  feasible designs: each trial carries the Optuna constraint values of
+  :mod:`cbh_exu.studies.constraints` (it ran and did not fall, the beam did not yield, the gait
+  limits ``task.min_hop_height`` / ``task.max_slide_share``), which TPE uses and CMA-ES turns into
+  a penalty rank (:mod:`cbh_exu.studies.study`); ``task.constraint_mode=filter`` tells infeasible
+  trials as failed instead. A run without a speed (it failed or fell early) is a failed trial.
+  ``task.robust=K`` scores the median speed over K initial rotor phases
+  (:func:`cbh_exu.evaluate.evaluate`).
 - **Start**: trial 0 is the composed design (``task.start``), the report's starting point.
-- **Storage** (``task.storage``, :mod:`cbh_exu.studies.study`): by default ``study.db``
-  (SQLite) in the run folder; ``journal`` (``study.journal`` there), a path (``*.db``: SQLite,
-  else an Optuna journal file) or a database URL (``postgresql://...``, ``mysql://...``) that
-  several machines reach. ``optuna-dashboard sqlite:///<run>/study.db`` inspects a study.
+- **Storage** (``task.storage``, :mod:`cbh_exu.studies.study`): by default ``study.journal``
+  (Optuna's journal file) in the run folder; ``sqlite`` (``study.db`` there), a path (``*.db``:
+  SQLite, else a journal file) or a database URL (``postgresql://...``, ``mysql://...``) that
+  several machines reach. ``optuna-dashboard <run>/study.journal`` (``sqlite:///<run>/study.db``)
+  inspects a study.
 - **Resume and sharing**: ``task.n_trials`` is the size of the whole study. Running the command
   again with the same storage (``hydra.run.dir=<run folder>``, or a shared ``task.storage``)
-  continues it: trials of a process that died are evaluated again, Ctrl-C keeps every finished
-  trial. Several processes (``-m task.worker=0,1,2`` through any Hydra launcher: joblib, Ray,
-  Slurm) with one shared storage fill one study together.
+  continues it, and only with the settings it was made with (:func:`study_identity`: the box,
+  sampler, objective and every parameter group but the box's keys; anything else is refused in
+  one line before a file is written): trials of a process that died are evaluated again once,
+  Ctrl-C keeps every finished trial. Several processes (``-m task.worker=0,1,2`` through any
+  Hydra launcher: joblib, Ray, Slurm) with one shared storage fill one study together; they may
+  start on a fresh storage at the same moment.
 - **Determinism**: one process asks trials in a fixed order and tells them in that order with
   ``task.window`` trials in flight, whatever the number of workers: the same config gives the same
   trials, serial or parallel. A resumed or shared study is not bit-identical to an uninterrupted
   one (the sampler's random state restarts).
 
-Outputs in the run folder: ``trials.csv`` (a row per evaluated trial: parameters, score,
-feasibility, speed and the gait and stress metrics), ``best_design.yaml`` and
+Outputs in the run folder (each written atomically, :func:`cbh_exu.files.atomic_write`):
+``trials.csv`` (a row per evaluated trial: parameters, speed, feasibility, the gait and stress
+metrics, :mod:`cbh_exu.studies.trials`), ``config.yaml``, ``best_design.yaml`` and
 ``conf/design/best.yaml`` (the best feasible trial; ``python -m cbh_exu -cd <run>/conf
 design=best``), ``search_summary.json`` (best trial, parameters at a bound of the box, settings)
 and the plots of :mod:`cbh_exu.studies.search_plots`.
@@ -45,6 +53,7 @@ import logging
 import math
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import partial
@@ -55,10 +64,16 @@ from ..evaluate import Evaluation, evaluate, plain
 from ..files import atomic_write
 from ..params import HopperParams
 from . import pool
-from .constraints import MODES, Constraints, score, violation
+from .constraints import (
+    ConstraintError,
+    Constraints,
+    canonical_mode,
+    constraint_values,
+    violation_of,
+)
 from .space import SearchSpace, parse_space
-from .study import SAMPLERS, counted, open_study, owner, recover_stale
-from .trials import BUDGET_VOID, OWNER, trial_rows, write_trials
+from .study import SAMPLERS, Heartbeats, counted, open_study, owner, recover_stale
+from .trials import BUDGET_VOID, FEASIBLE_ATTR, METRICS_ATTR, OWNER, trial_rows, write_trials
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +100,7 @@ class SearchSettings:
     window: int = 8  # trials in flight (asked, not yet told)
     robust: int | None = None  # K initial rotor phases, None = one start
     constraints: Constraints = field(default_factory=Constraints)
-    constraint_mode: str = "penalty"
+    constraint_mode: str = "constraints"
     start: bool = True  # trial 0 = the composed design
     worker: int = 0  # index of this process among several sharing one study
     plots: bool = True
@@ -106,10 +121,10 @@ def settings_from_task(task: Mapping[str, Any], base: HopperParams) -> SearchSet
     sampler = task.get("sampler", "cmaes")
     if sampler not in SAMPLERS:
         raise SearchError(f"task.sampler must be one of {', '.join(SAMPLERS)} (got {sampler!r})")
-    mode = task.get("constraint_mode", "penalty")
-    if mode not in MODES:
-        raise SearchError(f"task.constraint_mode must be one of {', '.join(MODES)}"
-                          f" (got {mode!r})")
+    try:
+        mode = canonical_mode(task.get("constraint_mode", "constraints"))
+    except ConstraintError as exc:
+        raise SearchError(str(exc)) from None
     robust = task.get("robust")
     if robust is not None:
         robust = _int("robust", robust, 1)
@@ -140,10 +155,24 @@ def settings_from_task(task: Mapping[str, Any], base: HopperParams) -> SearchSet
 # the search
 
 
-def _identity(s: SearchSettings) -> dict[str, Any]:
-    """What a resumed study must share with this search (else its trials mean something else)."""
-    return {"space": s.space.describe(), "sampler": s.sampler, "robust": s.robust,
-            "constraints": s.constraints.as_dict(), "constraint_mode": s.constraint_mode}
+#: what the value of a trial is (a study made with another objective is refused)
+OBJECTIVE = "speed [m/s]; Optuna constraints (studies/constraints.py)"
+
+
+def study_identity(s: SearchSettings, base: HopperParams) -> dict[str, Any]:
+    """What a resumed study must share with this search, else its trials mean something else:
+    the box, sampler, objective, constraints and ``task.robust``, and every parameter of the
+    base design's groups but the ones the box moves (sim, beam, contact, foot, head, the rest
+    of the design, and any group the parameters have), as a sweep store's config does
+    (:func:`cbh_exu.studies.sweep_points.study_config`). Not ``n_trials``, ``window``,
+    ``worker``, ``seed`` or ``plots`` (a resume may add trials or run them elsewhere)."""
+    model = base.to_dict()
+    for path in s.space.names:
+        group, key = path.split(".", 1)
+        model.get(group, {}).pop(key, None)
+    return {"objective": OBJECTIVE, "space": s.space.describe(), "sampler": s.sampler,
+            "robust": s.robust, "constraints": s.constraints.as_dict(),
+            "constraint_mode": s.constraint_mode, "model": model}
 
 
 @dataclass
@@ -159,11 +188,22 @@ class SearchResult:
     wall_time: float = 0.0
     files: dict[str, Path] = field(default_factory=dict)
 
+    @property
+    def failed(self) -> int:
+        """Trials whose run failed (``success`` -1: a solver failure, a design that cannot be
+        built, an exception), as opposed to infeasible runs that ran."""
+        return sum(1 for r in self.rows if r.get("success") == -1)
 
-def _metrics_attr(m: Mapping[str, Any], s: SearchSettings) -> dict[str, Any]:
+    @property
+    def all_failed(self) -> bool:
+        """Every trial of the study failed to run (nothing was learnt: exit non-zero)."""
+        return bool(self.rows) and self.failed == len(self.rows)
+
+
+def _metrics_attr(m: Mapping[str, Any], viol: float) -> dict[str, Any]:
     out = {k: plain(v) for k, v in m.items()}
-    out["violation"] = violation(m, s.constraints)
-    out["feasible"] = out["violation"] == 0.0
+    out["violation"] = viol
+    out["feasible"] = viol == 0.0
     return out
 
 
@@ -181,11 +221,13 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
                write_outputs: bool = True) -> SearchResult:
     """Run (or continue) the study of ``s`` from the design ``base`` into ``outdir``.
 
-    Trials are asked lazily, at most ``task.window`` in flight, evaluated on the one pool
-    (:func:`cbh_exu.studies.pool.map`, ordered) and told in ask order; ``evaluate_fn`` replaces
-    :func:`cbh_exu.evaluate.evaluate` (with ``task.robust``). After Ctrl-C, SIGTERM or SIGHUP
-    the running trials finish and are told; every trial asked but not told is voided and queued
-    again (:attr:`SearchResult.interrupted` holds the signal).
+    The study is opened (and a study made with other settings refused) before any file is
+    written; ``config_text`` then becomes ``config.yaml``. Trials are asked lazily, at most
+    ``task.window`` in flight, evaluated on the one pool (:func:`cbh_exu.studies.pool.map`,
+    ordered) and told in ask order; ``evaluate_fn`` replaces :func:`cbh_exu.evaluate.evaluate`
+    (with ``task.robust``). After Ctrl-C, SIGTERM or SIGHUP the running trials finish and are
+    told; every trial asked but not told is voided and queued again
+    (:attr:`SearchResult.interrupted` holds the signal).
     """
     import optuna
     from optuna.distributions import FloatDistribution
@@ -195,12 +237,14 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
+    study = open_study(s.storage, s.study_name, study_identity(s, base), outdir, s.sampler,
+                       s.seed, s.worker, {"base_design": base.to_dict()["design"]},
+                       s.constraint_mode)
     if config_text is not None:
         atomic_write(outdir / "config.yaml", config_text)
-    study = open_study(s.storage, s.study_name, _identity(s), outdir, s.sampler, s.seed,
-                       s.worker, {"base_design": base.to_dict()["design"]})
-    if recover_stale(study):
-        log.info("re-queued the trials of a process that died")
+    n_stale = recover_stale(study)
+    if n_stale:
+        log.info("%d trial(s) of a process that died: failed, queued again once", n_stale)
     # only worker 0 queues the start design: processes that open a new shared study at the same
     # moment would otherwise both see no trial and queue it twice
     if s.start and s.worker == 0 and not study.get_trials(deepcopy=False):
@@ -215,11 +259,18 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
     asked: dict[int, Any] = {}  # pool index -> trial, asked and not yet told
     used = [done0]  # the budget as this process knows it
     told = [0]
+    n_asked = [0]  # the pool's index of the next trial
+    beats = Heartbeats(study)
+
+    def ask() -> Any:
+        with warnings.catch_warnings():  # heartbeats are recorded here, not by study.optimize
+            warnings.filterwarnings("ignore", message="Heartbeat of storage")
+            return study.ask(dists)
 
     def asks() -> Iterator[HopperParams]:
         """Ask trials until the budget is used (the pool takes one when there is room)."""
         while used[0] < s.n_trials:
-            trial = study.ask(dists)
+            trial = ask()
             used[0] += 1
             # numbers are dense and shared by every process: a number below the budget is in
             # it; above, count (voided trials do not count), another process may have filled it
@@ -227,12 +278,11 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
                 trial.set_user_attr(BUDGET_VOID, "over budget")
                 study.tell(trial, state=TrialState.FAIL)
                 return
+            beats.add(trial._trial_id)
             trial.set_user_attr(OWNER, who)
             asked[n_asked[0]] = trial
             n_asked[0] += 1
             yield s.space.apply(base, trial.params)
-
-    n_asked = [0]  # the pool's index of the next trial
 
     def tell(i: int, _p: HopperParams, ev: Evaluation | pool.Lost) -> None:
         trial = asked.pop(i)
@@ -241,13 +291,15 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
         else:
             _tell(study, s, trial, ev.metrics)
             told[0] += 1
+        beats.discard(trial._trial_id)
         bar.update(1)
 
     interrupted = 0
     try:
-        if done0 < s.n_trials:
-            pool.map(fn, asks(), workers=workers, ordered=True, window=s.window,
-                     on_result=tell)
+        with beats:
+            if done0 < s.n_trials:
+                pool.map(fn, asks(), workers=workers, ordered=True, window=s.window,
+                         on_result=tell)
     except pool.Interrupted as exc:
         interrupted = exc.signum
         for trial in asked.values():  # asked, never told: void them, queue them again
@@ -277,15 +329,21 @@ def _void(study: Any, trial: Any, why: str) -> None:
 
 
 def _tell(study: Any, s: SearchSettings, trial: Any, m: Mapping[str, Any]) -> None:
-    """Store the metrics on the trial and tell its score (FAIL when filtered or not finite)."""
+    """Store the metrics and the Optuna constraints on the trial and tell its speed (FAIL for
+    a run without a speed, and for an infeasible one in filter mode)."""
     from optuna.trial import TrialState
 
-    trial.set_user_attr("metrics", _metrics_attr(m, s))
-    value = score(m, s.constraints, s.constraint_mode)
-    if value is None or not math.isfinite(value):
+    values = constraint_values(m, s.constraints)
+    viol = violation_of(values)
+    trial.set_user_attr(METRICS_ATTR, _metrics_attr(m, viol))
+    trial.set_user_attr(FEASIBLE_ATTR, viol == 0.0)
+    for name, v in values.items():
+        trial.set_constraint(name, v)
+    speed = float(m.get("speed", math.nan))
+    if not math.isfinite(speed) or (viol > 0.0 and s.constraint_mode == "filter"):
         study.tell(trial, state=TrialState.FAIL)
     else:
-        study.tell(trial, value)
+        study.tell(trial, speed)
 
 
 def collect(study: Any, s: SearchSettings, base: HopperParams, outdir: Path) -> SearchResult:
@@ -319,7 +377,7 @@ def write_search_outputs(res: SearchResult, study: Any) -> None:
         "sampler": s.sampler, "seed": s.seed, "n_trials": s.n_trials, "robust": s.robust,
         "constraints": s.constraints.as_dict(), "constraint_mode": s.constraint_mode,
         "space": s.space.describe(), "trials": len(res.rows),
-        "feasible": sum(1 for r in res.rows if r.get("feasible")),
+        "feasible": sum(1 for r in res.rows if r.get("feasible")), "failed": res.failed,
         "computed": res.computed, "interrupted": res.interrupted, "wall_time": res.wall_time,
         "best": {k: plain(v) for k, v in b.items()} if b else None,
         "at_bounds": res.at_bounds,
@@ -333,12 +391,19 @@ def write_search_outputs(res: SearchResult, study: Any) -> None:
 
 
 def summary_line(res: SearchResult) -> str:
-    """One line for the terminal: best speed, its gait and stress, bound flags."""
+    """One line for the terminal: trials, failures, best speed, its gait and stress, bound flags;
+    for a study whose every trial failed, that and the first reason."""
     s, b = res.settings, res.best
     n_feas = sum(1 for r in res.rows if r.get("feasible"))
     who = f", worker {s.worker}" if s.worker else ""
+    if res.all_failed:
+        reason = next((str(r.get("reason")) for r in res.rows if r.get("reason")), "no reason")
+        return (f"search ({s.sampler}, seed {s.seed}{who}) FAILED: every one of its"
+                f" {len(res.rows)} trials failed to run (first reason: {reason}); trials in"
+                f" {res.outdir / 'trials.csv'}")
+    failed = f", {res.failed} failed to run" if res.failed else ""
     head = (f"search ({s.sampler}, seed {s.seed}{who}): {len(res.rows)} trials ({res.computed}"
-            f" computed, {len(res.rows) - n_feas} infeasible) in {res.wall_time:.1f} s")
+            f" computed, {len(res.rows) - n_feas} infeasible{failed}) in {res.wall_time:.1f} s")
     if b is None:
         return f"{head}; no feasible design; trials in {res.outdir / 'trials.csv'}"
     gait = (f"gait {b.get('gait')}, lift {1e3 * float(b.get('lift_height_median', math.nan)):.1f}"

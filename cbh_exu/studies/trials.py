@@ -1,9 +1,12 @@
 """An Optuna study's trials as a table: ``trials.csv`` of ``task=search`` (one row per trial).
 
-Columns: ``number`` (Optuna's trial number), ``state`` (COMPLETE, or FAIL for a run that failed
-in filter mode), ``value`` (the score the sampler saw, :func:`cbh_exu.studies.constraints.score`),
-``feasible`` (1/0), ``violation`` [-], the box's parameters (SI units, e.g. ``design.thickness``
-[m]), then the run's metrics (:mod:`cbh_exu.analysis.metrics`): ``success``, ``speed`` [m/s], the
+Columns: ``number`` (Optuna's trial number), ``state`` (COMPLETE; FAIL for a run without a
+speed, and in filter mode for an infeasible one), ``value`` [m/s] (the value the study holds: the
+speed, NaN for a FAIL), ``feasible`` (1/0), ``violation`` [-] (the summed miss of the trial's
+Optuna constraints, :mod:`cbh_exu.studies.constraints`), the box's parameters (SI units, e.g.
+``design.thickness`` [m]), then the run's metrics (:mod:`cbh_exu.analysis.metrics`): ``success``
+(the package's code, :func:`cbh_exu.studies.sweep_points.success_code`: 1 succeeded, 0 fell or
+yielded, -1 failed to run), ``speed`` [m/s], the
 gait (``gait``, ``hop_1to1``, ``lift_height_median`` [m], ``lifts_per_turn``, ``flight_share``,
 ``slide_share``, ``hop_height_mean``/``hop_height_max`` [m], ``hop_frequency`` [Hz],
 ``duty_factor``), the stress (``max_bending_stress`` [Pa], ``stress_ratio``, ``yielded``),
@@ -24,9 +27,14 @@ from typing import Any
 from ..analysis.metrics import METRICS
 from .space import SearchSpace
 from .store import write_csv
+from .sweep_points import success_code
 
 #: user attribute: host:pid of the process that evaluates a trial
 OWNER = "worker"
+#: user attribute of an evaluated trial: its metrics (plain values) with ``violation`` [-]
+METRICS_ATTR = "metrics"
+#: user attribute of an evaluated trial: it met every constraint (a column in optuna-dashboard)
+FEASIBLE_ATTR = "feasible"
 #: user attribute of trials that do not count towards the budget (and are no rows)
 BUDGET_VOID = "void"
 
@@ -45,7 +53,7 @@ def trial_rows(study: Any, space: SearchSpace) -> list[dict[str, Any]]:
 
     rows = []
     for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.FAIL)):
-        m = t.user_attrs.get("metrics")
+        m = t.user_attrs.get(METRICS_ATTR)
         if m is None or BUDGET_VOID in t.user_attrs:
             continue
         row: dict[str, Any] = {"number": t.number, "state": t.state.name,
@@ -55,6 +63,7 @@ def trial_rows(study: Any, space: SearchSpace) -> list[dict[str, Any]]:
                                OWNER: t.user_attrs.get(OWNER, "")}
         row.update({k: float(t.params[k]) for k in space.names if k in t.params})
         row.update({k: m[k] for k in METRIC_COLUMNS if k in m})
+        row["success"] = success_code(m)
         rows.append(row)
     return sorted(rows, key=lambda r: r["number"])
 
