@@ -26,7 +26,15 @@ from cbh_exu.app.config import CONF_DIR  # noqa: E402
 from cbh_exu.evaluate import evaluate  # noqa: E402
 from cbh_exu.evaluate import starts as phase_starts  # noqa: E402
 from cbh_exu.params import HopperParams  # noqa: E402
-from cbh_exu.studies.constraints import PENALTY, Constraints, feasible, score, violation  # noqa: E402
+from cbh_exu.studies.constraints import (  # noqa: E402
+    PENALTY,
+    Constraints,
+    canonical_mode,
+    constraint_values,
+    feasible,
+    score,
+    violation,
+)
 from cbh_exu.studies.search import run_search, settings_from_task  # noqa: E402
 from cbh_exu.studies.sensitivity import saltelli_samples, sobol_indices  # noqa: E402
 from cbh_exu.studies.space import Dimension, SpaceError, parse_space  # noqa: E402
@@ -77,18 +85,30 @@ def test_constraints_reject_a_yielding_design():
     ok = {"ok": True, "success": True, "fallen": False, "yielded": False, "speed": 0.1,
           "stress_ratio": 0.8, "lift_height_median": 0.004, "slide_share": 0.7}
     assert feasible(ok, c) and score(ok, c) == 0.1
+    # Optuna's constraint values: <= 0 met; a stress ratio of 0.8 against 1 leaves 0.2 of slack
+    assert constraint_values(ok, c) == pytest.approx({"ran": 0.0, "stress_ratio": -0.2})
     yielded = {**ok, "success": False, "yielded": True, "stress_ratio": 1.2, "speed": 0.3}
     assert violation(yielded, c) == pytest.approx(0.2)
+    assert constraint_values(yielded, c) == pytest.approx({"ran": 0.0, "stress_ratio": 0.2})
     assert not feasible(yielded, c)
-    assert score(yielded, c) == pytest.approx(-PENALTY * 1.2)  # below any feasible speed
-    assert score(yielded, c, "filter") is None
+    assert score(yielded, c) == pytest.approx(-PENALTY * 1.2)  # CMA-ES: below any feasible speed
     # a safety factor and the gait limits, each a relative excess
     strict = Constraints(max_stress_ratio=0.5, min_hop_height=0.01, max_slide_share=0.5)
     assert violation(ok, strict) == pytest.approx(0.6 + 0.6 + 0.4)
+    assert list(constraint_values(ok, strict)) == strict.names() == [
+        "ran", "stress_ratio", "min_hop_height", "max_slide_share"]
     fell = {**ok, "success": False, "fallen": True, "speed": -0.05}
     assert violation(fell, c) == 1.0 and score(fell, c) == pytest.approx(-0.05 - 2 * PENALTY)
+    # a run without metrics: every value finite (Optuna refuses NaN constraints)
+    failed = {"ok": False, "success": False, "speed": math.nan, "stress_ratio": math.nan}
+    assert constraint_values(failed, strict) == {"ran": 1.0, "stress_ratio": 0.0,
+                                                 "min_hop_height": 1.0, "max_slide_share": 1.0}
     with pytest.raises(ValueError, match="max_stress_ratio"):
         Constraints(max_stress_ratio=1.5)
+    # the old name of the default mode still reads; anything else is refused in one line
+    assert canonical_mode("penalty") == "constraints" == canonical_mode("constraints")
+    with pytest.raises(ValueError, match="constraint_mode must be one of constraints, filter"):
+        canonical_mode("lagrange")
 
 
 @pytest.mark.slow
@@ -98,10 +118,13 @@ def test_a_search_keeps_yielding_designs_out(tmp_path):
     res = run_search(base, settings(n_trials=3, sampler="random"), tmp_path, workers=1,
                      progress=False)
     assert len(res.rows) == 3 and res.best is None
-    assert all(r["yielded"] and not r["feasible"] and r["value"] < -PENALTY for r in res.rows)
+    # the study holds the speed; the trial's Optuna constraint says the beam yielded
+    assert all(r["yielded"] and not r["feasible"] and r["value"] == r["speed"] for r in res.rows)
+    assert all(r["violation"] > 0 for r in res.rows)
     assert not (tmp_path / "best_design.yaml").exists()
     rows = read_trials(tmp_path / "trials.csv")
     assert [r["yielded"] for r in rows] == ["1"] * 3 and rows[0]["gait"]
+    assert [r["success"] for r in rows] == ["0"] * 3  # yielded: the package's code 0
 
 
 def test_space_errors_are_one_line():
@@ -141,7 +164,7 @@ def test_resume_continues_the_same_study(tmp_path):
     # the same again: nothing to compute
     assert run_search(SHORT, replace(s, n_trials=7), tmp_path, workers=1, progress=False,
                       evaluate_fn=stub(fake_run)).computed == 0
-    with pytest.raises(ValueError, match="another sampler"):
+    with pytest.raises(ValueError, match="made with other settings.*sampler"):
         run_search(SHORT, replace(s, sampler="tpe"), tmp_path, workers=1, progress=False)
 
 
@@ -163,10 +186,9 @@ def test_interrupted_and_stale_trials_are_evaluated_again(tmp_path):
     # a trial left running by a process that died (a pid that no longer exists)
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True).stdout.strip()
-    from cbh_exu.studies.study import owner
+    from cbh_exu.studies.study import open_storage, owner
 
-    storage = f"sqlite:///{tmp_path / 'study.db'}"
-    study = optuna.load_study(study_name="search", storage=storage)
+    study = optuna.load_study(study_name="search", storage=open_storage(None, tmp_path))
     t = study.ask({d.path: optuna.distributions.FloatDistribution(d.low, d.high, log=d.log)
                    for d in s.space.dims})
     t.set_user_attr("worker", owner().rsplit(":", 1)[0] + ":" + dead)
@@ -190,8 +212,8 @@ def test_parallel_equals_serial_and_outputs(tmp_path):
         [[r.get(k) for k in keys] for r in parallel.rows]
     out = tmp_path / "serial"
     for name in ("trials.csv", "search_summary.json", "search_history.png",
-                 "search_parallel.png", "search_importance.png", "search_history.html",
-                 "search_parallel.html", "search_importance.html", "study.db"):
+                 "search_parallel.png", "search_importance.png", "search_plots.html",
+                 "study.journal"):
         assert (out / name).exists(), name
     header = (out / "trials.csv").read_text().splitlines()[0].split(",")
     for col in ("gait", "lift_height_median", "flight_share", "slide_share",
@@ -323,7 +345,6 @@ def test_ctrl_c_on_a_search_keeps_the_study_and_the_resume_command_finishes_it(t
     continues the same study to its budget."""
     import shlex
     import signal
-    import sqlite3
     import time
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -336,12 +357,17 @@ def test_ctrl_c_on_a_search_keeps_the_study_and_the_resume_command_finishes_it(t
             "sim=fast", "sim.t_end=1", "workers=2", f"hydra.run.dir={run}"]
 
     def complete() -> int:
-        try:
-            with sqlite3.connect(run / "study.db") as con:
-                return con.execute("select count(*) from trials where state='COMPLETE'"
-                                   ).fetchone()[0]
-        except sqlite3.Error:
+        import optuna
+
+        from cbh_exu.studies.study import open_storage
+
+        if not (run / "study.journal").exists():
             return 0
+        try:
+            study = optuna.load_study(study_name="search", storage=open_storage(None, run))
+        except KeyError:  # not created yet
+            return 0
+        return len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
 
     proc = start([sys.executable, "-m", "cbh_exu", *args], cwd=tmp_path, env=_env())
     try:

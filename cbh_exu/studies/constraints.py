@@ -9,13 +9,13 @@ A design is **feasible** when its run is a success in the sense of :mod:`cbh_exu
   ``lift_height_median`` ≥ the limit (rules out the skipping/shuffling gaits);
 - ``max_slide_share`` [-] (default off): the share of stance time the foot edges slide ≤ limit.
 
-:func:`constraint_values` gives them as Optuna constraints (``trial.set_constraint``: a value
-≤ 0 is met, > 0 says by how much it is missed, dimensionless): ``ran`` (0 ran through without
-falling, 1 failed or fell), ``stress_ratio`` (ratio / limit − 1), and with their limits
-``min_hop_height`` (1 − lift / limit) and ``max_slide_share`` (share / limit − 1); a metric
-that could not be computed misses its limit by 1. :func:`violation` is the sum of the missed
-amounts (0 exactly for feasible runs; e.g. a stress ratio of 1.2 against 1.0 gives 0.2, a hop
-of 3 mm against 10 mm 0.7).
+:func:`constraint_values` gives them as Optuna constraints
+(:func:`cbh_exu.studies.study.set_constraints`: a value ≤ 0 is met, > 0 says by how much it is
+missed, dimensionless): ``ran`` (0 ran through without falling, 1 failed or fell),
+``stress_ratio`` (ratio / limit − 1), and with their limits ``min_hop_height`` (1 − lift /
+limit) and ``max_slide_share`` (share / limit − 1); a metric that could not be computed misses
+its limit by 1. :func:`violation` is the sum of the missed amounts (0 exactly for feasible runs;
+e.g. a stress ratio of 1.2 against 1.0 gives 0.2, a hop of 3 mm against 10 mm 0.7).
 
 :func:`score` ranks runs for a sampler that cannot use constraints (CMA-ES, see
 :mod:`cbh_exu.studies.study`): the speed [m/s] of a feasible run, min(speed, 0) −

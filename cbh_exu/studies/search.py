@@ -72,7 +72,7 @@ from .constraints import (
     violation_of,
 )
 from .space import SearchSpace, parse_space
-from .study import SAMPLERS, Heartbeats, counted, open_study, owner, recover_stale
+from .study import SAMPLERS, Heartbeats, counted, open_study, owner, recover_stale, set_constraints
 from .trials import BUDGET_VOID, FEASIBLE_ATTR, METRICS_ATTR, OWNER, trial_rows, write_trials
 
 log = logging.getLogger(__name__)
@@ -239,7 +239,7 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
     outdir.mkdir(parents=True, exist_ok=True)
     study = open_study(s.storage, s.study_name, study_identity(s, base), outdir, s.sampler,
                        s.seed, s.worker, {"base_design": base.to_dict()["design"]},
-                       s.constraint_mode)
+                       s.constraint_mode, s.constraints.names())
     if config_text is not None:
         atomic_write(outdir / "config.yaml", config_text)
     n_stale = recover_stale(study)
@@ -337,8 +337,7 @@ def _tell(study: Any, s: SearchSettings, trial: Any, m: Mapping[str, Any]) -> No
     viol = violation_of(values)
     trial.set_user_attr(METRICS_ATTR, _metrics_attr(m, viol))
     trial.set_user_attr(FEASIBLE_ATTR, viol == 0.0)
-    for name, v in values.items():
-        trial.set_constraint(name, v)
+    set_constraints(trial, values)
     speed = float(m.get("speed", math.nan))
     if not math.isfinite(speed) or (viol > 0.0 and s.constraint_mode == "filter"):
         study.tell(trial, state=TrialState.FAIL)

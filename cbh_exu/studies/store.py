@@ -43,7 +43,6 @@ import math
 import os
 import socket
 import sqlite3
-import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -51,6 +50,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ..files import atomic_open
 
 __all__ = [
     "DB_NAME",
@@ -129,17 +130,11 @@ def write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]], columns: Sequ
     """
     path = Path(path)
     cols = list(columns) + sorted({k for r in rows for k in r} - set(columns))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
-            w = csv.DictWriter(fh, fieldnames=cols, restval="", extrasaction="ignore")
-            w.writeheader()
-            for r in rows:
-                w.writerow({k: format_value(v) for k, v in r.items()})
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path, "w", newline="") as fh:  # mode 0666 minus the umask
+        w = csv.DictWriter(fh, fieldnames=cols, restval="", extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: format_value(v) for k, v in r.items()})
     return path
 
 

@@ -16,11 +16,19 @@ errors of a race (two processes creating SQLite's tables, its version row or one
 The study's objective is named (``study.set_metric_names``: :data:`METRIC_NAME`) and its
 ``identity`` (what a trial's answer depends on) is compared on every opening.
 
-**Samplers** (:func:`make_sampler`) and the trials' Optuna constraints
-(:func:`cbh_exu.studies.constraints.constraint_values`, told with ``trial.set_constraint``):
-``tpe`` uses them (Optuna's constrained TPE: infeasible trials are ranked by their summed miss,
-below the feasible ones); ``random`` needs none; ``cmaes``: Optuna 5.1's ``CmaEsSampler`` ignores
-constraints, so :class:`ConstrainedCmaEs` hands it the penalty rank of
+**Constraints** (:func:`set_constraints`): each evaluated trial carries the values of
+:func:`cbh_exu.studies.constraints.constraint_values` as Optuna's ``constraints`` system attribute,
+the list that Optuna's ``constraints_func`` writes (read by Optuna 5.1 as the trial's constraints
+"0", "1", ...: ``trial.constraints``, ``study.best_trial``, TPE, ``optuna.visualization``; and by
+optuna-dashboard 0.21, which greys infeasible trials and keeps them off its best-value line; it
+does not read the named ``trial.set_constraint`` of Optuna 5, hence the list), the same values
+named in the trial's user attribute ``constraints`` and their names in the study's user attribute
+``constraint_names``.
+
+**Samplers** (:func:`make_sampler`) and the constraints: ``tpe`` uses them (Optuna's constrained
+TPE: infeasible trials are ranked by their summed miss, below the feasible ones); ``random``
+needs none; ``cmaes``: Optuna 5.1's ``CmaEsSampler`` ignores constraints, so
+:class:`ConstrainedCmaEs` hands it the penalty rank of
 :func:`cbh_exu.studies.constraints.rank_value` for infeasible trials (and for evaluated trials
 that failed: no speed), while the study keeps their speed.
 
@@ -266,7 +274,8 @@ def make_sampler(name: str, seed: int, worker: int = 0, n_existing: int = 0,
 def open_study(storage_spec: str | None, study_name: str, identity: dict[str, Any],
                outdir: Path, sampler: str, seed: int, worker: int = 0,
                extra_attrs: dict[str, Any] | None = None,
-               constraint_mode: str = "constraints") -> Any:
+               constraint_mode: str = "constraints",
+               constraint_names: list[str] | None = None) -> Any:
     """Create or load the study (maximize, objective :data:`METRIC_NAME`); refuse one whose
     ``identity`` differs (its trials would mean something else), in one line naming the
     differing keys. Safe against processes creating the same storage at the same moment."""
@@ -279,11 +288,15 @@ def open_study(storage_spec: str | None, study_name: str, identity: dict[str, An
         try:
             with _folder_lock(path):
                 storage = open_storage(storage_spec, outdir)
-                study = optuna.create_study(storage=storage, study_name=study_name,
-                                            direction="maximize", load_if_exists=True)
+                try:  # load first: creating an existing study appends to a journal
+                    study = optuna.load_study(study_name=study_name, storage=storage)
+                except KeyError:
+                    study = optuna.create_study(storage=storage, study_name=study_name,
+                                                direction="maximize", load_if_exists=True)
                 old = study.user_attrs.get("identity")
                 if old is None:
                     study.set_user_attr("identity", ident)
+                    study.set_user_attr("constraint_names", constraint_names or [])
                     for k, v in (extra_attrs or {}).items():
                         study.set_user_attr(k, json.loads(json.dumps(v)))
                     with warnings.catch_warnings():
@@ -304,6 +317,19 @@ def open_study(storage_spec: str | None, study_name: str, identity: dict[str, An
     study.sampler = make_sampler(sampler, seed, worker, len(study.get_trials(deepcopy=False)),
                                  constraint_mode)
     return study
+
+
+#: Optuna's system attribute of a trial's constraint values (the list of ``constraints_func``)
+CONSTRAINTS_KEY = "constraints"
+#: user attribute of a trial: its constraint values by name
+CONSTRAINTS_ATTR = "constraints"
+
+
+def set_constraints(trial: Any, values: dict[str, float]) -> None:
+    """Store a running trial's constraint values (module docstring: why the list)."""
+    trial.set_user_attr(CONSTRAINTS_ATTR, dict(values))
+    trial.storage.set_trial_system_attr(trial._trial_id, CONSTRAINTS_KEY,
+                                        [float(v) for v in values.values()])
 
 
 def owner() -> str:
