@@ -488,7 +488,7 @@ def test_plots_are_optunas_with_units_in_one_html_file(tmp_path):
     assert {"search_history.png", "search_parallel.png", "search_importance.png",
             "search_plots.html"} <= names
     assert not [n for n in names if n.endswith(".js")]  # no plotly.min.js beside it
-    page = (tmp_path / "search_plots.html").read_text()
+    page = (tmp_path / "search_plots.html").read_text().replace("\\u002f", "/")  # JSON: /
     assert len(page) < 1_000_000 and "cdn.plot.ly" in page
     for label in ("speed [m/s]", "design.thickness [m]", "design.omega [rad/s]",
                   "lift height [mm]", "stress ratio [-]", "peak bending stress [MPa]"):

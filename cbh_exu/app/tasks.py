@@ -51,7 +51,7 @@ TASKS: dict[str, TaskKind] = {
     "robustness": TaskKind(f"{_R}:run_robustness", "one design from K initial rotor phases:"
                            " robustness.csv, the speed's median and spread", recording=True),
     "search": TaskKind(f"{_R}:run_search", "all design parameters at once with Optuna"
-                       " (CMA-ES, TPE, random): trials.csv, best_design.yaml, study.db",
+                       " (CMA-ES, TPE, random): trials.csv, best_design.yaml, study.journal",
                        resumable=True),
     "compare_methods": TaskKind(f"{_R}:run_compare", "the report's procedure against CMA-ES, TPE"
                                 " and random search at equal budgets", resumable=True),

@@ -46,7 +46,7 @@ hydra:
         fidelity   rigid chain vs. other beam models on the same design
         fmu        build the co-simulation FMU
         search     all six design parameters at once with Optuna (task.sampler=cmaes|tpe|random,
-                   task.n_trials, task.seed; study.db in the run folder, resumable): trials.csv,
+                   task.n_trials, task.seed; study.journal in the run folder, resumable): trials.csv,
                    best_design.yaml, plots; limits task.max_stress_ratio, task.min_hop_height
         compare_methods  the report's procedure vs CMA-ES/TPE/random at equal budgets
         sensitivity      Sobol indices (SALib) of speed, hop height, CoT (task=gait_map: speed

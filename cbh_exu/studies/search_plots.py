@@ -144,9 +144,12 @@ def _figures(res: Any, study: Any, backend: Any) -> dict[str, Any]:
         if view.trials:
             names = [param_label(d.path) for d in s.space.dims]
             names += [label for _, label, _ in GAIT_AXES] + [GAIT_AXIS]
-            present = set().union(*(t.params for t in view.trials))
-            out["parallel"] = backend.plot_parallel_coordinate(
-                view, params=[n for n in names if n in present], target_name=METRIC_NAME)
+            # an axis on which every trial has the same value says nothing (and has no range)
+            varied = [n for n in names
+                      if len({t.params[n] for t in view.trials if n in t.params}) > 1]
+            if varied:
+                out["parallel"] = backend.plot_parallel_coordinate(
+                    view, params=varied, target_name=METRIC_NAME)
         imp = importance_study(rows, s.space)
         if imp is not None:
             try:
