@@ -143,7 +143,7 @@ def test_a_sweep_and_a_search_with_robust_k_agree_on_a_design(monkeypatch, tmp_p
     se = run_search(base, s, tmp_path / "search", workers=1, progress=False,
                     write_outputs=False)
     trial = se.rows[0]
-    assert row["success"] == 1 and trial["success"] is True
+    assert row["success"] == trial["success"] == 1  # one encoding: the report's code
     for key in ("stress_ratio", "max_bending_stress", "speed", "speed_min", "speed_max"):
         assert row[key] == trial[key], key
     assert row["stress_ratio"] == 0.9  # the worst start decides, in both

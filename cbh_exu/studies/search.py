@@ -155,6 +155,8 @@ def settings_from_task(task: Mapping[str, Any], base: HopperParams) -> SearchSet
 # the search
 
 
+#: rounds of asking after the budget seemed used, for trials another process left to the study
+REFILLS = 10
 #: what the value of a trial is (a study made with another objective is refused)
 OBJECTIVE = "speed [m/s]; Optuna constraints (studies/constraints.py)"
 
@@ -297,9 +299,15 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
     interrupted = 0
     try:
         with beats:
-            if done0 < s.n_trials:
+            for _ in range(REFILLS):
+                if used[0] >= s.n_trials:
+                    break
                 pool.map(fn, asks(), workers=workers, ordered=True, window=s.window,
                          on_result=tell)
+                # a process sharing the study may have died or been interrupted meanwhile:
+                # its trials are queued again and no longer count; take them
+                recover_stale(study)
+                used[0] = counted(study)
     except pool.Interrupted as exc:
         interrupted = exc.signum
         for trial in asked.values():  # asked, never told: void them, queue them again

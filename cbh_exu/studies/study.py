@@ -114,8 +114,9 @@ def open_storage(spec: str | None, outdir: Path) -> Any:
         host, _, port = spec[len("grpc://"):].partition(":")
         return optuna.storages.GrpcStorageProxy(host=host, port=int(port or 13000))
     path = storage_file(spec, outdir)
-    if path is None:  # a database URL
-        return _rdb(str(spec))
+    if spec is not None and "://" in spec:  # a database URL
+        return _sqlite(path) if path is not None else _rdb(spec)
+    assert path is not None
     path.parent.mkdir(parents=True, exist_ok=True)
     if _is_sqlite(path):
         return _sqlite(path)
@@ -281,8 +282,7 @@ def open_study(storage_spec: str | None, study_name: str, identity: dict[str, An
     differing keys. Safe against processes creating the same storage at the same moment."""
     import optuna
 
-    path = None if storage_spec and "://" in storage_spec and not storage_spec.startswith(
-        "sqlite:///") else storage_file(storage_spec, outdir)
+    path = storage_file(storage_spec, outdir)
     ident = json.loads(json.dumps(identity))
     for attempt in range(OPEN_ATTEMPTS):
         try:
