@@ -360,6 +360,7 @@ def test_a_search_killed_with_kill_9_is_retried_once_and_counted_once(tmp_path, 
         end = time.monotonic() + 240
         while n_complete() < 2 and proc.poll() is None and time.monotonic() < end:
             time.sleep(0.2)
+        time.sleep(0.25)  # into the next trial's simulation (0.5 s of a hop: ~1 s)
         assert proc.poll() is None, "the search ended before it was killed"
         os.killpg(proc.pid, signal.SIGKILL)  # mid-trial: nothing is told, nothing cleaned
         proc.wait(timeout=30)
@@ -514,3 +515,29 @@ def test_search_settings_refuse_a_bad_mode_in_one_line():
         settings_from_task({**SEARCH_YAML, "constraint_mode": "lagrange"}, SHORT)
     assert settings_from_task({**SEARCH_YAML, "constraint_mode": "penalty"},
                               SHORT).constraint_mode == "constraints"
+
+
+# ------------------------------------------------------------------------------------------------
+# determinism: parallel equals serial when results come back out of order
+
+
+def slow_when_odd(p: HopperParams) -> dict:
+    """:func:`yielding_fast` after a pause of 0.3 s for half the designs (by the parity of the
+    thickness's nanometres, a pseudo-random choice): on two workers a later trial often
+    finishes before an earlier one."""
+    if int(p.design.thickness * 1e12) % 2:
+        time.sleep(0.3)
+    return yielding_fast(p)
+
+
+@pytest.mark.slow
+def test_parallel_equals_serial_when_trials_finish_out_of_order(tmp_path):
+    """Each ask must see exactly the trials told before it in a serial run: the pool takes the
+    next item after each delivery, not after a batch of buffered ones (TPE, past its 10
+    random start-up trials, reads every told trial)."""
+    s = settings(sampler="cmaes", n_trials=30, window=3)
+    runs = [run_search(SHORT, s, tmp_path / str(w), workers=w, progress=False,
+                       evaluate_fn=stub(slow_when_odd)) for w in (1, 2)]
+    keys = ["number", "value", *s.space.names]
+    assert [[r[k] for k in keys] for r in runs[0].rows] == \
+        [[r[k] for k in keys] for r in runs[1].rows]

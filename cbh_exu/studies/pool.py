@@ -453,6 +453,9 @@ class _Parallel:
             item, result = self.done.pop(self.next_out)
             self.deliver(self.next_out, item, result)
             self.next_out += 1
+            # the next item is taken right after each delivery, as the serial map does: a lazy
+            # producer (a search's asks) then sees the same results before each item
+            self._fill()
         if final or self.stopping:
             for i in sorted(self.done):
                 item, result = self.done.pop(i)

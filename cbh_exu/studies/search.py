@@ -232,7 +232,6 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
     (:attr:`SearchResult.interrupted` holds the signal).
     """
     import optuna
-    from optuna.distributions import FloatDistribution
     from optuna.trial import TrialState
 
     t_start = time.perf_counter()
@@ -253,7 +252,6 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
         start = {d.path: d.clip(v) for d, v in zip(s.space.dims, s.space.values_of(base).values(),
                                                    strict=True)}
         study.enqueue_trial(start, user_attrs={"start": True})
-    dists = {d.path: FloatDistribution(d.low, d.high, log=d.log) for d in s.space.dims}
     fn = evaluate_fn or partial(evaluate, robust=s.robust)
     who = owner()
     done0 = counted(study)
@@ -267,7 +265,7 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
     def ask() -> Any:
         with warnings.catch_warnings():  # heartbeats are recorded here, not by study.optimize
             warnings.filterwarnings("ignore", message="Heartbeat of storage")
-            return study.ask(dists)
+            return study.ask()
 
     def asks() -> Iterator[HopperParams]:
         """Ask trials until the budget is used (the pool takes one when there is room)."""
@@ -280,8 +278,12 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
                 trial.set_user_attr(BUDGET_VOID, "over budget")
                 study.tell(trial, state=TrialState.FAIL)
                 return
-            beats.add(trial._trial_id)
+            # the owner first, the parameters after: a process killed in between leaves a
+            # trial without an owner for one storage record only (module study: orphans)
             trial.set_user_attr(OWNER, who)
+            beats.add(trial._trial_id)
+            for d in s.space.dims:  # as study.ask(dists) would, in the box's order
+                trial.suggest_float(d.path, d.low, d.high, log=d.log)
             asked[n_asked[0]] = trial
             n_asked[0] += 1
             yield s.space.apply(base, trial.params)
