@@ -340,9 +340,9 @@ def _evaluated(study) -> list:
 @pytest.mark.parametrize("storage", ["journal", "sqlite"])
 def test_a_search_killed_with_kill_9_is_retried_once_and_counted_once(tmp_path, storage):
     run = tmp_path / "run"
-    args = [sys.executable, "-m", "cbh_exu", "task=search", "task.n_trials=6", "task.window=3",
+    args = [sys.executable, "-m", "cbh_exu", "task=search", "task.n_trials=8", "task.window=3",
             "task.sampler=random", "task.plots=false", f"task.storage={storage}",
-            "sim.t_end=0.5", "beam.n_elements=8", "workers=1", f"hydra.run.dir={run}"]
+            "sim.t_end=1", "beam.n_elements=8", "workers=1", f"hydra.run.dir={run}"]
     path = run / ("study.journal" if storage == "journal" else "study.db")
 
     def n_complete() -> int:
@@ -360,7 +360,7 @@ def test_a_search_killed_with_kill_9_is_retried_once_and_counted_once(tmp_path, 
         end = time.monotonic() + 240
         while n_complete() < 2 and proc.poll() is None and time.monotonic() < end:
             time.sleep(0.2)
-        time.sleep(0.25)  # into the next trial's simulation (0.5 s of a hop: ~1 s)
+        time.sleep(0.25)  # into the next trial's simulation (1 s of a hop)
         assert proc.poll() is None, "the search ended before it was killed"
         os.killpg(proc.pid, signal.SIGKILL)  # mid-trial: nothing is told, nothing cleaned
         proc.wait(timeout=30)
@@ -371,18 +371,19 @@ def test_a_search_killed_with_kill_9_is_retried_once_and_counted_once(tmp_path, 
     running = {t.number: t.params for t in study.get_trials(
         states=(optuna.trial.TrialState.RUNNING,))}
     n_before = len(_evaluated(study))
-    assert running and n_before < 6
+    assert running and n_before < 8
     out = subprocess.run(args, cwd=tmp_path, env=_env(), capture_output=True, text=True,
                          timeout=400)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert f"({6 - n_before} computed" in out.stdout
+    assert f"({8 - n_before} computed" in out.stdout
     study = optuna.load_study(study_name="search", storage=open_storage(str(path), run))
     done = _evaluated(study)
-    assert len(done) == 6 == counted(study) == len(read_trials(run / "trials.csv"))
+    assert len(done) == 8 == counted(study) == len(read_trials(run / "trials.csv"))
     for number, params in running.items():  # each killed trial: failed, evaluated once again
         assert study.trials[number].state == optuna.trial.TrialState.FAIL
-        again = [t for t in done if t.params == params]
-        assert len(again) == 1 and again[0].system_attrs["failed_trial"] == number
+        again = [t for t in done if t.system_attrs.get("failed_trial") == number]
+        # with the parameters it had (all of them, unless it was killed while they were drawn)
+        assert len(again) == 1 and params.items() <= again[0].params.items()
 
 
 def test_a_stale_trial_of_another_machine_is_retried_after_its_heartbeats_stop(tmp_path):
@@ -541,3 +542,14 @@ def test_parallel_equals_serial_when_trials_finish_out_of_order(tmp_path):
     keys = ["number", "value", *s.space.names]
     assert [[r[k] for k in keys] for r in runs[0].rows] == \
         [[r[k] for k in keys] for r in runs[1].rows]
+
+
+def test_a_run_folder_with_an_sqlite_study_keeps_it(tmp_path):
+    """A folder made when SQLite was the default (study.db, no study.journal) resumes there."""
+    s = settings(sampler="random", n_trials=2)
+    run_search(SHORT, replace(s, storage="sqlite"), tmp_path, workers=1, progress=False,
+               evaluate_fn=stub(yielding_fast))
+    res = run_search(SHORT, replace(s, n_trials=3), tmp_path, workers=1, progress=False,
+                     evaluate_fn=stub(yielding_fast))
+    assert res.computed == 1 and len(res.rows) == 3
+    assert not (tmp_path / "study.journal").exists()

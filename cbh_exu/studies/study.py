@@ -2,7 +2,7 @@
 
 **Storage** (``task.storage``): None / ``journal`` → ``study.journal`` in the run folder (Optuna's
 journal file: an append-only log, the storage Optuna recommends for several processes; a study's
-bookkeeping costs the parent a seventh of SQLite's, ``bench/RESULTS.md``); ``sqlite`` →
+bookkeeping costs the parent far less CPU than SQLite's, ``bench/RESULTS.md``); ``sqlite`` →
 ``study.db`` there (SQLite, write-ahead log, with heartbeats); a path (``*.db``, ``*.sqlite``:
 SQLite, anything else: a journal file; on a shared file system several machines can use it); a
 database URL (``postgresql://``, ``mysql://``, ``sqlite:///``: with heartbeats) or
@@ -43,6 +43,9 @@ never got an owner (its process died right after asking it) after :data:`ORPHAN_
 The budget ``task.n_trials`` counts the trials of the whole study (:func:`counted`): the
 evaluated ones and those in flight, not the waiting ones, the stale ones (retried instead) and
 those voided (interrupted by Ctrl-C, lost, asked when another process had filled the budget).
+
+Why one module of ~460 lines: storage, sampler, heartbeats, stale trials and the budget all read
+the same study and its storage; :mod:`cbh_exu.studies.search` drives them.
 """
 
 from __future__ import annotations
