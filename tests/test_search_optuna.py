@@ -345,22 +345,30 @@ def test_a_search_killed_with_kill_9_is_retried_once_and_counted_once(tmp_path, 
             "sim.t_end=1", "beam.n_elements=8", "workers=1", f"hydra.run.dir={run}"]
     path = run / ("study.journal" if storage == "journal" else "study.db")
 
-    def n_complete() -> int:
+    def between_trials() -> int:
+        """Trials evaluated, when the process is inside a trial's simulation: every trial
+        asked has its owner and its parameters and the window is full (the next ask comes
+        after the next result); else -1. A kill then lands mid-trial, not in a storage write
+        (a process killed between a trial's creation and its owner's record leaves a trial
+        that counts as running for a minute: module study's orphans)."""
         if not path.exists():
-            return 0
+            return -1
         try:
             st = optuna.load_study(study_name="search", storage=open_storage(str(path), run))
-        except (KeyError, Exception):  # noqa: BLE001 -- not created yet
-            return 0
+        except Exception:  # noqa: BLE001 -- not created yet
+            return -1
+        running = st.get_trials(states=(optuna.trial.TrialState.RUNNING,))
+        if len(running) < 3 or any("worker" not in t.user_attrs or len(t.params) < 6
+                                   for t in running):
+            return -1
         return len(_evaluated(st))
 
     proc = subprocess.Popen(args, cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         end = time.monotonic() + 240
-        while n_complete() < 2 and proc.poll() is None and time.monotonic() < end:
-            time.sleep(0.2)
-        time.sleep(0.25)  # into the next trial's simulation (1 s of a hop)
+        while between_trials() < 2 and proc.poll() is None and time.monotonic() < end:
+            time.sleep(0.05)
         assert proc.poll() is None, "the search ended before it was killed"
         os.killpg(proc.pid, signal.SIGKILL)  # mid-trial: nothing is told, nothing cleaned
         proc.wait(timeout=30)

@@ -280,10 +280,16 @@ def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
                 return
             # the owner first, the parameters after: a process killed in between leaves a
             # trial without an owner for one storage record only (module study: orphans)
-            trial.set_user_attr(OWNER, who)
-            beats.add(trial._trial_id)
-            for d in s.space.dims:  # as study.ask(dists) would, in the box's order
-                trial.suggest_float(d.path, d.low, d.high, log=d.log)
+            try:
+                trial.set_user_attr(OWNER, who)
+                beats.add(trial._trial_id)
+                for d in s.space.dims:  # as study.ask(dists) would, in the box's order
+                    trial.suggest_float(d.path, d.low, d.high, log=d.log)
+            except optuna.exceptions.UpdateFinishedTrialError:
+                # another process took it for an orphan (a write of ours waited a minute for
+                # the storage): it is retried there; not ours, not counted here
+                used[0] -= 1
+                continue
             asked[n_asked[0]] = trial
             n_asked[0] += 1
             yield s.space.apply(base, trial.params)
