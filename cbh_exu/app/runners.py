@@ -313,7 +313,8 @@ def run_lateral(cfg: Any, params: HopperParams, outdir: Path) -> int:
 
 def run_search(cfg: Any, params: HopperParams, outdir: Path) -> int:
     """``kind: search``: the study of ``cfg.task`` from ``params``; 128 + signal after an
-    interruption (the CLI prints how to resume)."""
+    interruption (the CLI prints how to resume); 1 when every trial of the study failed to run
+    (the line says so)."""
     from ..studies.search import run_search as search
     from ..studies.search import settings_from_task, summary_line
 
@@ -327,6 +328,9 @@ def run_search(cfg: Any, params: HopperParams, outdir: Path) -> int:
     if res.interrupted:
         say(line)
         return 128 + res.interrupted
+    if res.all_failed:
+        say(line)
+        return 1
     top = None
     if k and k > 1:
         ranked = sorted((r for r in res.rows if r.get("feasible")),

@@ -55,7 +55,7 @@ TASKS: dict[str, TaskKind] = {
                         " per metre, lateral drift, max roll, upright; lateral.csv,"
                         " lateral_path.png", recording=True),
     "search": TaskKind(f"{_R}:run_search", "all design parameters at once with Optuna"
-                       " (CMA-ES, TPE, random): trials.csv, best_design.yaml, study.db",
+                       " (CMA-ES, TPE, random): trials.csv, best_design.yaml, study.journal",
                        resumable=True),
     "compare_methods": TaskKind(f"{_R}:run_compare", "the report's procedure against CMA-ES, TPE"
                                 " and random search at equal budgets", resumable=True),
