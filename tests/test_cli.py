@@ -17,6 +17,7 @@ from cbh_exu.app import cli
 from cbh_exu.app.config import write_design
 from cbh_exu.evaluate import evaluate
 from cbh_exu.params import HopperParams
+from cbh_exu.params.models import apply_model
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -61,7 +62,8 @@ def test_metrics_json_is_strict_json_with_all_metrics(short_run):
         raise AssertionError(f"non-standard JSON constant {token}")
 
     metrics = json.loads((out / "metrics.json").read_text(), parse_constant=no_constants)
-    ref = evaluate(HopperParams().replace(sim={"t_end": T_END})).metrics
+    # the CLI's default: the report's robot in the converged model (params.models)
+    ref = evaluate(apply_model(HopperParams(), "converged").replace(sim={"t_end": T_END})).metrics
     assert set(metrics) == set(ref)
     assert metrics["success"] is True and isinstance(metrics["speed"], float)
     assert metrics["speed"] == pytest.approx(ref["speed"], rel=1e-9)
@@ -141,6 +143,18 @@ def test_write_run_of_a_failed_build(tmp_path):
 
 
 @pytest.mark.slow
+def test_version_is_ours(tmp_path):
+    """``--version`` prints the installed distribution's version (not Hydra's), and writes no
+    run folder."""
+    from importlib.metadata import version
+
+    res = run_cli("--version", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.startswith(f"cbh_exu {version('cbh_exu')} ")
+    assert f"exudyn {version('exudyn')}" in res.stdout
+    assert not any(tmp_path.iterdir())
+
+
 def test_help_names_tasks_keys_units_and_examples(tmp_path):
     res = run_cli("--help", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
@@ -185,7 +199,8 @@ ERRORS = {
     "no gravity": (["sim.gravity_g=0"], ["sim.gravity_g", "> 0"]),
     "speed window too long": (["sim.t_end=3", "sim.speed_window=20"],
                               ["sim.speed_window", "sim.t_end"]),
-    "tiny step": (["sim.t_end=0.5", "sim.dt=1e-7"], ["GB", "sim.record_every=23"]),
+    # the report's chain: 16 elements, 1290 B a sample
+    "tiny step": (["model=report", "sim.t_end=10", "sim.dt=1e-7"], ["GB", "sim.record_every=454"]),
     "2e12 steps": (["sim.t_end=2", "sim.dt=1e-12", "sim.record_every=1000000000"],
                    ["sim.t_end / sim.dt", "2e+12 time steps", "CBH_ALLOW_LARGE=1"]),
     "long run": (["sim.t_end=300"], ["MB", "sim.record_every=2"]),
@@ -374,8 +389,8 @@ def test_job_log_has_the_progress_and_the_result_which_the_console_shows_once(tm
     assert res.returncode == 0, res.stderr
     log = (run / "cbh_exu.log").read_text()
     # progress and diagnostics: the package's loggers, with their names and levels
-    assert ("[cbh_exu.app.runners][INFO] - simulating 0.1 s of ellipse (rigid_chain,"
-            " 16 elements)") in log
+    assert ("[cbh_exu.app.runners][INFO] - simulating 0.1 s of ellipse (hencky_chain,"
+            " 24 elements, static start; model=converged)") in log
     assert "[cbh_exu.app.runners][WARNING] - n is used by sweep tasks" in log
     # the final result: in the log file, and on the console exactly once
     assert f"[cbh_exu.result][INFO] - outputs: {run}" in log

@@ -97,7 +97,10 @@ CONTEXT = {"design.radius": {"design": {"shape": "circle"}},
            "design.end_x": {"design": {"shape": "triangle"}},
            "design.end_z": {"design": {"shape": "triangle"}},
            "sim.spectral_radius": {"beam": {"formulation": "tree"}},
-           "contact.mu_stick": {"contact": {"mu_slide": 0.0}}}
+           "contact.mu_stick": {"contact": {"mu_slide": 0.0}},
+           # lateral perturbations: only the spatial robot takes them (the planar one refuses)
+           "design.clamp_yaw": {"robot": {"kind": "spatial"}},
+           "robot.initial_roll": {"robot": {"kind": "spatial"}}}
 
 
 def _refused(key: str, value) -> list[str]:
@@ -152,7 +155,7 @@ def test_integers_are_integers():
 # ------------------------------------------------------------------------------------------------
 # YAML files: every key is a field, its comment states the field's unit
 
-UNIT_GROUPS = ("design", "beam", "contact", "sim", "foot", "head")
+UNIT_GROUPS = ("design", "beam", "contact", "sim", "foot", "head", "start", "robot")
 KEY_LINE = re.compile(r"^([A-Za-z_]\w*):\s*(.*?)\s*(?:#\s*(.*))?$")
 
 
@@ -253,7 +256,7 @@ def help_rows(text: str) -> dict[str, tuple[str, str]]:
     rows: dict[str, list[str]] = {}
     last = None
     for line in text.splitlines():
-        m = re.match(r"^  ((?:design|foot|head|contact|beam|sim)\.\w+) +", line)
+        m = re.match(rf"^  ((?:{'|'.join(GROUPS)})\.\w+) +", line)
         if m:
             last = m.group(1)
             rows[last] = [line[27:37].strip(), line[37:].strip()]

@@ -55,7 +55,9 @@ REFUSED = {
     "head.rotor_radius_r=100": ["head.rotor_radius_r", "ground"],
     "head.gain_k_ctrl=-1": ["head.gain_k_ctrl"],
     "head.direction=0": ["head.direction"],
-    "head.initial_speed=1e6": ["head.initial_speed", "steps a turn"],
+    # (the report's start: the converged model's static start takes no initial speed at all)
+    "model=report head.initial_speed=1e6": ["head.initial_speed", "steps a turn"],
+    "head.initial_speed=1e6": ["head.initial_speed", "start.kind=static"],
     "head.initial_speed=nan": ["head.initial_speed", "finite"],
     # contact
     "contact.mu_slide=-1": ["contact.mu_slide"],

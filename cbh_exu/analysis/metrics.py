@@ -6,7 +6,18 @@ the FMU read it). :func:`compute_metrics` gives a run's; a design's over one or 
 the start summary (:mod:`cbh_exu.evaluate`).
 
 Runs shorter than the default 8 s window use their last 80 % (:func:`window_start`); a window
-set longer than the run is refused by :func:`cbh_exu.checks.physical_problems`.
+set longer than the run is refused by :func:`cbh_exu.checks.physical_problems`. The metrics of
+the steady motion come from that window: speed, gait, rotor tracking, power and the bending
+stress (``max_bending_stress``, ``stress_ratio``, ``yielded``, ``t_max_stress``,
+``max_stress_position``): a start is not the design's steady load (the stress-free start's fall
+peaks far above or below the hop's, depending on the beam model: bench/RESULTS.md, section
+"The converged model (issue 17)"). ``success`` uses the window's yield. The whole run's peak,
+the start included, is ``max_bending_stress_run`` (and ``t_max_stress_run``).
+
+The lateral metrics (``lateral_drift``, ``heading_change``, ``path_speed``, ``heading_per_metre``,
+``max_roll``, ``fell_sideways``: :func:`lateral_metrics`) come from the kinematics' ``foot_y``,
+``foot_yaw`` and ``foot_roll`` (the spatial robot, ``robot.kind=spatial``); a planar
+robot has none of them and its lateral metrics are exactly 0 and False.
 
 Gait detection uses the contact states the simulation recorded (the report's contact law decides
 stance per point): the CBH hops on one foot edge (Table 4.1: the back edge lifts 2-3 cm once per
@@ -18,10 +29,12 @@ ends in (``task=robustness``).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..params import window_start  # noqa: F401 -- the window rule (with the parameters: one place)
 from .stress import stress_metrics
 
 if TYPE_CHECKING:
@@ -34,14 +47,19 @@ HOP_1TO1_TOLERANCE = 0.1
 HOP_MIN_HEIGHT = 5e-3
 
 
+#: [rad] |roll| of the foot from which a run fell sideways (the foot on its long edge)
+FELL_ROLL = 0.5 * math.pi
+
+
 #: metric key → (unit, meaning): every key of :func:`compute_metrics` ("" unit: dimensionless,
 #: a flag or a word). The speed is the report's criterion; "the window" is the last
 #: ``sim.speed_window`` seconds of the run (:func:`window_start`).
 METRICS: dict[str, tuple[str, str]] = {
     "ok": ("", "solver status: false when the run failed (see reason)"),
     "reason": ("", "why the run failed ('' when ok)"),
-    "success": ("", "ran to the end, did not fall and the beam did not yield (false for every"
-                    " failed run)"),
+    "success": ("", "ran to the end, did not fall (fallen, fell_sideways) and the beam did not"
+                    " yield in the window (false for every failed run); in every CSV table"
+                    " (success_code): 1 succeeded, 0 ran but fell or yielded, -1 failed"),
     "speed": ("m/s", "forward (+x) distance of the foot's middle over the window divided by the"
                      " window; for a fallen run up to the fall (the report's MATLAB); NaN when the"
                      " run failed (the report's -1 with NaN performance) or fell before the window"
@@ -72,12 +90,40 @@ METRICS: dict[str, tuple[str, str]] = {
                      " apex >= 5 mm (gait_metrics)"),
     "gait": ("", "hop_1to1; hop_other (lifts >= 5 mm, not one per turn, e.g. every other turn);"
                  " shuffle (no lift of 5 mm)"),
-    "max_bending_stress": ("Pa", "largest bending stress E*(t/2)*|dkappa| in the beam over the run"
-                                 " (up to a fall; cbh_exu.analysis.stress)"),
+    "max_bending_stress": ("Pa", "largest bending stress E*(t/2)*|dkappa| in the beam in the"
+                                 " window (up to a fall; cbh_exu.analysis.stress); NaN when the"
+                                 " run ended before the window"),
     "stress_ratio": ("", "max_bending_stress / design.yield_strength (>= 1: yields)"),
-    "yielded": ("", "stress_ratio >= 1 (the run is then not a success)"),
-    "t_max_stress": ("s", "when the peak stress occurred"),
+    "yielded": ("", "stress_ratio >= 1: the beam yields in the window (the run is then not a"
+                    " success)"),
+    "t_max_stress": ("s", "when the window's peak stress occurred"),
     "max_stress_position": ("", "where: arc length from the foot / elastic beam length"),
+    "max_bending_stress_run": ("Pa", "largest bending stress over the whole run from t = 0 (up to"
+                                     " a fall), the start included"),
+    "t_max_stress_run": ("s", "when the whole run's peak stress occurred"),
+    # lateral motion (the spatial robot, robot.kind=spatial; the planar robot has no lateral
+    # coordinate: exactly 0 / False, path_speed its forward path)
+    "lateral_drift": ("m", "lateral (+y, to the left) displacement of the foot's middle over the"
+                           " window, end minus start (NaN where speed is NaN; planar: 0)"),
+    "heading_change": ("rad", "change of the foot's heading (yaw, + counter-clockwise seen from"
+                              " above) over the window, end minus start (NaN where speed is NaN;"
+                              " planar: 0)"),
+    "path_speed": ("m/s", "length of the foot middle's path in the ground plane over the window"
+                          " divided by the window (the path through its positions once per"
+                          " rotor turn, which leaves out the hop's back-and-forth; a turning"
+                          " robot's speed along its circle where speed is the x chord's); NaN"
+                          " where speed is NaN"),
+    "heading_per_metre": ("rad/m", "heading_change per metre of that path: the path's curvature"
+                                   " 1/R (+ turning left; 0 straight; NaN without a path)"),
+    "max_roll": ("rad", "largest |roll| of the foot (+ left side up) over the whole run from"
+                        " t = 0 (planar: 0)"),
+    "fell_sideways": ("", "the robot went over a long edge of its foot: |roll| reached pi/2 (the"
+                          " foot stood on its edge) at some time of the run. Statically it tips"
+                          " once its centre of mass h above the foot passes the lower edge,"
+                          " |roll| > atan(W/2/h) (0.59 rad for Table 4.1), but a run released"
+                          " just beyond that came back (bench/RESULTS.md); from pi/2 on the"
+                          " model (contact only at the foot's corners) cannot right it. A robot"
+                          " on its side is not hopping: no success (planar: False)"),
     "wall_time": ("s", "wall-clock time of the run (of an evaluation's runs: their sum)"),
     "steps": ("", "time steps taken"),
     "newton_iterations": ("", "Newton iterations over the run"),
@@ -96,6 +142,49 @@ def metric_label(key: str, text: str | None = None) -> str:
     (``text`` instead of the key's name; dimensionless: ``[-]``)."""
     unit = METRICS[key][0] or "-"
     return f"{text or key.replace('_', ' ')} [{unit}]"
+
+
+def lateral_metrics(kin: dict[str, np.ndarray], i0: int, i1: int, duration: float,
+                    measured: bool) -> dict[str, Any]:
+    """The lateral metrics of :data:`METRICS` from a robot's kinematics ``kin`` (the planar
+    robot's have no ``foot_y``: its lateral motion is 0): the window is the samples
+    ``i0``..``i1`` (``duration`` [s] the speed's window length), ``measured`` false where the
+    speed is NaN (a failed run, a fall before the window). ``fell_sideways``: |roll| reached
+    :data:`FELL_ROLL`."""
+    foot = kin["foot"]
+    n = len(foot)
+    zeros = np.zeros(n)
+    y = kin.get("foot_y", zeros)
+    yaw = kin.get("foot_yaw", zeros)
+    roll = kin.get("foot_roll", zeros)
+    max_roll = float(np.max(np.abs(roll))) if n else math.nan
+    out: dict[str, Any] = {"max_roll": max_roll, "fell_sideways": bool(max_roll >= FELL_ROLL)}
+    nan = math.nan
+    if not measured or i1 <= i0:
+        out.update(lateral_drift=nan, heading_change=nan, path_speed=nan, heading_per_metre=nan)
+        return out
+    sl = slice(i0, i1 + 1)
+    # the path through the positions once per rotor turn (and the window's ends)
+    turns = np.floor(np.abs(kin["rotor_rel_angle"][sl] - kin["rotor_rel_angle"][i0])
+                     / (2.0 * math.pi))
+    at = np.concatenate([[0], np.flatnonzero(np.diff(turns) > 0) + 1, [i1 - i0]])
+    xy = np.stack([foot[sl, 0], y[sl]], axis=1)[np.unique(at)]
+    path = float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+    heading = float(yaw[i1] - yaw[i0])
+    out.update(lateral_drift=float(y[i1] - y[i0]), heading_change=heading,
+               path_speed=path / duration,
+               heading_per_metre=heading / path if path > 0 else nan)
+    return out
+
+
+def success_code(m: Mapping[str, Any]) -> int:
+    """The ``success`` column of every table: 1 succeeded, 0 ran through but fell or yielded,
+    -1 failed (did not run through: ``ok`` false). One encoding for results.csv, trials.csv,
+    robustness.csv, continuation.csv, fidelity.csv, gait_map.csv, lateral.csv (the report's
+    MATLAB returns -1 for a failed run)."""
+    if not m.get("ok", False):
+        return -1
+    return 1 if m.get("success", False) else 0
 
 
 def gait_metrics(contact_state: np.ndarray, z_points: np.ndarray,
@@ -138,11 +227,6 @@ def gait_metrics(contact_state: np.ndarray, z_points: np.ndarray,
             "slide_share": slide, "hop_1to1": hop, "gait": gait}
 
 
-def window_start(t_end: float, window: float) -> float:
-    """Start of the speed window: t_end − window, or t_end/5 for runs shorter than the window."""
-    return t_end - window if t_end > window else 0.2 * t_end
-
-
 def compute_metrics(res: Result, window: tuple[float, float] | None = None) -> dict[str, Any]:
     """All metrics of one run (the keys of the table above but the start summary; NaN where
     undefined).
@@ -180,12 +264,15 @@ def compute_metrics(res: Result, window: tuple[float, float] | None = None) -> d
     duration = t_end - t0
     # a failed run (the report's -1) or a fall before the window: no speed was measured
     distance = float(x[i1] - x[i0]) if i1 > i0 and res.ok else math.nan
+    # stress: the window's (steady metrics, the yield check) and the whole run's (the start)
     out.update(stress_metrics(p, robot, t[:i1 + 1], q[:i1 + 1],
-                              {"foot": kin["foot"][:i1 + 1], "angles": kin["angles"][:i1 + 1]}))
+                              {"foot": kin["foot"][:i1 + 1], "angles": kin["angles"][:i1 + 1]},
+                              window_from=i0 if i1 > i0 else i1 + 1))
     yielded = bool(out["stress_ratio"] >= 1.0)
+    out.update(lateral_metrics(kin, i0, i1, duration, math.isfinite(distance)))
     out.update(fallen=bool(fallen), t_fall=float(t[fallen_idx[0]]) if fallen else math.nan,
                speed=distance / duration, distance=distance, yielded=yielded,
-               success=bool(res.ok and not fallen and not yielded
+               success=bool(res.ok and not fallen and not yielded and not out["fell_sideways"]
                             and t_end_reached >= t_end - 0.5 * p.sim.dt))
 
     if i1 <= i0:  # ended (fell or failed) before the window: no window metrics

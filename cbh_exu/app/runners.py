@@ -163,6 +163,29 @@ def progress_enabled() -> bool:
     return os.environ.get("CBH_PROGRESS", "1") != "0"
 
 
+def confirmed(cfg: Any, line: str, p: HopperParams | None, study: Mapping[str, Any] | None,
+              outdir: Path, robust: int | None, *, top: Any = None) -> str:
+    """``line`` (a study's summary) with its recommended design ``p`` confirmed in the
+    confirming model (:mod:`cbh_exu.studies.confirm`; ``confirm=false`` skips it): a
+    disagreement first, an agreement after. ``top``: (designs, metrics) of a ranking to confirm
+    (a search's ``task.confirm_top``)."""
+    if p is None or study is None or not cfg_value(cfg, "confirm", True):
+        return line
+    from ..params.models import confirming_model
+    from ..studies.confirm import confirm, confirm_many, note
+
+    model = confirming_model(p)
+    n = len(top[0]) if top else 1
+    say(f"confirming the recommended design{'s' if n > 1 else ''} in model={model}:"
+        f" {n} design{'s' if n > 1 else ''} x {robust or 1} start(s) of 10 s", error=True)
+    if top:
+        rec = confirm_many(top[0], top[1], outdir, robust=robust, workers=workers_of(cfg))
+    else:
+        rec = confirm(p, study, outdir, robust=robust)
+    text = note(rec)
+    return f"{text}; {line}" if not rec["agrees"] else f"{line}; {text}"
+
+
 def _interrupted(what: str, where: Path, exc: Any) -> int:
     say(f"{what} interrupted; finished results are kept in {where}", error=True)
     return int(exc.exit_code)
@@ -181,8 +204,11 @@ def run_simulate(cfg: Any, params: HopperParams, outdir: Path) -> int:
                      ("robust", "studies (task=robustness runs K starts of one design)")):
         if cfg.get(key) is not None:
             log.warning("%s is used by %s; task=simulate ignores it", key, who)
-    log.info("simulating %.3g s of %s (%s, %d elements), dt = %g s", params.sim.t_end,
-             params.design.shape, params.beam.kind, params.beam.n_elements, params.sim.dt)
+    from ..params.models import model_of
+
+    log.info("simulating %.3g s of %s (%s, %d elements, %s start; model=%s), dt = %g s",
+             params.sim.t_end, params.design.shape, params.beam.kind, params.beam.n_elements,
+             params.start.kind, model_of(params), params.sim.dt)
     ev = evaluate(params, keep=True, progress=progress_enabled())
     outputs.write_run(ev, cfg, outdir, progress=progress_enabled())
     say(outputs.format_metrics(ev.metrics))
@@ -264,9 +290,12 @@ def run_sweep(cfg: Any, params: HopperParams, outdir: Path) -> int:
     from ..studies.pool import Interrupted
     from ..studies.sweep import run_sweep as sweep
     from ..studies.sweep import summary_line
-    from ..studies.task_points import range_warning
+    from ..studies.task_points import points_note, range_warning
 
     task, eps, robust = sweep_inputs(cfg, params, outdir)
+    how = points_note(to_plain(cfg_value(cfg, "eps")), eps)
+    if how:
+        say(how)
     note = range_warning(task, eps)
     if note:
         say(f"warning: {note}", error=True)
@@ -275,14 +304,14 @@ def run_sweep(cfg: Any, params: HopperParams, outdir: Path) -> int:
                     progress=progress_enabled(), config_text=config_text(cfg), robust=robust)
     except Interrupted as exc:
         return _interrupted("sweep", Path(outdir) / "results.csv", exc)
-    say(summary_line(res))
-    if res.lost:
-        return INCOMPLETE
+    line = summary_line(res)
     if res.rows and all(r.get("success") == -1 for r in res.rows):
+        say(line)
         say(f"error: {task.name}: every one of the {len(res.rows)} points failed"
             f" ({res.rows[0].get('reason')}); no result to report", error=True)
-        return FAILED
-    return 0
+        return INCOMPLETE if res.lost else FAILED
+    say(confirmed(cfg, line, res.best_params, res.best, Path(outdir), robust))
+    return INCOMPLETE if res.lost else 0
 
 
 def optimize_stages(spec: Mapping[str, Any]) -> tuple[Any, int, str]:
@@ -339,10 +368,11 @@ def run_optimize(cfg: Any, params: HopperParams, outdir: Path) -> int:
             + lost_note(lost, sum(len(sw.rows) + sw.lost for sw in res.sweeps),
                         "the resume computes them"), error=True)
         return INCOMPLETE if lost else FAILED
-    say(f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
-        f" summary in {Path(outdir) / 'optimize_summary.csv'}"
-        + lost_note(lost, sum(len(sw.rows) + sw.lost for sw in res.sweeps),
-                    "the resume computes them"))
+    line = (f"optimize: speed {res.initial_speed:.4g} -> {res.final_speed:.4g} m/s;"
+            f" summary in {Path(outdir) / 'optimize_summary.csv'}"
+            + lost_note(lost, sum(len(sw.rows) + sw.lost for sw in res.sweeps),
+                        "the resume computes them"))
+    say(confirmed(cfg, line, res.final, res.final_metrics, Path(outdir), args["robust"]))
     return INCOMPLETE if lost else 0
 
 
@@ -411,36 +441,90 @@ def run_robustness(cfg: Any, params: HopperParams, outdir: Path) -> int:
     return INCOMPLETE if lost else 0
 
 
-def search_inputs(cfg: Any, params: HopperParams, outdir: Path) -> Any:
-    """A search's settings (:func:`cbh_exu.studies.search.settings_from_task`), its size and
-    ``workers``, refused in one line before anything is written."""
+def run_lateral(cfg: Any, params: HopperParams, outdir: Path) -> int:
+    """``kind: lateral``: the spatial robot's perturbations of ``cfg.task`` (``lateral.csv``,
+    ``lateral_path.png``, the summary line); exit 1 when no perturbation ran."""
+    from ..files import atomic_write
+    from ..studies import lateral
+    from ..studies.plots import design_label
+    from ..studies.pool import Interrupted
+
+    refuse_sweep_keys(cfg, "lateral")
+    task = task_dict(cfg)
+    check_keys(task, ("perturbations", "robust"))
+    if params.robot.kind != "spatial":
+        raise StudyConfigError("task=lateral needs robot.kind=spatial (add robot=spatial): the"
+                               " planar robot has no lateral motion")
+    rows = lateral.parse_perturbations(task.get("perturbations"))
+    from ..checks import problems
+
+    for j, row in enumerate(rows):
+        found = problems(lateral.perturbed(params, row))
+        if found:
+            raise StudyConfigError(f"task.perturbations[{j}] ({lateral.label(row)}): {found[0]}")
+    robust = robust_of(cfg, task)
+    say(f"lateral: {len(rows)} perturbations x {robust or 1} start(s) of"
+        f" {params.sim.t_end:.3g} s", error=True)
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    text = config_text(cfg)
+    if text:
+        atomic_write(outdir / "config.yaml", text)
+    try:
+        res = lateral.run_lateral(params, rows, robust=robust, workers=workers_of(cfg))
+    except Interrupted as exc:
+        return _interrupted("lateral", outdir, exc)
+    files = lateral.write_outputs(res, outdir, design_label(params))
+    for r in res.rows:
+        say(f"  {r['perturbation']:<34} heading {r['heading_per_metre']:+.4g} rad/m, lateral"
+            f" drift {r['lateral_drift']:+.4g} m, max roll {r['max_roll']:.3g} rad,"
+            f" {'fell sideways' if r['fell_sideways'] else 'upright'}")
+    say(lateral.summary_line(res, files["csv"]))
+    return 0 if any(r.get("ok") for r in res.rows) else 1
+
+
+def search_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[Any, int]:
+    """A search's settings (:func:`cbh_exu.studies.search.settings_from_task`), its size,
+    ``task.confirm_top`` and ``workers``, refused in one line before anything is written."""
     from ..studies.search import settings_from_task
 
     refuse_sweep_keys(cfg, "search")
-    s = settings_from_task(task_dict(cfg), params)
+    task = task_dict(cfg)
+    k = integer(task, "confirm_top", 1, 1)
+    s = settings_from_task({key: v for key, v in task.items() if key != "confirm_top"}, params)
     workers_of(cfg)
     refuse_size(s.n_trials * (s.robust or 1), f"task.n_trials = {s.n_trials}"
                 + (f" x task.robust = {s.robust} starts" if s.robust else ""))
-    return s
+    return s, k
 
 
 @checked_by(search_inputs)
 def run_search(cfg: Any, params: HopperParams, outdir: Path) -> int:
     """``kind: search``: the study of ``cfg.task`` from ``params``; 128 + signal after an
-    interruption (the CLI prints how to resume)."""
+    interruption (the CLI prints how to resume); 1 when every trial of the study failed to run
+    (the line says so)."""
     from ..studies.search import run_search as search
     from ..studies.search import summary_line
 
-    s = search_inputs(cfg, params, outdir)
+    s, k = search_inputs(cfg, params, outdir)
     res = search(params, s, outdir, workers=workers_of(cfg), progress=progress_enabled(),
                  config_text=config_text(cfg))
-    say(summary_line(res))
+    line = summary_line(res)
     if res.interrupted:
+        say(line)
         return 128 + res.interrupted
-    if res.rows and not any(r.get("ok") for r in res.rows):
+    if res.all_failed:
+        say(line)
         say(f"error: search: none of the {len(res.rows)} trials ran"
             f" ({res.rows[0].get('reason')}); no design to report", error=True)
         return FAILED
+    top = None
+    if k and k > 1:
+        ranked = sorted((r for r in res.rows if r.get("feasible")),
+                        key=lambda r: (-r["value"], r["number"]))[:k]
+        top = ([s.space.apply(params, {n: r[n] for n in s.space.names}) for r in ranked],
+               ranked)
+    say(confirmed(cfg, line, res.best_params, res.best, Path(outdir), s.robust, top=top))
     return 0
 
 
@@ -496,7 +580,12 @@ def run_compare(cfg: Any, params: HopperParams, outdir: Path) -> int:
     except Interrupted as exc:
         return _interrupted("compare_methods", outdir, exc)
     say(str(res["markdown"]).rstrip("\n"))
-    say(f"compare_methods: plot and tables in {outdir}")
+    best = res.get("best")
+    line = (f"compare_methods: the fastest feasible design is {best['method']}'s"
+            f" ({best['speed']:.4g} m/s); plot and tables in {outdir}" if best
+            else f"compare_methods: no feasible design; plot and tables in {outdir}")
+    say(confirmed(cfg, line, best["params"] if best else None, best["metrics"] if best else None,
+                  outdir, None))
     return 0
 
 
@@ -526,32 +615,23 @@ def _range(task: Mapping[str, Any], key: str, default: Sequence[float]) -> list[
 
 
 def sensitivity_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[str, dict]:
-    """The method and settings of a sensitivity task (``method: sobol`` or ``gait_map``),
-    refused in one line before anything is written (the sizes too: Sobol makes
-    n_base * (D + 2) runs, the gait map n_omega * n_eps, each times K)."""
+    """The method and settings of a sensitivity task (``method``: morris, sobol or gait_map),
+    refused in one line before anything is written (the sizes too: Morris makes
+    n_trajectories * (D + 1) runs, Sobol n_base * (D + 2), the gait map n_omega * n_eps, each
+    times K)."""
     from ..studies import sensitivity as sens
     from ..studies.space import parse_space
     from .task_files import load_task
 
     refuse_sweep_keys(cfg, "sensitivity")
     task = task_dict(cfg)
-    method = task.get("method", "sobol")
+    method = task.get("method", "morris")
     robust = robust_of(cfg, task)
     workers_of(cfg)
-    if method == "sobol":
-        check_keys(task, sens.SOBOL_KEYS)
-        space = parse_space(task.get("params"), params)
-        conf = task.get("conf_level", 0.95)
-        if isinstance(conf, bool) or not isinstance(conf, float) or not 0 < conf < 1:
-            raise StudyConfigError(f"task.conf_level must be in (0, 1) (got {conf!r})")
-        kwargs = {"n_base": integer(task, "n_base", 64, 2), "seed": integer(task, "seed", 0, 0),
-                  "num_resamples": integer(task, "num_resamples", 200, 10)}
-        runs = kwargs["n_base"] * (len(space.names) + 2)
-        refuse_size(runs * (robust or 1), f"task.n_base = {kwargs['n_base']} x"
-                    f" ({len(space.names)} task.params + 2){_starts(robust)}")
-        return method, {"space": space, "conf_level": conf, "robust": robust, **kwargs}
     if method == "gait_map":
-        check_keys(task, sens.MAP_KEYS)
+        from ..studies import gait_map
+
+        check_keys(task, gait_map.MAP_KEYS)
         args = {"stiffness_task": load_task(str(task.get("stiffness_task", "stiffness"))),
                 "omega_range": _range(task, "omega_range", (14, 30)),
                 "n_omega": integer(task, "n_omega", 17, 2),
@@ -561,36 +641,69 @@ def sensitivity_inputs(cfg: Any, params: HopperParams, outdir: Path) -> tuple[st
                     f"task.n_omega = {args['n_omega']} x task.n_eps = {args['n_eps']}"
                     f"{_starts(robust)}")
         return method, {"robust": robust, **args}
-    raise StudyConfigError(f"task.method must be sobol or gait_map (got {method!r})")
+    if method not in sens.METHODS:
+        raise StudyConfigError(f"task.method must be morris, sobol or gait_map (got {method!r})")
+    check_keys(task, sens.KEYS[method])
+    space = parse_space(task.get("params"), params)
+    conf = task.get("conf_level", 0.95)
+    if isinstance(conf, bool) or not isinstance(conf, float) or not 0 < conf < 1:
+        raise StudyConfigError(f"task.conf_level must be in (0, 1) (got {conf!r})")
+    kwargs: dict[str, Any] = {"seed": integer(task, "seed", 0, 0),
+                              "num_resamples": integer(task, "num_resamples", 200, 10)}
+    d = len(space.dims)
+    if method == "morris":
+        kwargs["n_trajectories"] = integer(task, "n_trajectories", 20, 2)
+        kwargs["num_levels"] = integer(task, "num_levels", 4, 2)
+        n_runs = kwargs["n_trajectories"] * (d + 1)
+        what = f"task.n_trajectories = {kwargs['n_trajectories']} x ({d} task.params + 1)"
+    else:
+        kwargs["n_base"] = integer(task, "n_base", 64, 2)
+        n_runs = kwargs["n_base"] * (d + 2)
+        what = f"task.n_base = {kwargs['n_base']} x ({d} task.params + 2)"
+    refuse_size(n_runs * (robust or 1), what + _starts(robust))
+    return method, {"space": space, "conf_level": conf, "robust": robust, "n_runs": n_runs,
+                    **kwargs}
 
 
 @checked_by(sensitivity_inputs)
 def run_sensitivity(cfg: Any, params: HopperParams, outdir: Path) -> int:
-    """``kind: sensitivity``: Sobol indices (``method: sobol``) or the gait map."""
+    """``kind: sensitivity``: Morris screening (``method: morris``), Sobol indices (``sobol``)
+    or the gait map (``gait_map``); exit 1 with one line when no run succeeded."""
     from ..files import atomic_write
     from ..studies import sensitivity as sens
 
     method, args = sensitivity_inputs(cfg, params, outdir)
+    robust = args.pop("robust")
     outdir = Path(outdir)
+    if method == "gait_map":
+        from ..studies import gait_map
+
+        say(f"gait map: {args['n_omega'] * args['n_eps']} designs x {robust or 1} start(s)",
+            error=True)
+        outdir.mkdir(parents=True, exist_ok=True)
+        text = config_text(cfg)
+        if text:
+            atomic_write(outdir / "config.yaml", text)
+        res = gait_map.run_gait_map(params, outdir, robust=robust, workers=workers_of(cfg),
+                                    progress=progress_enabled(), **args)
+        say(f"gait map: {res['points']} runs; map in {outdir / 'gait_map.png'}")
+        return 0
+    space, n_runs = args.pop("space"), args.pop("n_runs")
+    say(f"sensitivity ({method}): {n_runs} designs x {robust or 1} start(s) over"
+        f" {len(space.dims)} parameters", error=True)
     outdir.mkdir(parents=True, exist_ok=True)
     text = config_text(cfg)
+    try:
+        res = sens.run_sensitivity(params, space, outdir, method=method, robust=robust,
+                                   workers=workers_of(cfg), progress=progress_enabled(), **args)
+    except sens.SensitivityError as exc:
+        say(f"error: sensitivity: {exc}", error=True)
+        return 1
     if text:
         atomic_write(outdir / "config.yaml", text)
-    common = {"workers": workers_of(cfg), "progress": progress_enabled()}
-    if method == "sobol":
-        space = args.pop("space")
-        res = sens.run_sobol(params, space, outdir, **args, **common)
-        if res["failed_runs"] >= res["runs"]:  # indices of nothing: say so
-            say(f"error: sensitivity: all {res['runs']} runs failed; no indices to report;"
-                f" the runs in {outdir / 'sensitivity_samples.csv'}", error=True)
-            return FAILED
-        top = max((r for r in res["indices"] if r["output"] == "speed"), key=lambda r: r["ST"])
-        say(f"sensitivity: {res['runs']} runs ({res['failed_runs']} failed); speed depends"
-            f" most on {top['parameter']} (ST = {top['ST']:.2f}); indices in"
-            f" {outdir / 'sensitivity.csv'}")
-        return 0
-    res = sens.run_gait_map(params, outdir, **args, **common)
-    say(f"gait map: {res['points']} runs; map in {outdir / 'gait_map.png'}")
+    lines = [r["text"] for r in res["resolution"].values()]
+    say(f"sensitivity ({method}): {res['runs']} runs ({res['failed_runs']} failed); "
+        + "; ".join(lines) + f"; indices in {outdir / 'sensitivity.csv'}")
     return 0
 
 
@@ -717,7 +830,8 @@ def fmu_inputs(cfg: Any, params: HopperParams, outdir: Path) -> dict[str, Any]:
 @checked_by(fmu_inputs)
 def run_fmu(cfg: Any, params: HopperParams, outdir: Path) -> int:
     """``kind: fmu``: build the FMU (``task.fmi``: 2 or 3) into ``outdir`` (or ``task.dest``)
-    and validate it with fmpy; a file-system error is one line on stderr (exit status 1)."""
+    and validate it with fmpy; a file-system error is one line on stderr (exit status 1 for a
+    full disk or a file-size limit, 2 for a path that cannot be written: a bad ``task.dest``)."""
     from ..fmu.build import FmuWriteError, build_fmu
 
     args = fmu_inputs(cfg, params, outdir)
@@ -725,8 +839,10 @@ def run_fmu(cfg: Any, params: HopperParams, outdir: Path) -> int:
         path = build_fmu(params, args["dest"], fmi=args["fmi"],
                          can_get_and_set_state=args["state"])
     except FmuWriteError as exc:
+        import errno
+
         say(f"error: {exc.strerror}", error=True)
-        return 1
+        return 1 if exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT) else 2
     say(f"FMU: {path} (FMI {args['fmi']}.0)")
     if args["validate"]:
         from fmpy.validation import validate_fmu

@@ -51,14 +51,20 @@ TASKS: dict[str, TaskKind] = {
                          resumable=True, recording=True),
     "robustness": TaskKind(f"{_R}:run_robustness", "one design from K initial rotor phases:"
                            " robustness.csv, the speed's median and spread", recording=True),
+    "lateral": TaskKind(f"{_R}:run_lateral", "the spatial robot (robot=spatial) perturbed out"
+                        " of its plane (roll, heading, rotor offset, clamp yaw): heading drift"
+                        " per metre, lateral drift, max roll, upright; lateral.csv,"
+                        " lateral_path.png", recording=True),
     "search": TaskKind(f"{_R}:run_search", "all design parameters at once with Optuna"
-                       " (CMA-ES, TPE, random): trials.csv, best_design.yaml, study.db",
+                       " (CMA-ES, TPE, random): trials.csv, best_design.yaml, study.journal",
                        resumable=True, recording=True),
     "compare_methods": TaskKind(f"{_R}:run_compare", "the report's procedure against CMA-ES, TPE"
                                 " and random search at equal budgets", resumable=True,
                                 recording=True),
-    "sensitivity": TaskKind(f"{_R}:run_sensitivity", "Sobol indices of speed, hop height, CoT"
-                            " (task=gait_map: speed over omega x stiffness with the modes)",
+    "sensitivity": TaskKind(f"{_R}:run_sensitivity", "which design parameters the speed and"
+                            " the gait depend on: Morris screening (task=sensitivity), Sobol"
+                            " indices (task=sobol), each index with its interval; task=gait_map:"
+                            " speed over omega x stiffness with the modes", resumable=True,
                             recording=True),
     "fidelity": TaskKind(f"{_R}:run_fidelity", "one design with every beam model at several N:"
                          " stiffness, modes, speed (fidelity.csv)"),

@@ -129,8 +129,8 @@ def resume(p: HopperParams, snap: Snapshot | None, *, record: bool = False) -> S
         sd.SetAECoordinates(_arr(snap.ae), configuration=current)
     st.sim.update.restart(list(snap.contact))  # the next step's start states
     st.sim.restart_at(snap.time)  # SolveSteps' call at its start is not a step
-    if snap.omega != float(p.design.omega):
-        st.robot.set_omega_command(snap.omega)
+    if snap.omega != float(p.design.omega):  # a master's command (ramped while a spin-up lasts)
+        st.sim.set_omega_command(snap.omega)
     st.omega_command = snap.omega
     st.time = snap.time
     return st

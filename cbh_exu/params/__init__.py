@@ -7,7 +7,7 @@ design files' comments and the FMU's variables read them there. Configs (Hydra, 
 notebooks) are turned into these objects at the edge; the physics modules only ever see them.
 
 - :mod:`.groups`: the frozen dataclasses ``Design``, ``Foot``, ``Head``, ``Contact``,
-  ``BeamModel``, ``Sim`` and ``HopperParams`` (defaults and facts);
+  ``BeamModel``, ``Sim``, ``Start``, ``Robot`` and ``HopperParams`` (defaults and facts);
 - :mod:`.validation`: :func:`problems` (fmpy's style: a list of human-readable problems, empty when
   the parameters are fine; key by key, from the facts) and :func:`validate` (raises
   :class:`ParameterError` with all of them); the whole check of a robot (beam kinds, a robot
@@ -43,7 +43,9 @@ from .groups import (
     FORMULATIONS,
     GROUP_CLASSES,
     MATERIALS,
+    ROBOT_KINDS,
     SHAPES,
+    START_KINDS,
     BeamModel,
     Contact,
     Design,
@@ -52,15 +54,19 @@ from .groups import (
     HopperParams,
     Material,
     ParameterError,
+    Robot,
     Sim,
+    Start,
     parameter_facts,
+    window_start,
 )
-from .validation import problems, validate
+from .validation import LATERAL_KEYS, problems, start_warnings, validate
 
 __all__ = [
     "CONTACT_BACKENDS", "CONTACT_UPDATES", "FACT_KEY", "FOOT_INERTIA_MODELS",
-    "FORMULATIONS", "GROUP_CLASSES", "MATERIALS", "SHAPES",
-    "BeamModel", "Contact", "Design", "Fact", "Foot", "Head", "HopperParams", "Material",
-    "ParameterError", "Sim", "fact", "fact_of", "field_facts", "fmi_unit", "param",
-    "parameter_facts", "problems", "validate",
+    "FORMULATIONS", "GROUP_CLASSES", "LATERAL_KEYS", "MATERIALS", "ROBOT_KINDS", "SHAPES",
+    "START_KINDS", "BeamModel", "Contact", "Design", "Fact", "Foot", "Head", "HopperParams",
+    "Material", "ParameterError", "Robot", "Sim", "Start", "fact", "fact_of", "field_facts",
+    "fmi_unit", "param", "parameter_facts", "problems", "start_warnings", "validate",
+    "window_start",
 ]

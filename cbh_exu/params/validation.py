@@ -18,7 +18,7 @@ from dataclasses import Field, fields
 from typing import Any
 
 from .facts import fact_of, range_problem
-from .groups import GROUP_CLASSES, MATERIALS, HopperParams, ParameterError
+from .groups import GROUP_CLASSES, MATERIALS, HopperParams, ParameterError, window_start
 
 #: design keys that only one or a few shapes read (the others ignore them: not checked)
 SHAPE_KEYS: dict[str, tuple[str, ...]] = {
@@ -41,6 +41,16 @@ CHOICE_WORDS: dict[str, str] = {"head.direction": "+1 (CCW) or -1 (CW)"}
 CHOICES_CHECKED_ELSEWHERE = frozenset({"design.material"})
 #: shapes whose equal-chord discretization needs an even N (the report's pair number)
 EVEN_N_SHAPES = ("ellipse", "circle", "ellipse_trim", "triangle")
+#: [-] largest ``sim.spectral_radius`` the spatial robot takes: Exudyn's Lie-group
+#: generalized-alpha with index-3 joints diverged for ρ∞ >= 0.95 (an undamped free flight of the
+#: robot with its rotor off the mid-plane blew up within 0.5 s at 0.95, 0.17 s at 0.99; a single
+#: spherical pendulum at 0.99) and ran at 0.9 (energy error 2e-7 J in 1 s at dt = 5e-4)
+SPATIAL_MAX_SPECTRAL_RADIUS = 0.9
+#: the parameters that perturb the spatial robot's mirror symmetry (lateral perturbations): the
+#: planar robot, which has no lateral coordinate, refuses nonzero values
+LATERAL_KEYS: tuple[tuple[str, str], ...] = (
+    ("head", "rotor_offset_y"), ("design", "clamp_yaw"), ("robot", "initial_roll"),
+    ("robot", "initial_yaw"))
 
 
 def _kind(cls: type, f: Field) -> str:
@@ -111,7 +121,41 @@ def problems(p: HopperParams) -> list[str]:
     s = p.sim
     if isinstance(s.dt, (int, float)) and isinstance(s.t_end, (int, float)) and s.dt > s.t_end:
         out.append(f"sim.dt ({s.dt} s) must not exceed sim.t_end ({s.t_end} s)")
+    if p.robot.kind == "planar":  # the planar robot has no lateral coordinate
+        for group, key in LATERAL_KEYS:
+            value = getattr(getattr(p, group), key)
+            if isinstance(value, (int, float)) and not isinstance(value, bool) and value != 0:
+                unit = fact_of(type(getattr(p, group)).__dataclass_fields__[key]).unit
+                out.append(f"{group}.{key} = {value!r} {unit} needs robot.kind=spatial: the"
+                           " planar robot has no lateral coordinate")
+    elif isinstance(s.spectral_radius, (int, float)) \
+            and s.spectral_radius > SPATIAL_MAX_SPECTRAL_RADIUS:
+        out.append(f"sim.spectral_radius must be <= {SPATIAL_MAX_SPECTRAL_RADIUS:g} with"
+                   f" robot.kind=spatial (got {s.spectral_radius!r}): Lie-group"
+                   " generalized-alpha with its spherical and revolute joints needs numerical"
+                   " damping (it diverged from 0.95 on)")
+    h, st = p.head, p.start
+    if st.kind == "static" and isinstance(h.initial_speed, (int, float)) \
+            and h.initial_speed != 0:
+        out.append(f"head.initial_speed must be 0 with start.kind=static (got"
+                   f" {h.initial_speed!r} rad/s): the static start places the robot at rest;"
+                   " start.spin_up_time brings the rotor up to speed")
     return out
+
+
+def start_warnings(p: HopperParams) -> list[str]:
+    """Start settings that are valid but make the run's steady metrics measure the start: a
+    rotor spin-up that has not ended when the measurement window opens (speed, gait and stress
+    would include the ramp). A warning, not a refusal: short trial runs and FMU runs (which have
+    no window) may spin up for longer on purpose. [] when there is nothing to say."""
+    s, st = p.sim, p.start
+    t0 = window_start(s.t_end, s.speed_window)
+    if st.spin_up_time > t0:
+        return [f"start.spin_up_time ({st.spin_up_time:g} s) ends after the measurement window"
+                f" opens at t = {t0:.3g} s (sim.t_end {s.t_end:g} s, sim.speed_window"
+                f" {s.speed_window:g} s): speed, gait and stress would measure the spin-up; use"
+                f" start.spin_up_time <= {t0:.3g} s or a longer sim.t_end"]
+    return []
 
 
 def validate(p: HopperParams) -> HopperParams:

@@ -177,6 +177,14 @@ class FootContact:
         if self.symbolic_contact is not None:
             self.symbolic_contact.set_states(self.points)
 
+    def foot_outputs(self, q: np.ndarray, qt: np.ndarray) -> dict[str, float]:
+        """The foot's signals of one state (the FMU's outputs, :data:`cbh_exu.simulation.
+        recording.SIGNALS`): ``foot_x``, ``foot_z`` [m], ``foot_pitch`` [rad] and
+        ``forward_speed`` [m/s], read from ``q[0:3]``, ``qt[0]`` (no lateral signals: the
+        plane has none)."""
+        return {"foot_x": float(q[0]), "foot_z": float(q[1]), "foot_pitch": float(q[2]),
+                "forward_speed": float(qt[0])}
+
     def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
         """Head centre x, z [m] and the rotor's angle [rad] and speed [rad/s] relative to the head
         (``kinematics`` keys ``head``, ``rotor_rel_angle``, ``rotor_rel_omega``) of one state."""
@@ -184,6 +192,26 @@ class FootContact:
         return (float(kin["head"][0, 0]), float(kin["head"][0, 1]),
                 float(np.ravel(kin["rotor_rel_angle"])[0]),
                 float(np.ravel(kin["rotor_rel_omega"])[0]))
+
+    def static_placement(self, q: np.ndarray, states: list, target: FootContact
+                         ) -> tuple[np.ndarray, list]:
+        """This robot's static solution ``q`` and contact ``states`` as the coordinates and
+        states of ``target`` (built from the same parameters): as they are (a planar robot is
+        its own static twin; the spatial robot's twin maps them)."""
+        return q, states
+
+    def hold_rotor(self) -> int:
+        """Hold the rotor at its angle relative to the head (a coordinate constraint between the
+        head's and the rotor's rotation; both measure displacements from the reference, so the
+        initial relative angle ``head.initial_angle`` is kept): for a static solve with the
+        rotor at rest (:func:`cbh_exu.simulation.start.static_equilibrium`). Here for robots whose
+        head and rotor are rigid-body nodes ``head_node``, ``rotor_node``; returns the
+        constraint."""
+        mbs = self.mbs
+        m0 = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.head_node, coordinate=2))
+        m1 = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=self.rotor_node, coordinate=2))
+        return mbs.AddObject(eii.CoordinateConstraint(
+            markerNumbers=[m0, m1], visualization=eii.VCoordinateConstraint(show=False)))
 
     def _head_rotor_at(self, ih: int, ir: int, q: np.ndarray, qt: np.ndarray
                        ) -> tuple[float, float, float, float]:

@@ -4,7 +4,11 @@ nothing else).
 A robot is one hopper assembled into one Exudyn system, whatever its beam model and formulation.
 Its coordinates ``q`` (length :attr:`HopperModel.n`) start with the foot's x [m], z [m] and pitch
 [rad] (``q[0:3]``, reference 0); the rest is the formulation's own business, read through
-:meth:`HopperModel.kinematics`.
+:meth:`HopperModel.kinematics`. The spatial robot (``robot.kind = spatial``,
+:class:`cbh_exu.robots.spatial.SpatialChainRobot`) starts with the foot's x, z as well, but its
+``q[2]`` is the lateral coordinate (−y) and its rotations are rotation vectors: read its pitch,
+yaw and roll through ``kinematics``. Its ``points`` are the four foot corners and its contact
+law is :class:`cbh_exu.contact.SpatialLaw` (``contact_law``, what the event update calls).
 """
 
 from __future__ import annotations
@@ -65,8 +69,27 @@ class HopperModel(Protocol):
         """Initial contact states: airborne, anchored where each point is."""
         ...
 
+    def foot_outputs(self, q: np.ndarray, qt: np.ndarray) -> dict[str, float]:
+        """The foot's signals of one state: ``foot_x``, ``foot_z`` [m], ``foot_pitch`` [rad],
+        ``forward_speed`` [m/s] and, for the spatial robot, ``foot_y`` [m], ``foot_yaw`` and
+        ``foot_roll`` [rad] (:data:`cbh_exu.simulation.recording.SIGNALS`)."""
+        ...
+
     def head_rotor(self, q: np.ndarray, qt: np.ndarray) -> tuple[float, float, float, float]:
         """Head centre x, z [m], rotor angle [rad] and speed [rad/s] relative to the head."""
+        ...
+
+    def hold_rotor(self) -> int:
+        """Add a constraint that holds the rotor at its initial angle relative to the head (a
+        static solve with the rotor at rest); returns its object number."""
+        ...
+
+    def static_placement(self, q: np.ndarray, states: list, target: HopperModel
+                         ) -> tuple[np.ndarray, list]:
+        """A static solution ``q`` and contact ``states`` of this robot (the static twin of
+        :func:`cbh_exu.robots.registry.build_robot` with ``static=True``) as the coordinates and
+        states of ``target``, the robot the simulation builds from the same parameters (the
+        planar robots: unchanged; the spatial robot's twin has its own parametrization)."""
         ...
 
     def set_omega_command(self, omega: float) -> None:

@@ -7,6 +7,10 @@ bodies with joints in redundant coordinates (:class:`~cbh_exu.robots.chain_bodie
 :class:`~cbh_exu.robots.ancf.AncfRobot`, whatever ``beam.formulation`` says). Every class has
 ``from_params(p)`` and offers :class:`~cbh_exu.robots.protocol.HopperModel`. The table is read
 from the beam registry when asked, so registering a kind there is all a new model needs.
+
+``robot.kind`` picks the planar robots of that table or the spatial one (every chain kind as 3-D
+rigid bodies, :class:`~cbh_exu.robots.spatial.SpatialChainRobot`, whatever ``beam.formulation``
+says).
 """
 
 from __future__ import annotations
@@ -14,10 +18,11 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-from ..beams.registry import BEAMS, beam_kinds
+from ..beams.registry import BEAMS, beam_kinds, chain_kinds
 from ..params import FORMULATIONS
 from .chain_bodies import BodyChainRobot
 from .chain_tree import Robot
+from .spatial import SpatialChainRobot
 
 if TYPE_CHECKING:
     from ..params import HopperParams
@@ -65,6 +70,22 @@ def structure_class(kind: str) -> type[ClampedModel]:
     return robot_class(kind, STRUCTURE_FORMULATION)
 
 
-def build_robot(p: HopperParams) -> HopperModel:
-    """The robot for ``beam.kind`` and ``beam.formulation`` (see :func:`robot_class`)."""
+def spatial_robots() -> dict[str, type]:
+    """``{beam.kind: spatial robot class}``: every registered chain kind."""
+    return dict.fromkeys(chain_kinds(), SpatialChainRobot)
+
+
+def build_robot(p: HopperParams, *, static: bool = False) -> HopperModel:
+    """The robot for ``robot.kind``, ``beam.kind`` and ``beam.formulation`` (planar: see
+    :func:`robot_class`; spatial: every chain kind as 3-D rigid bodies). ``static``: the system
+    a static start solves for it (:func:`cbh_exu.simulation.start.static_equilibrium`; its
+    ``static_placement`` maps the solution onto the robot): the planar robots themselves, the
+    spatial robot's :meth:`~cbh_exu.robots.spatial.SpatialChainRobot.static_twin`."""
+    if p.robot.kind == "spatial":
+        if p.beam.kind not in BEAMS:
+            raise _unknown(p.beam.kind)
+        if BEAMS[p.beam.kind].chain is None:
+            raise ValueError(f"robot.kind=spatial needs a chain beam (beam.kind"
+                             f" {' or '.join(chain_kinds())}; got '{p.beam.kind}')")
+        return SpatialChainRobot.from_params(p, static=static)
     return robot_class(p.beam.kind, getattr(p.beam, "formulation", "tree")).from_params(p)

@@ -53,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.metrics import success_code
 from ..files import atomic_open, check_writable
 
 __all__ = [
@@ -193,20 +194,30 @@ def format_value(v: Any) -> str:
     return str(v).replace("\r", " ").replace("\n", " ")
 
 
+def _coded(row: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``row`` with a metrics flag ``success`` (a bool beside ``ok``) as the tables' one code
+    (:func:`cbh_exu.analysis.metrics.success_code`: 1 / 0 / -1)."""
+    s = row.get("success")
+    if isinstance(s, (bool, np.bool_)) and "ok" in row:
+        return {**row, "success": success_code(row)}
+    return row
+
+
 def write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> Path:
     """Write ``rows`` atomically (:func:`cbh_exu.files.atomic_open`: a temporary file in the same
     folder, then ``os.replace``; a disk error names ``path``).
 
-    Columns: ``columns`` first, then any other key of the rows (sorted). A reader sees the old
-    file or the new one, never a part; concurrent writers each use their own temporary file.
+    Columns: ``columns`` first, then any other key of the rows (sorted); a row's ``success``
+    flag is written as the one code of every table (1 / 0 / -1, :func:`_coded`). A reader sees the
+    old file or the new one, never a part; concurrent writers each use their own temporary file.
     """
     path = Path(path)
     cols = list(columns) + sorted({k for r in rows for k in r} - set(columns))
-    with atomic_open(path, "w", newline="") as fh:
+    with atomic_open(path, "w", newline="") as fh:  # mode 0666 minus the umask
         w = csv.DictWriter(fh, fieldnames=cols, restval="", extrasaction="ignore")
         w.writeheader()
         for r in rows:
-            w.writerow({k: format_value(v) for k, v in r.items()})
+            w.writerow({k: format_value(v) for k, v in _coded(r).items()})
     return path
 
 
