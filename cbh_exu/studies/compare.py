@@ -35,6 +35,7 @@ import numpy as np
 
 from ..files import atomic_write
 from ..params import HopperParams
+from ..params.models import model_of
 from .constraints import Constraints, violation
 from .optimize import Stage, run_optimize
 from .search import SearchSettings, run_search, settings_from_task
@@ -140,7 +141,7 @@ def run_compare(base: HopperParams, outdir: str | Path, *, search: Mapping[str, 
                                         workers, progress)
             curves.setdefault(name, []).append(curve)
             bests.append((f"{name} seed {seed}", best))
-    summary = write_compare(curves, list(budgets), list(seeds), outdir)
+    summary = write_compare(curves, list(budgets), list(seeds), outdir, model=model_of(base))
     found = [(m, b) for m, b in bests if b is not None]
     if found:  # the fastest feasible design of every method: the comparison's recommendation
         from .sweep import write_best
@@ -154,7 +155,7 @@ def run_compare(base: HopperParams, outdir: str | Path, *, search: Mapping[str, 
 
 
 def write_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[int],
-                  seeds: Sequence[int], outdir: Path) -> dict[str, Any]:
+                  seeds: Sequence[int], outdir: Path, model: str = "") -> dict[str, Any]:
     """compare.csv, compare_table.csv/.md, compare.png and compare_summary.json."""
     rows, table = [], []
     n_report = len(curves[REPORT][0])
@@ -178,7 +179,7 @@ def write_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[
                                                      "max", "seeds"])
     md = markdown_table(table, budgets, n_report)
     atomic_write(outdir / "compare_table.md", md)
-    plot_compare(curves, budgets, outdir / "compare.png")
+    plot_compare(curves, budgets, outdir / "compare.png", model=model)
     summary = {"budgets": list(budgets), "seeds": list(seeds), "report_runs": n_report,
                "table": table}
     atomic_write(outdir / "compare_summary.json", json.dumps(summary, indent=2))
@@ -206,7 +207,9 @@ def markdown_table(table: Sequence[Mapping[str, Any]], budgets: Sequence[int],
 
 
 def plot_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[int],
-                 path: Path) -> Path:
+                 path: Path, model: str = "") -> Path:
+    """Best feasible speed so far against the simulations; ``model``: the model the speeds
+    belong to (:func:`cbh_exu.params.models.model_of`), named in the title."""
     from .plots import figure
 
     fig = figure(figsize=(7.0, 4.4))
@@ -228,7 +231,8 @@ def plot_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[i
         ax.axvline(b, color="0.7", ls=":", lw=1)
     ax.set_xlabel("number of simulations [-]")
     ax.set_ylabel("best feasible speed so far [m/s]")
-    ax.set_title("report procedure vs samplers (band: min-max over seeds)")
+    ax.set_title("report procedure vs samplers (band: min-max over seeds)"
+                 + (f"; model={model}" if model else ""))
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small", loc="best")
     fig.tight_layout()

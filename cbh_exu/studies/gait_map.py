@@ -21,6 +21,7 @@ import numpy as np
 
 from ..analysis.metrics import METRICS, metric_label
 from ..params import HopperParams
+from ..params.models import model_of
 from .sensitivity import evaluate_all
 from .store import write_csv
 from .task_spec import TaskError, TaskSpec
@@ -61,13 +62,16 @@ def run_gait_map(base: HopperParams, outdir: Path, *, omega_range: Sequence[floa
         mode_rows.append({"eps": float(e), **{f"omega_{i + 1}": float(o)
                                               for i, o in enumerate(om)}})
     write_csv(outdir / "gait_map_modes.csv", mode_rows, list(mode_rows[0]))
-    plot_gait_map(rows, mode_rows, omegas, epss, task.name, outdir / "gait_map.png")
+    plot_gait_map(rows, mode_rows, omegas, epss, task.name, outdir / "gait_map.png",
+                  model=model_of(base))
     return {"points": len(rows), "modes": mode_rows}
 
 
 def plot_gait_map(rows: Sequence[Mapping[str, Any]], mode_rows: Sequence[Mapping[str, Any]],
-                  omegas: np.ndarray, epss: np.ndarray, task_name: str, path: Path) -> Path:
-    """Heat map of speed [m/s] over (ε, ω) with 1:1 hops, falls/failures and the modes."""
+                  omegas: np.ndarray, epss: np.ndarray, task_name: str, path: Path,
+                  model: str = "") -> Path:
+    """Heat map of speed [m/s] over (ε, ω) with 1:1 hops, falls/failures and the modes;
+    ``model``: the model the speeds belong to, named in the title."""
     from matplotlib import colors
 
     from .plots import figure
@@ -98,7 +102,8 @@ def plot_gait_map(rows: Sequence[Mapping[str, Any]], mode_rows: Sequence[Mapping
                 omegas[-1] + 0.5 * (omegas[1] - omegas[0]) if len(omegas) > 1 else 1)
     ax.set_xlabel(f"stiffness ε [-] (task {task_name} without its ω coupling)")
     ax.set_ylabel("rotor speed ω [rad/s]")
-    ax.set_title("gait map: speed over rotor speed and stiffness")
+    ax.set_title("gait map: speed over rotor speed and stiffness"
+                 + (f" (model={model})" if model else ""))
     ax.legend(fontsize="small", loc="upper left")
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -57,7 +57,7 @@ from typing import Any
 from ..signals import as_interrupts, deferred, interrupt_signal
 
 __all__ = ["Interrupted", "Lost", "WorkerPool", "cores", "get_pool", "map", "n_workers",
-           "preload_exudyn", "shutdown_pools"]
+           "preload_exudyn", "progress_bar", "shutdown_pools"]
 
 log = logging.getLogger(__name__)
 
@@ -86,6 +86,19 @@ class Lost:
     the worker ended); the caller leaves it out (a study's resume computes it again)."""
 
     reason: str
+
+
+def progress_bar(**kwargs: Any) -> Any:
+    """A tqdm bar of a study's evaluations (``kwargs``: tqdm's), on stderr: the notebook widget
+    where ipywidgets is importable, else the console bar (``tqdm.auto`` without ipywidgets warns
+    "IProgress not found" in a Jupyter kernel before falling back to it)."""
+    import importlib.util
+
+    if importlib.util.find_spec("ipywidgets") is not None:
+        from tqdm.auto import tqdm
+    else:
+        from tqdm import tqdm
+    return tqdm(file=sys.stderr, **kwargs)
 
 
 def cores() -> int:

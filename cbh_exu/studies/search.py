@@ -43,7 +43,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import sys
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -168,10 +167,8 @@ def _metrics_attr(m: Mapping[str, Any], s: SearchSettings) -> dict[str, Any]:
 
 
 def _progress(total: int, initial: int, enabled: bool, desc: str) -> Any:
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, initial=initial, desc=desc, unit="trial", disable=not enabled,
-                dynamic_ncols=True, file=sys.stderr)
+    return pool.progress_bar(total=total, initial=initial, desc=desc, unit="trial",
+                             disable=not enabled, dynamic_ncols=True)
 
 
 def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,

@@ -47,7 +47,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -60,6 +59,7 @@ from ..analysis.metrics import METRICS, metric_label
 from ..evaluate import evaluate, failed_metrics
 from ..files import atomic_write
 from ..params import HopperParams
+from ..params.models import model_of
 from . import pool
 from .space import Dimension, SearchSpace
 from .store import ResultsStore, config_hash
@@ -262,11 +262,9 @@ def evaluate_all(designs: Sequence[HopperParams], robust: int | None, workers: i
     """The metrics of every design (:func:`cbh_exu.evaluate.evaluate` on the one pool), in
     order, with a progress bar of the designs (a design whose worker died twice: a failed run
     that says so)."""
-    from tqdm.auto import tqdm
-
     out: dict[int, dict[str, Any]] = {}
-    with tqdm(total=len(designs), desc=desc, unit="design", dynamic_ncols=True,
-              file=sys.stderr, disable=not progress) as bar:
+    with pool.progress_bar(total=len(designs), desc=desc, unit="design", dynamic_ncols=True,
+                           disable=not progress) as bar:
         def done(i: int, _p: HopperParams, ev: Any) -> None:
             out[i] = (failed_metrics(f"lost: {ev.reason}") if isinstance(ev, pool.Lost)
                       else ev.metrics)
@@ -310,10 +308,9 @@ def run_sensitivity(base: HopperParams, space: SearchSpace, outdir: str | Path, 
         todo = [i for i, k in enumerate(keys) if k not in done]
         log.info("sensitivity (%s): %d runs, %d stored, %d to compute", method, len(x),
                  len(x) - len(todo), len(todo))
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(x), initial=len(x) - len(todo), desc=f"sensitivity ({method})",
-                   unit="design", dynamic_ncols=True, file=sys.stderr, disable=not progress)
+        bar = pool.progress_bar(total=len(x), initial=len(x) - len(todo),
+                                desc=f"sensitivity ({method})", unit="design",
+                                dynamic_ncols=True, disable=not progress)
 
         def finished(_j: int, item: tuple[int, HopperParams], ev: Any) -> None:
             i = item[0]
@@ -369,7 +366,7 @@ def run_sensitivity(base: HopperParams, space: SearchSpace, outdir: str | Path, 
                "space": space.describe(), "indices": rows, "resolution": resolved}
     atomic_write(outdir / "sensitivity_summary.json", json.dumps(summary, indent=2))
     plot_indices(indices, method, space.names, conf_level, len(runs), n_failed,
-                 outdir / "sensitivity.png")
+                 outdir / "sensitivity.png", model=model_of(base))
     return summary
 
 
@@ -385,9 +382,9 @@ class _Evaluate:
 
 def plot_indices(indices: Mapping[str, Mapping[str, np.ndarray]], method: str,
                  names: Sequence[str], conf_level: float, runs: int, failed: int,
-                 path: Path) -> Path:
+                 path: Path, model: str = "") -> Path:
     """One panel per output: Morris μ* (and σ) or Sobol S1 and ST per parameter, with their
-    ``conf_level`` intervals as error bars."""
+    ``conf_level`` intervals as error bars; ``model``: the model of the runs, in the title."""
     from .plots import figure
 
     fig = figure(figsize=(4.2 * len(indices), 4.2))
@@ -413,7 +410,7 @@ def plot_indices(indices: Mapping[str, Mapping[str, np.ndarray]], method: str,
         ax.legend(fontsize="small")
     what = "Morris screening" if method == "morris" else "Sobol indices"
     fig.suptitle(f"{what} ({runs} runs, {failed} failed; bars: {100 * conf_level:.0f} %"
-                 " intervals)")
+                 " intervals" + (f"; model={model})" if model else ")"))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     return path

@@ -31,7 +31,6 @@ from __future__ import annotations
 import functools
 import logging
 import math
-import sys
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -117,10 +116,8 @@ class SweepResult:
 
 def _progress(total: int, initial: int, enabled: bool, desc: str) -> Any:
     """A tqdm bar on stderr (points of a sweep), disabled when ``enabled`` is false."""
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, initial=initial, desc=desc, unit="pt", disable=not enabled,
-                dynamic_ncols=True, file=sys.stderr)
+    return pool.progress_bar(total=total, initial=initial, desc=desc, unit="pt",
+                             disable=not enabled, dynamic_ncols=True)
 
 
 def run_sweep(task: TaskSpec, base: HopperParams, eps: Sequence[float], outdir: str | Path, *,
