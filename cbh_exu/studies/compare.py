@@ -232,7 +232,7 @@ def plot_compare(curves: Mapping[str, Sequence[np.ndarray]], budgets: Sequence[i
     ax.set_xlabel("number of simulations [-]")
     ax.set_ylabel("best feasible speed so far [m/s]")
     ax.set_title("report procedure vs samplers (band: min-max over seeds)"
-                 + (f"; model={model}" if model else ""))
+                 + (f"\nspeeds in model={model}" if model else ""))
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small", loc="best")
     fig.tight_layout()
