@@ -51,6 +51,9 @@ def test_notebook_executes(path: Path, executed) -> None:
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
               if o.get("output_type") == "error"]
     assert not errors
+    warned = [o["text"] for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+              if o.get("output_type") == "stream" and "TqdmWarning" in o["text"]]
+    assert not warned  # progress bars: the console bar where ipywidgets is missing (issue 21)
     if "plt." in "".join(c.source for c in nb.cells if c.cell_type == "code"):
         kinds = {o.get("output_type") for c in nb.cells if c.cell_type == "code"
                  for o in c.get("outputs", [])}
@@ -78,3 +81,32 @@ def test_report_reproduction_gives_a_verdict_per_statement(executed) -> None:
     for t in topics:
         assert any(t in s for s in verdicts), (t, verdicts)
     assert len(verdicts) == len(topics)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_speaks_of_the_product_alone(path: Path) -> None:
+    # issue 21: no "our copy" of the report, no "withheld" numbers, no "ours" beside the report's
+    text = " ".join(c.source for c in nbformat.read(path, as_version=4).cells).lower()
+    for word in ("our copy", "withheld", " ours", "copy of the report"):
+        assert word not in text, (path.name, word)
+
+
+def test_report_reproduction_runs_the_procedure_in_both_models(executed) -> None:
+    # issue 17.4: the report's procedure in model=report and model=converged, stage by stage,
+    # each final design confirmed in its confirming model
+    lines = stream_text(executed(NB_DIR / "report_reproduction.ipynb"))
+    head = next(i for i, s in enumerate(lines) if s.split("|")[0].split() == ["stage"]
+                and s.count("best eps") == 2)
+    rows = {s.split("|")[0].strip(): s.split("|")[1:] for s in lines[head + 1:head + 6]}
+    assert list(rows) == ["initial", "frequency", "stiffness", "size", "shape"], rows
+    for name, cells in rows.items():
+        assert len(cells) == 2, (name, cells)
+        for cell in cells:  # best eps, median speed [m/s], 1:1 share, taken
+            eps, speed, share, taken = cell.split()
+            float(eps), float(speed), float(share)
+            assert taken in ("yes", "no")
+    notes = [s for s in lines if "in model=" in s and "CONFIRMED" in s.upper()
+             and s.lstrip().upper().startswith(("CONFIRMED", "NOT CONFIRMED"))]
+    assert any("model=converged" in s.split(":")[0] for s in notes), notes  # the report's design
+    assert any("model=ancf16" in s.split(":")[0] for s in notes), notes  # the converged one's
+    assert sum(s.startswith("answer") for s in lines) == 1
