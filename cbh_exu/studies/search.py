@@ -51,7 +51,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import sys
 import time
 import warnings
 from collections.abc import Callable, Iterator, Mapping
@@ -210,10 +209,8 @@ def _metrics_attr(m: Mapping[str, Any], viol: float) -> dict[str, Any]:
 
 
 def _progress(total: int, initial: int, enabled: bool, desc: str) -> Any:
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, initial=initial, desc=desc, unit="trial", disable=not enabled,
-                dynamic_ncols=True, file=sys.stderr)
+    return pool.progress_bar(total=total, initial=initial, desc=desc, unit="trial",
+                             disable=not enabled, dynamic_ncols=True)
 
 
 def run_search(base: HopperParams, s: SearchSettings, outdir: str | Path, *,
