@@ -300,7 +300,7 @@ SIZE = {
               ["sim.t_end / sim.dt", "2e+12", "1e+07", "CBH_ALLOW_LARGE=1"]),
     "elements": (["beam.n_elements=20000"], ["beam.n_elements", "1024", "CBH_ALLOW_LARGE=1"]),
     "search trials": (["task=search", "task.n_trials=1000000"], ["task.n_trials", "10000"]),
-    "sobol": (["task=sensitivity", "task.n_base=100000"], ["task.n_base", "10000"]),
+    "sobol": (["task=sobol", "task.n_base=100000"], ["task.n_base", "10000"]),
     "robust starts": (["task=robustness", "task.n_phases=100000"], ["task.n_phases", "10000"]),
     "sensitivity of an endless run": (["task=sensitivity", "sim.t_end=1e9"], ["sim.t_end"]),
 }
@@ -400,12 +400,13 @@ def test_sensitivity_of_failed_runs_reports_no_indices(tmp_path, monkeypatch, ca
     from cbh_exu.params import HopperParams
 
     _every_run(monkeypatch, ok=False, success=False, speed=float("nan"), reason="solver")
-    cfg = _cfg("sensitivity")
+    cfg = _cfg("sobol")
     cfg.task.n_base = 2
     assert run_sensitivity(cfg, HopperParams(), tmp_path) == 1
     out = capsys.readouterr()
     assert "depends most on" not in out.out
-    assert re.search(r"error: sensitivity: all \d+ runs failed; no indices", out.err), out.err
+    assert re.search(r"error: sensitivity: every one of the \d+ runs failed \(solver\): no indices",
+                     out.err), out.err
 
 
 def test_a_sweep_whose_every_point_failed_exits_1(tmp_path, monkeypatch, capsys):
@@ -537,7 +538,7 @@ def test_refused_runs_started_in_the_same_second_leave_no_folder(tmp_path):
     bad = [["sim.t_end=-1"], ["beam.n_elements=15"], ["task=size", "eps=-1"],
            ["task=size", "n=1000000000"], ["task=robustness", "task.n_phases=0"],
            ["task=search", "task.sampler=nope"], ["task=fidelity", "task.rigid_n=[7]"],
-           ["task=sensitivity", "task.n_base=1"], ["task=compare_methods", "task.seeds=[]"],
+           ["task=sobol", "task.n_base=1"], ["task=compare_methods", "task.seeds=[]"],
            ["task=fmu", "task.fmi=4"], ["task=frequency", "continuation=sideways"],
            ["task=optimize", "eps=1"], ["sim.dt=1e-12"], ["design.omega=2000"]]
     with ThreadPoolExecutor(max_workers=len(bad)) as ex:
