@@ -186,6 +186,22 @@ def confirmed(cfg: Any, line: str, p: HopperParams | None, study: Mapping[str, A
     return f"{text}; {line}" if not rec["agrees"] else f"{line}; {text}"
 
 
+def plan(what: str, designs: int, params: HopperParams, robust: int | None,
+         workers: int | None, *, t_end: float | None = None) -> None:
+    """Say, before a study starts, how much it will compute (stderr): ``designs`` designs x K
+    starts = N simulations of ``t_end`` (default ``sim.t_end``) seconds each, the model they are
+    computed in and the workers they run on. One line for every study (issue 21)."""
+    from ..params.models import model_of
+    from ..studies.pool import n_workers
+
+    k = robust or 1
+    n = designs * k
+    each = f"{params.sim.t_end if t_end is None else t_end:g} s"
+    how = f"{designs} design{'s' if designs != 1 else ''} x {k} start{'s' if k != 1 else ''} = "
+    say(f"{what}: {how if k > 1 else ''}{n} simulation{'s' if n != 1 else ''} of {each}"
+        f" (model={model_of(params)}) on {n_workers(workers, n)} worker(s)", error=True)
+
+
 def _interrupted(what: str, where: Path, exc: Any) -> int:
     say(f"{what} interrupted; finished results are kept in {where}", error=True)
     return int(exc.exit_code)
@@ -296,6 +312,7 @@ def run_sweep(cfg: Any, params: HopperParams, outdir: Path) -> int:
     how = points_note(to_plain(cfg_value(cfg, "eps")), eps)
     if how:
         say(how)
+    plan(f"task={task.name}", len(eps), params, robust, workers_of(cfg))
     note = range_warning(task, eps)
     if note:
         say(f"warning: {note}", error=True)
@@ -355,6 +372,11 @@ def run_optimize(cfg: Any, params: HopperParams, outdir: Path) -> int:
     from ..studies.pool import Interrupted
 
     args = optimize_inputs(cfg, params, outdir)
+    from ..studies.optimize import planned_runs
+
+    plan(f"optimize ({len(args['stages'])} stages x {args['rounds']} round(s), one after another)",
+         planned_runs(args["stages"], args["rounds"], args["n"]), params, args["robust"],
+         workers_of(cfg))
     try:
         res = optimize(params, args.pop("stages"), outdir, **args, workers=workers_of(cfg),
                        progress=progress_enabled(), config_text=config_text(cfg))
@@ -417,7 +439,8 @@ def run_robustness(cfg: Any, params: HopperParams, outdir: Path) -> int:
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     log.info("robustness: %d starts of %s", n_phases * len(deltas), design_label(params))
-    rows = run_starts(params, n_phases, deltas, workers_of(cfg))
+    plan("robustness", n_phases * len(deltas), params, None, workers_of(cfg))
+    rows = run_starts(params, n_phases, deltas, workers_of(cfg), progress=progress_enabled())
     summary = summarize(rows)
     write_csv(outdir / "robustness.csv", rows, [*CSV_HEAD, *METRICS])
     write_metrics({**summary, "n_phases": n_phases, "omega_deltas": deltas},
@@ -463,15 +486,15 @@ def run_lateral(cfg: Any, params: HopperParams, outdir: Path) -> int:
         if found:
             raise StudyConfigError(f"task.perturbations[{j}] ({lateral.label(row)}): {found[0]}")
     robust = robust_of(cfg, task)
-    say(f"lateral: {len(rows)} perturbations x {robust or 1} start(s) of"
-        f" {params.sim.t_end:.3g} s", error=True)
+    plan(f"lateral ({len(rows)} perturbations)", len(rows), params, robust, workers_of(cfg))
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     text = config_text(cfg)
     if text:
         atomic_write(outdir / "config.yaml", text)
     try:
-        res = lateral.run_lateral(params, rows, robust=robust, workers=workers_of(cfg))
+        res = lateral.run_lateral(params, rows, robust=robust, workers=workers_of(cfg),
+                                  progress=progress_enabled())
     except Interrupted as exc:
         return _interrupted("lateral", outdir, exc)
     files = lateral.write_outputs(res, outdir, design_label(params))
@@ -507,6 +530,8 @@ def run_search(cfg: Any, params: HopperParams, outdir: Path) -> int:
     from ..studies.search import summary_line
 
     s, k = search_inputs(cfg, params, outdir)
+    plan(f"search ({s.sampler}, {s.n_trials} trials; a resumed study runs only those missing)",
+         s.n_trials, params, s.robust, workers_of(cfg))
     res = search(params, s, outdir, workers=workers_of(cfg), progress=progress_enabled(),
                  config_text=config_text(cfg))
     line = summary_line(res)
@@ -569,6 +594,13 @@ def run_compare(cfg: Any, params: HopperParams, outdir: Path) -> int:
     from ..studies.pool import Interrupted
 
     args = compare_inputs(cfg, params, outdir)
+    from ..studies.optimize import planned_runs
+
+    runs = (planned_runs(args["stages"], args["rounds"], args["n_points"])
+            + len(args["samplers"]) * len(args["seeds"]) * max(args["budgets"]))
+    plan(f"compare_methods (the report's procedure and {len(args['samplers'])} samplers x"
+         f" {len(args['seeds'])} seeds x {max(args['budgets'])} trials)", runs, params, None,
+         workers_of(cfg))
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     text = config_text(cfg)
@@ -678,8 +710,7 @@ def run_sensitivity(cfg: Any, params: HopperParams, outdir: Path) -> int:
     if method == "gait_map":
         from ..studies import gait_map
 
-        say(f"gait map: {args['n_omega'] * args['n_eps']} designs x {robust or 1} start(s)",
-            error=True)
+        plan("gait map", args["n_omega"] * args["n_eps"], params, robust, workers_of(cfg))
         outdir.mkdir(parents=True, exist_ok=True)
         text = config_text(cfg)
         if text:
@@ -689,8 +720,8 @@ def run_sensitivity(cfg: Any, params: HopperParams, outdir: Path) -> int:
         say(f"gait map: {res['points']} runs; map in {outdir / 'gait_map.png'}")
         return 0
     space, n_runs = args.pop("space"), args.pop("n_runs")
-    say(f"sensitivity ({method}): {n_runs} designs x {robust or 1} start(s) over"
-        f" {len(space.dims)} parameters", error=True)
+    plan(f"sensitivity ({method}, {len(space.dims)} parameters)", n_runs, params, robust,
+         workers_of(cfg))
     outdir.mkdir(parents=True, exist_ok=True)
     text = config_text(cfg)
     try:
@@ -734,6 +765,10 @@ def run_fidelity(cfg: Any, params: HopperParams, outdir: Path) -> int:
     from ..studies import fidelity
 
     args = fidelity_inputs(cfg, params, outdir)
+    n_models = sum(len(v) for k, v in args.items() if k in fidelity.count_keys())
+    if args["simulate_runs"]:
+        plan(f"fidelity ({n_models} beam models)", n_models, params, args["robust"],
+             workers_of(cfg), t_end=args["t_end"])
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     rows = fidelity.compare(params, progress=True, workers=workers_of(cfg), **args)
@@ -788,9 +823,13 @@ def run_continuation(cfg: Any, params: HopperParams, outdir: Path) -> int:
     from ..studies.store import write_csv
 
     omegas, direction = continuation_inputs(cfg, params, outdir)
+    n_branch = 2 if direction == "both" else 1
+    plan(f"continuation ({n_branch} branch{'es' if n_branch > 1 else ''} of {len(omegas)}"
+         " points, each branch one run carried from point to point)", n_branch * len(omegas),
+         params, None, workers_of(cfg))
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    rows = cont(params, omegas, direction, workers_of(cfg))
+    rows = cont(params, omegas, direction, workers_of(cfg), progress=progress_enabled())
     write_csv(outdir / "continuation.csv", rows, [*CSV_HEAD, *METRICS])
     plot_branches(rows, design_label(params), outdir / "continuation.png")
     lost = lost_rows(rows)

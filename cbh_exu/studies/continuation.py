@@ -73,16 +73,17 @@ def _branch(args: tuple[HopperParams, list[float]]) -> list[dict[str, Any]]:
 
 
 def run_continuation(p: HopperParams, omegas: Sequence[float], direction: str = "both",
-                     workers: int | None = None) -> list[dict[str, Any]]:
+                     workers: int | None = None, progress: bool = False) -> list[dict[str, Any]]:
     """The ``up`` and/or ``down`` branches over the sorted ``omegas`` (on the pool: the two
-    branches in parallel)."""
+    branches in parallel; ``progress``: a bar of the finished branches on stderr)."""
     if direction not in DIRECTIONS:
         raise ValueError(f"continuation must be one of {', '.join(DIRECTIONS)}"
                          f" (got {direction!r})")
     w = sorted(float(x) for x in omegas)
     plans = {"up": w, "down": w[::-1]}
     names = ["up", "down"] if direction == "both" else [direction]
-    results = pool.map(_branch, [(p, plans[n]) for n in names], workers=workers)
+    results = pool.map(_branch, [(p, plans[n]) for n in names], workers=workers,
+                       progress="continuation branches" if progress else None)
     out = []
     for n, rows in zip(names, results, strict=True):
         if isinstance(rows, pool.Lost):  # its worker died twice: one failed row says so

@@ -124,7 +124,7 @@ def compare(params: HopperParams, rigid_n: Sequence[int] = CHAIN_COUNTS,
     models = [_model_params(params, kind, n, t_end)
               for kind, n in model_list(rigid_n, hencky_n, ancf_n, **more)]
     rows = pool.map(partial(model_row, simulate_run=simulate_runs, robust=robust), models,
-                    workers=workers)
+                    workers=workers, progress="fidelity" if progress else None)
     out = []
     for p, row in zip(models, rows, strict=True):
         if isinstance(row, pool.Lost):

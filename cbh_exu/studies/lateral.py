@@ -137,12 +137,14 @@ class LateralResult:
 
 
 def run_lateral(p: HopperParams, perturbations: Sequence[Mapping[str, float]], *,
-                robust: int | None = None, workers: int | None = None) -> LateralResult:
-    """Every perturbation of ``p`` (module doc) on the pool; rows in the perturbations' order."""
+                robust: int | None = None, workers: int | None = None,
+                progress: bool = False) -> LateralResult:
+    """Every perturbation of ``p`` (module doc) on the pool; rows in the perturbations' order;
+    ``progress``: a bar of the perturbations on stderr."""
     designs = [perturbed(p, row) for row in perturbations]
     keys = list(dict.fromkeys(k for row in perturbations for k in row))
     out = pool.map(functools.partial(evaluate_with_path, robust=robust), designs,
-                   workers=workers)
+                   workers=workers, progress="lateral" if progress else None)
     rows, paths = [], []
     for j, (row, q, (ev, path)) in enumerate(zip(perturbations, designs, out, strict=True)):
         values = {k: _value(q, k) for k in keys}

@@ -292,7 +292,8 @@ def kill_workers() -> None:
 
 def map(fn: Callable[[Any], Any], items: Iterable[Any], *, workers: int | None = None,  # noqa: A001
         ordered: bool = True, window: int | None = None,
-        on_result: Callable[[int, Any, Any], None] | None = None) -> list[Any] | None:
+        on_result: Callable[[int, Any, Any], None] | None = None,
+        progress: str | None = None) -> list[Any] | None:
     """``fn(item)`` for every item on ``workers`` processes (module docstring).
 
     ``items`` may be lazy (a generator): an item is taken when there is room for it, at most
@@ -303,25 +304,33 @@ def map(fn: Callable[[Any], Any], items: Iterable[Any], *, workers: int | None =
     list in input order. ``fn`` and the items must be picklable (a module-level function or a
     ``functools.partial``). An exception raised by ``fn`` itself propagates (a bug: ``fn`` is
     meant to never raise, as :func:`cbh_exu.evaluate.evaluate`). Raises :class:`Interrupted`
-    after Ctrl-C, SIGTERM or SIGHUP, once every finished result was delivered.
+    after Ctrl-C, SIGTERM or SIGHUP, once every finished result was delivered. ``progress``: the
+    description of a bar (:func:`progress_bar`) that counts the delivered results.
     """
     n_items = len(items) if hasattr(items, "__len__") else None  # type: ignore[arg-type]
     n = n_workers(workers, n_items)
     win = max(1, int(window) if window is not None else n)
     collected: dict[int, Any] = {}
+    bar = progress_bar(total=n_items, desc=progress, unit="run") if progress else None
 
     def deliver(i: int, item: Any, result: Any) -> None:
+        if bar is not None:
+            bar.update(1)
         if on_result is None:
             collected[i] = result
         else:
             with deferred():
                 on_result(i, item, result)
 
-    with as_interrupts():
-        if n <= 1:
-            _serial(fn, iter(items), win, deliver)
-        else:
-            _Parallel(fn, iter(items), n, win, ordered, deliver).run()
+    try:
+        with as_interrupts():
+            if n <= 1:
+                _serial(fn, iter(items), win, deliver)
+            else:
+                _Parallel(fn, iter(items), n, win, ordered, deliver).run()
+    finally:
+        if bar is not None:
+            bar.close()
     if on_result is None:
         return [collected[i] for i in sorted(collected)]
     return None

@@ -29,11 +29,12 @@ CSV_HEAD = ("start", "initial_angle", "omega")
 
 
 def run_starts(p: HopperParams, n_phases: int, omega_deltas: Sequence[float] = (0.0,),
-               workers: int | None = None) -> list[dict[str, Any]]:
+               workers: int | None = None, progress: bool = False) -> list[dict[str, Any]]:
     """Every start of ``p`` on the pool (:func:`cbh_exu.studies.pool.map`): a row per start (a
-    start whose worker died twice: a failed row with the reason "lost: ...")."""
+    start whose worker died twice: a failed row with the reason "lost: ..."); ``progress``: a bar
+    of the starts on stderr."""
     qs = starts(p, n_phases, omega_deltas)
-    results = pool.map(evaluate, qs, workers=workers)
+    results = pool.map(evaluate, qs, workers=workers, progress="robustness" if progress else None)
     return [{"start": j, "initial_angle": q.head.initial_angle, "omega": q.design.omega,
              **(failed_metrics(f"lost: {ev.reason}") if isinstance(ev, pool.Lost)
                 else ev.metrics)} for j, (q, ev) in enumerate(zip(qs, results, strict=True))]
