@@ -363,3 +363,32 @@ def test_the_stepper_starts_where_simulate_starts():
         st.close()
     ref = simulate(p).trajectory.q[-1]
     np.testing.assert_allclose(q, ref, rtol=0, atol=1e-12)
+
+
+#: a design of the default search box (a trial of tests/test_search.py's kill -9 case) that has
+#: no static equilibrium: its load steps approach a limit point; with Exudyn's default smallest
+#: step (1e-8) the static solve crept towards it for minutes and the search test timed out
+NO_EQUILIBRIUM = {"depth": 0.29338978941790855, "height": 0.15291503507993134,
+                  "thickness": 0.0007810399498135404, "width": 0.02740702180278779,
+                  "omega": 28.650017074820195, "offset_angle": -0.12092597015989877}
+
+
+@pytest.mark.slow
+def test_a_design_without_an_equilibrium_fails_its_static_start_at_once():
+    """In a subprocess with a time limit (the solve is C++: no Python signal stops it), so that a
+    regression fails instead of hanging the suite."""
+    import json
+    import subprocess
+    import sys
+
+    code = ("import json, sys\n"
+            "from cbh_exu.params import HopperParams\n"
+            "from cbh_exu.simulation.start import StaticStartError, static_equilibrium\n"
+            "p = HopperParams().replace(design=json.loads(sys.argv[1]), beam={'kind':"
+            " 'hencky_chain', 'n_elements': 8}, start={'kind': 'static'})\n"
+            "try:\n    static_equilibrium(p)\nexcept StaticStartError as exc:\n"
+            "    print(exc)\n")
+    out = subprocess.run([sys.executable, "-c", code, json.dumps(NO_EQUILIBRIUM)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "found no equilibrium of the robot on the ground" in out.stdout

@@ -73,6 +73,12 @@ STATIC_REL_TOL = 1e-10
 STATIC_ABS_TOL_PER_WEIGHT = 1e-10
 #: Newton iterations of the static solve at most
 STATIC_MAX_ITER = 50
+#: [-] the smallest load step Exudyn's adaptive static solver may take. Its default (1e-8) lets a
+#: design without an equilibrium (a limit point of the load: a robot that tips or snaps through)
+#: creep towards it in ever smaller steps for minutes (a search trial of the default box: > 2 min,
+#: never ending); at 1e-3 the same design fails in 0.2 s, and a design that has an equilibrium
+#: reaches it as before (tests/test_start.py)
+STATIC_MIN_STEP = 1e-3
 #: static solves at most: a contact point that the solution lifts off the ground is made airborne
 #: and the equilibrium solved again (a robot that tips onto one edge)
 STATIC_MAX_PASSES = 3
@@ -127,6 +133,7 @@ def _static_settings(weight: float) -> exu.SimulationSettings:
     st = ss.staticSolver
     st.numberOfLoadSteps = 1  # the tree's gravity and the contact are not load-scaled: one step
     st.adaptiveStep = True
+    st.minimumStepSize = STATIC_MIN_STEP
     st.newton.useModifiedNewton = False
     st.newton.relativeTolerance = STATIC_REL_TOL
     st.newton.absoluteTolerance = STATIC_ABS_TOL_PER_WEIGHT * max(weight, 1.0)
