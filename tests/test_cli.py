@@ -199,8 +199,8 @@ ERRORS = {
     "no gravity": (["sim.gravity_g=0"], ["sim.gravity_g", "> 0"]),
     "speed window too long": (["sim.t_end=3", "sim.speed_window=20"],
                               ["sim.speed_window", "sim.t_end"]),
-    # the report's chain: 16 elements, 1290 B a sample
-    "tiny step": (["model=report", "sim.t_end=10", "sim.dt=1e-7"], ["GB", "sim.record_every=454"]),
+    # the report's chain: 16 elements, 906 B a sample; 10**7 steps (the step limit) record 9 GB
+    "tiny step": (["model=report", "sim.t_end=10", "sim.dt=1e-6"], ["GB", "sim.record_every=46"]),
     "2e12 steps": (["sim.t_end=2", "sim.dt=1e-12", "sim.record_every=1000000000"],
                    ["sim.t_end / sim.dt", "2e+12 time steps", "CBH_ALLOW_LARGE=1"]),
     "long run": (["sim.t_end=300"], ["MB", "sim.record_every=2"]),

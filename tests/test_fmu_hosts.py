@@ -392,6 +392,8 @@ def test_bounds_in_the_model_description_are_the_validation_bounds(fmu):
     base = {"design.radius": {"design": {"shape": "circle"}},
             "design.total_length": {"design": {"shape": "triangle"}},
             "sim.spectral_radius": {"beam": {"formulation": "tree"}},
+            # static friction below sliding friction is refused: mu_stick's bound 0 with no slip
+            "contact.mu_stick": {"contact": {"mu_slide": 0.0}},
             # the lateral perturbations: the planar robot refuses any nonzero value
             **{f"{g}.{k}": {"robot": {"kind": "spatial"}} for g, k in LATERAL_KEYS}}
     for key, (lo, hi) in PARAMETER_BOUNDS.items():

@@ -180,6 +180,9 @@ ACCEPTED = {
     "design.yield_strength=1": "every run yields: not a success (the stress check's answer)",
     "design.head_n_chords=2": "a head as long as half the curve: a design",
     "foot.length_L=1e-9": "FALLS: a foot without length topples",
+    # the same robots released from the stress-free shape (the report's start) fall
+    "model=report design.youngs_modulus=1": "FALLS: released, a rubber beam folds under the head",
+    "model=report foot.length_L=1e-9": "FALLS: released, a foot without length topples",
     "foot.length_L=1e3": "a 1 km plate: its inertia is computed as any other",
     "head.mass_top_M=1e-9": "a head without mass: the rotor drives the beam's end",
     "head.rotor_mass_m=0": "no eccentric mass: nothing drives the beam",
@@ -191,7 +194,9 @@ ACCEPTED = {
     "contact.d_z=1e12": "FAILS: a dashpot ground beyond the step (reported)",
     "contact.k_xy=1e12": "FAILS: a tangential spring beyond the step (reported)",
     "contact.stickyness=0": "no stance hysteresis: the report's law without its band",
-    "beam.joint_damping_d=1e9": "FAILS: an overdamped beam beyond the step (reported)",
+    # in the physical start (model=converged) the overdamped beam simply runs (a stiff robot)
+    "model=report beam.joint_damping_d=1e9": "FAILS: an overdamped beam beyond the step in the"
+                                             " report's start (reported)",
     "beam.n_elements=2": "the head and one elastic element: the coarsest chain",
     "sim.t_end=1e-6 sim.dt=1e-7": "10 steps: a short run (the speed window is its last 80 %)",
     "sim.spectral_radius=0": "generalized-alpha's strongest numerical damping, within its range",
@@ -266,5 +271,7 @@ def test_an_accepted_value_whose_run_fails_or_falls_says_so(composer, overrides)
     assert not m["success"]
     if ACCEPTED[overrides].startswith("FAILS"):
         assert not m["ok"] and m["reason"] and math.isnan(m["speed"])
-    else:
+    elif p.start.kind == "static":  # a robot that cannot stand has no static equilibrium
+        assert not m["ok"] and "found no equilibrium" in m["reason"] and math.isnan(m["speed"])
+    else:  # released from the stress-free shape (model=report), it falls
         assert m["fallen"]

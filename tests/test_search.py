@@ -335,7 +335,14 @@ def test_ctrl_c_on_a_search_keeps_the_study_and_the_resume_command_finishes_it(t
             study = optuna.load_study(study_name="search", storage=open_storage(None, run))
         except KeyError:  # not created yet
             return 0
-        return len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
+        from cbh_exu.studies.study import METRICS_ATTR
+
+        # evaluated trials: told a speed, or failed to run with their metrics (a robot without a
+        # static equilibrium: a random design of the box may have none); not those failed by
+        # the interruption, which the resume evaluates again
+        return sum(t.state == optuna.trial.TrialState.COMPLETE or METRICS_ATTR in t.user_attrs
+                   for t in study.get_trials(deepcopy=False, states=(
+                       optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL)))
 
     proc = start([sys.executable, "-m", "cbh_exu", *args], cwd=tmp_path, env=_env())
     try:

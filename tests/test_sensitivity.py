@@ -151,7 +151,7 @@ def test_sensitivity_cli_morris_and_sobol(tmp_path):
                               f"hydra.run.dir={tmp_path / task}"], capture_output=True,
                              text=True, timeout=900, cwd=tmp_path)
         assert out.returncode == 0, out.stderr[-2000:]
-        assert f"{n} designs" in out.stderr  # said before the work starts
+        assert f"{n} simulations of" in out.stderr  # said before the work starts
         assert "speed:" in out.stdout and ("not resolved" in out.stdout
                                            or "most influential" in out.stdout)
         rows = (tmp_path / task / "sensitivity.csv").read_text().splitlines()
