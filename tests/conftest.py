@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 
 import pytest
-from processes import HAVE_PROC, children, cmdline, wait_for
+from support.processes import HAVE_PROC, children, cmdline, wait_for
 
 
 def _left_over() -> list[int]:

@@ -19,7 +19,7 @@ import json
 from pathlib import Path
 
 import pytest
-from checks import CheckedSimulation, assert_stepper_matches_run, preset
+from support.checks import CheckedSimulation, assert_stepper_matches_run, preset
 
 from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.checks import validate

@@ -1,16 +1,16 @@
 """Beam element properties against the report's formulas and numbers (Table 2.3, appendix A).
 
-The expected values are computed here from the report's literal table entries (tests/helpers.py),
-never read back from the package.
+The expected values are computed here from the report's literal table entries
+(tests/support/helpers.py), never read back from the package.
 """
 
 from __future__ import annotations
 
 import math
 
-import helpers as h
 import numpy as np
 import pytest
+from support import helpers as h
 
 from cbh_exu import HopperParams
 from cbh_exu.beams.chain import element_mass, element_stiffness, rigid_chain

@@ -1,17 +1,17 @@
 """The report's ground-contact law (section 2.1.5) on a single point mass, and its state machine.
 
 The point-mass runs integrate m·a = F_contact + F_applied − m·g with a fixed-step symplectic Euler
-scheme written in tests/helpers.py: ``contact.force`` is evaluated during each step with the frozen
-state, ``contact.update_state`` once at each step end. Expected values are closed forms.
+scheme written in tests/support/helpers.py: ``contact.force`` is evaluated during each step with the
+frozen state, ``contact.update_state`` once at each step end. Expected values are closed forms.
 """
 
 from __future__ import annotations
 
 import math
 
-import helpers as h
 import numpy as np
 import pytest
+from support import helpers as h
 
 from cbh_exu import contact as cl
 from cbh_exu.params import Contact

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from checks import CheckedSimulation, assert_stepper_matches_run, preset
+from support.checks import CheckedSimulation, assert_stepper_matches_run, preset
 
 from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.checks import validate

@@ -1,8 +1,8 @@
 """Physical validation of the assembled hopper: statics, energy, convergence, tracking, equivalence.
 
 Each test compares a simulation against a closed form, a conservation law, a convergence study or
-numbers computed independently in tests/helpers.py (from the report's tables). Runs are short or
-shared (cached) so the module stays fast (~20 s on 2 cores).
+numbers computed independently in tests/support/helpers.py (from the report's tables). Runs are
+short or shared (cached) so the module stays fast (~20 s on 2 cores).
 """
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ from __future__ import annotations
 import functools
 import math
 
-import helpers as h
 import numpy as np
 import pytest
+from support import helpers as h
 
 from cbh_exu import HopperParams, simulate
 from cbh_exu import contact as contact_module

@@ -1,7 +1,7 @@
 """Signals, exit statuses and processes of runs and sweeps (subprocesses, bounded waits).
 
 Ctrl-C is SIGINT to the process group (``killpg``), as a terminal sends it. Whether a process is
-still alive is read from ``/proc`` (tests/processes.py), not asked of the pool under test.
+still alive is read from ``/proc`` (tests/support/processes.py), not asked of the pool under test.
 """
 
 from __future__ import annotations
@@ -17,8 +17,16 @@ import time
 from pathlib import Path
 
 import pytest
-from processes import HAVE_PROC, children, cmdline, kill_session, reap, session_members, start
-from processes import wait_for as wait_until
+from support.processes import (
+    HAVE_PROC,
+    children,
+    cmdline,
+    kill_session,
+    reap,
+    session_members,
+    start,
+)
+from support.processes import wait_for as wait_until
 
 pytestmark = pytest.mark.skipif(not HAVE_PROC, reason="reads the process table in /proc (Linux)")
 

@@ -1,7 +1,7 @@
 """Physically impossible input is refused before the run; failed runs have NaN speed; long work
 shows progress (issue 12, "Physics that cannot be").
 
-References are computed here from the report's numbers and plane geometry (tests/helpers.py,
+References are computed here from the report's numbers and plane geometry (tests/support/helpers.py,
 the semicircle's joints at equal angles), not taken from the code under test.
 """
 
@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import math
 
-import helpers as h
 import pytest
+from support import helpers as h
 
 from cbh_exu.checks import MAX_SINKAGE_FRACTION, problems, validate
 from cbh_exu.evaluate import evaluate

@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 import yaml
 from omegaconf import OmegaConf
-from processes import HAVE_PROC, kill_session, reap, session_members, start, wait_for
+from support.processes import HAVE_PROC, kill_session, reap, session_members, start, wait_for
 
 from cbh_exu.app import cli
 

@@ -9,10 +9,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import helpers as h
 import numpy as np
 import pytest
 import yaml
+from support import helpers as h
 
 from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.beams.chain import ChainBeam, element_mass, element_stiffness

@@ -20,7 +20,7 @@ import yaml
 pytest.importorskip("optuna")
 pytest.importorskip("SALib")
 
-from stubs import stub
+from support.stubs import stub
 
 from cbh_exu.app.config import CONF_DIR  # noqa: E402
 from cbh_exu.evaluate import evaluate  # noqa: E402
@@ -315,8 +315,7 @@ def test_ctrl_c_on_a_search_keeps_the_study_and_the_resume_command_finishes_it(t
     import signal
     import time
 
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from processes import HAVE_PROC, kill_session, reap, session_members, start, wait_for
+    from support.processes import HAVE_PROC, kill_session, reap, session_members, start, wait_for
 
     if not HAVE_PROC:
         pytest.skip("reads the process table in /proc (Linux)")

@@ -8,7 +8,6 @@ under test; short real hops (0.3-0.5 s, 8 elements) through the CLI where a proc
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import socket
@@ -25,7 +24,7 @@ import yaml
 
 optuna = pytest.importorskip("optuna")
 
-from stubs import stub  # noqa: E402
+from support.stubs import T_YIELD, stub, yielding_fast  # noqa: E402
 
 from cbh_exu.app.config import CONF_DIR  # noqa: E402
 from cbh_exu.params import HopperParams  # noqa: E402
@@ -43,29 +42,11 @@ from cbh_exu.studies.trials import read_trials  # noqa: E402
 REPO = Path(__file__).resolve().parent.parent
 SHORT = HopperParams().replace(sim={"t_end": 0.3}, beam={"n_elements": 8})
 SEARCH_YAML = yaml.safe_load((CONF_DIR / "task" / "search.yaml").read_text())
-#: [m] thicker beams than this yield in :func:`yielding_fast`
-T_YIELD = 1.6e-3
 
 
 def settings(**kw):
     s = settings_from_task({**SEARCH_YAML, "plots": False}, SHORT)
     return replace(s, **kw)
-
-
-def yielding_fast(p: HopperParams) -> dict:
-    """A stand-in whose speed grows with the thickness, while beams thicker than T_YIELD yield:
-    the fastest designs are infeasible; omega > 36 rad/s fails to run."""
-    d = p.design
-    ratio = d.thickness / T_YIELD
-    m = {"ok": True, "success": ratio < 1, "fallen": False, "yielded": ratio >= 1,
-         "speed": 0.05 + 100.0 * d.thickness, "stress_ratio": ratio,
-         "max_bending_stress": 2.41e8 * ratio, "lift_height_median": 0.01 * d.width / 0.03,
-         "slide_share": 0.5, "gait": "hop_1to1" if d.omega < 25 else "shuffle",
-         "wall_time": 0.0}
-    if d.omega > 36:
-        m.update(ok=False, success=False, yielded=False, speed=math.nan, stress_ratio=math.nan,
-                 max_bending_stress=math.nan, reason="solver failed (stand-in)")
-    return m
 
 
 def expected_constraints(p_values: dict) -> list[float]:
@@ -286,11 +267,10 @@ WORKER = textwrap.dedent("""
     import sys, time
     from dataclasses import replace
     import yaml
-    from stubs import stub
+    from support.stubs import stub, yielding_fast
     from cbh_exu.app.config import CONF_DIR
     from cbh_exu.params import HopperParams
     from cbh_exu.studies.search import run_search, settings_from_task
-    from test_search_optuna import yielding_fast
 
     storage, worker, n, go = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
     spec = yaml.safe_load((CONF_DIR / "task" / "search.yaml").read_text())

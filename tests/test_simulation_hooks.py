@@ -2,8 +2,8 @@
 step callbacks.
 
 A custom policy or hook plugs in through the public API only (``Simulation(p, update=...)``,
-``Simulation.add_step_callback``) and leaves the physics bitwise unchanged; the Stepper, the
-shared test checker (tests/checks.py) and the contact-update bench use nothing private of the
+``Simulation.add_step_callback``) and leaves the physics bitwise unchanged; the Stepper, the shared
+test checker (tests/support/checks.py) and the contact-update bench use nothing private of the
 simulation (the last test reads their source).
 """
 
@@ -144,7 +144,7 @@ def test_policies_cover_the_modes_and_serve_one_simulation() -> None:
 #: the simulation area: these use the simulation's public API only
 PUBLIC_ONLY = ("cbh_exu/simulation/run.py", "cbh_exu/simulation/stepper.py",
                "cbh_exu/simulation/contact_update.py", "cbh_exu/simulation/recording.py",
-               "cbh_exu/evaluate.py", "tests/checks.py", "tests/test_simulation_hooks.py",
+               "cbh_exu/evaluate.py", "tests/support/checks.py", "tests/test_simulation_hooks.py",
                "bench/contact_update_study.py", "bench/profile_step.py", "examples")
 
 

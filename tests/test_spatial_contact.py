@@ -1,7 +1,7 @@
 """The contact law in the ground plane (the spatial robot's, section 2.1.5) on a point mass.
 
 A point mass on one corner, integrated with the fixed-step symplectic Euler scheme of
-tests/helpers.py (``integrate_point``) written here in 3-D: ``contact.force_3d`` during each
+tests/support/helpers.py (``integrate_point``) written here in 3-D: ``contact.force_3d`` during each
 step with the frozen state, ``contact.update_state_3d`` once at each step end. A slope is gravity
 tilted against the ground's normal. Expected values are closed forms; the reduction to the planar
 law is checked against ``contact.force``/``update_state`` themselves, bit for bit.

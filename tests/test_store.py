@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 from omegaconf import OmegaConf
-from processes import reap, start
+from support.processes import reap, start
 
 from cbh_exu.app.collect import collect
 from cbh_exu.app.runners import run_sweep as run_from_config

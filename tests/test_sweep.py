@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 from omegaconf import OmegaConf
-from stubs import stub
+from support.stubs import stub
 
 import cbh_exu.evaluate as sweep_impl  # where a sweep's evaluation looks up simulate
 import cbh_exu.studies.plots as plots

@@ -15,7 +15,7 @@ from cbh_exu.simulation import Simulation
 from cbh_exu.simulation.contact_update import EVENT_FORCE_TOL, EventUpdate, StepUpdate
 from cbh_exu.simulation.stepper import Stepper
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 class ContactCheck:
