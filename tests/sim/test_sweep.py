@@ -24,7 +24,7 @@ from cbh_exu.studies.optimize import parse_stages, run_optimize
 from cbh_exu.studies.sweep import read_table, run_sweep, summary_line
 from cbh_exu.studies.sweep_points import TIMING_COLUMNS
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 QUICK = {"sim": {"t_end": 0.3}, "beam": {"n_elements": 8}}
 BASE = HopperParams().replace(**QUICK)
 

@@ -13,7 +13,7 @@ pytestmark = pytest.mark.slow  # every notebook runs end to end in a kernel
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 
-NB_DIR = Path(__file__).resolve().parent.parent / "notebooks"
+NB_DIR = Path(__file__).resolve().parents[2] / "notebooks"
 NOTEBOOKS = sorted(NB_DIR.glob("*.ipynb"))
 _EXECUTED: dict[Path, object] = {}
 

@@ -39,7 +39,7 @@ from cbh_exu.studies.search import run_search, settings_from_task  # noqa: E402
 from cbh_exu.studies.space import SpaceError, parse_space  # noqa: E402
 from cbh_exu.studies.trials import read_trials  # noqa: E402
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 SHORT = HopperParams().replace(sim={"t_end": 0.3}, beam={"n_elements": 8})
 SEARCH_YAML = yaml.safe_load((CONF_DIR / "task" / "search.yaml").read_text())
 

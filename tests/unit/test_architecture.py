@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = "cbh_exu"
-ROOT = Path(__file__).resolve().parents[1] / PACKAGE
+ROOT = Path(__file__).resolve().parents[2] / PACKAGE
 
 
 def _module_name(path: Path, root: Path = ROOT) -> str:

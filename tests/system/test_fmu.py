@@ -24,7 +24,7 @@ from cbh_exu.fmu.build import PARAMETER_INFO, build_fmu  # noqa: E402
 from cbh_exu.params import HopperParams  # noqa: E402
 from cbh_exu.simulation import simulate  # noqa: E402
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 # a small model and a short run: the FMU must reproduce the direct run to round-off
 P = HopperParams().replace(sim={"t_end": 0.5}, beam={"n_elements": 4})
 TOL = 1e-12  # [m]; measured 3e-18 for h = 1e-3, 1e-2, 5e-2

@@ -20,7 +20,7 @@ from cbh_exu.checks import validate
 from cbh_exu.params import HopperParams, ParameterError
 from cbh_exu.simulation import Simulation, simulate
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 DT = 2.5e-3
 
 

@@ -11,7 +11,7 @@ import pytest
 
 from cbh_exu import HopperParams, simulate
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_step_by_hand_goes_as_far_as_the_whole_run():

@@ -30,7 +30,7 @@ from support.processes import wait_for as wait_until
 
 pytestmark = pytest.mark.skipif(not HAVE_PROC, reason="reads the process table in /proc (Linux)")
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 ENV = {**{k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR",
                                                            "CBH_EXU_FULL_ERROR")},
        "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "CBH_PROGRESS": "0"}
@@ -178,7 +178,7 @@ def test_workers_end_when_the_sweep_parent_is_killed(tmp_path):
 
 @pytest.mark.slow
 def test_a_pytest_run_leaves_no_process_behind(tmp_path):
-    test = "tests/test_sweep.py::test_parallel_gives_the_same_table_as_serial"
+    test = "tests/sim/test_sweep.py::test_parallel_gives_the_same_table_as_serial"
     proc = start([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                   f"--basetemp={tmp_path / 'bt'}", test], cwd=ROOT, env=ENV)
     try:

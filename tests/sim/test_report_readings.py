@@ -23,7 +23,7 @@ from cbh_exu.robots.chain_bodies import BodyChainRobot
 from cbh_exu.robots.registry import build_robot
 from cbh_exu.simulation import Simulation, simulate
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_reading_1_exact_table_4_1_geometry_from_current_param_m() -> None:

@@ -14,7 +14,7 @@ from cbh_exu.app.task_files import compose_task, load_task
 from cbh_exu.studies.sweep import read_table
 from cbh_exu.studies.task_spec import TaskError
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 QUICK = ("sim.t_end=0.05", "beam.n_elements=8", "workers=1", "n=2")
 
 #: a value task on design.omega that lives only in a --config-dir folder; its range starts at

@@ -33,7 +33,7 @@ from cbh_exu.simulation import simulate  # noqa: E402
 
 pytestmark = pytest.mark.slow  # builds two FMUs (a few seconds)
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 LINUX = sys.platform.startswith("linux")
 P = HopperParams().replace(sim={"t_end": 0.3}, beam={"n_elements": 4})
 TOL = 1e-12  # [m]

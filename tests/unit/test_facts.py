@@ -30,7 +30,7 @@ from cbh_exu.params import (
     parameter_facts,
 )
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 FACTS = parameter_facts()
 #: SI units a parameter may have (base units and the products the parameters use), "-" for a
 #: dimensionless number; written independently of the package

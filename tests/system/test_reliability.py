@@ -28,7 +28,7 @@ from support.processes import HAVE_PROC, kill_session, reap, session_members, st
 
 from cbh_exu.app import cli
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 VENV_BIN = str(Path(sys.executable).parent)
 ENV = {**{k: v for k, v in os.environ.items()
           if k not in ("HYDRA_FULL_ERROR", "CBH_EXU_FULL_ERROR", "CBH_ALLOW_LARGE")},

@@ -42,7 +42,7 @@ from cbh_exu.params import HopperParams, parameter_facts  # noqa: E402
 from cbh_exu.simulation import simulate  # noqa: E402
 from cbh_exu.simulation.stepper import Stepper  # noqa: E402
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 LINUX = sys.platform.startswith("linux")
 P = HopperParams().replace(sim={"t_end": 0.06}, beam={"n_elements": 4})
 TOL = 1e-12  # [m]: the FMU reproduces the direct run to round-off (test_fmu.py)

@@ -43,7 +43,7 @@ from cbh_exu.params import HopperParams  # noqa: E402
 from cbh_exu.params.validation import LATERAL_KEYS  # noqa: E402
 from cbh_exu.simulation import simulate  # noqa: E402
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 P = HopperParams().replace(sim={"t_end": 0.06}, beam={"n_elements": 4})
 TOL = 1e-12  # [m]: the FMU reproduces the direct run to round-off (test_fmu.py)
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)

@@ -26,7 +26,7 @@ from cbh_exu.simulation.contact_update import (
     policy_for,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 FIELDS = ("t", "q", "qt", "contact_fx", "contact_fz", "contact_state")
 
 
@@ -144,8 +144,9 @@ def test_policies_cover_the_modes_and_serve_one_simulation() -> None:
 #: the simulation area: these use the simulation's public API only
 PUBLIC_ONLY = ("cbh_exu/simulation/run.py", "cbh_exu/simulation/stepper.py",
                "cbh_exu/simulation/contact_update.py", "cbh_exu/simulation/recording.py",
-               "cbh_exu/evaluate.py", "tests/support/checks.py", "tests/test_simulation_hooks.py",
-               "bench/contact_update_study.py", "bench/profile_step.py", "examples")
+               "cbh_exu/evaluate.py", "tests/support/checks.py",
+               "tests/sim/test_simulation_hooks.py", "bench/contact_update_study.py",
+               "bench/profile_step.py", "examples")
 
 
 def private_reach_through(source: str) -> list[str]:

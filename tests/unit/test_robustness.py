@@ -18,7 +18,7 @@ from cbh_exu.evaluate import starts as phase_starts
 from cbh_exu.params import HopperParams
 from cbh_exu.params.models import DEFAULT_MODEL, apply_model
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def synthetic_gait(lifts_every_turns: int | None, turns: int = 10, per_turn: int = 100,

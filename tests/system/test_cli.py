@@ -19,7 +19,7 @@ from cbh_exu.evaluate import evaluate
 from cbh_exu.params import HopperParams
 from cbh_exu.params.models import apply_model
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 
 def run_cli(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:

@@ -28,7 +28,7 @@ from cbh_exu.params import HopperParams
 from cbh_exu.studies.store import DB_NAME, ResultsStore, StoreError
 from cbh_exu.studies.sweep import read_table, run_sweep
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 QUICK = {"sim": {"t_end": 0.3}, "beam": {"n_elements": 8}}
 BASE = HopperParams().replace(**QUICK)
 EPS = [0.9, 1.0, 1.1]

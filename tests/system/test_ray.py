@@ -24,7 +24,7 @@ pytest.importorskip("hydra_plugins.hydra_ray_launcher")
 
 from cbh_exu.studies.sweep import read_table  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_ray_multirun_collects_one_sweep(tmp_path):

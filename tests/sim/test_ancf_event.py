@@ -26,7 +26,7 @@ from cbh_exu.checks import validate
 from cbh_exu.params import HopperParams
 from cbh_exu.simulation import Result, Simulation, simulate
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 REFS = json.loads((DATA / "ancf_reference.json").read_text())["references"]
 V_REF8 = REFS["ancf:8"]["v_ref"]  # [m/s]
 V_REF16 = REFS["ancf:16"]["v_ref"]  # [m/s]

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parents[1] / "cbh_exu"
+PACKAGE = Path(__file__).resolve().parents[2] / "cbh_exu"
 
 #: a percentage: "2.2 %", "-0.08%", "±10 %" (not a format spec like ``{x:.0%}``)
 PERCENT = re.compile(r"(?<![\w.%{:])\d+(?:\.\d+)?\s?%")
