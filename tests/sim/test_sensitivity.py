@@ -3,7 +3,8 @@
 The machinery is checked on analytic functions with known answers: a linear function's
 elementary effects are its coefficients times the box's ranges (Morris μ* exactly, σ = 0); the
 Ishigami function's Sobol indices have closed forms. The hopper study runs on stubbed physics
-(the metrics from the design, no simulation) so that its bookkeeping is checked exactly.
+(the metrics from the design, no simulation) so that its bookkeeping is checked exactly. The
+tasks through the CLI: tests/system/test_sensitivity_cli.py.
 """
 
 from __future__ import annotations
@@ -137,22 +138,3 @@ def test_a_study_whose_every_run_failed_reports_no_indices(monkeypatch, tmp_path
         run_sensitivity(base, parse_space(BOX, base), tmp_path, method="morris",
                         n_trajectories=4, workers=1, progress=False)
     assert not (tmp_path / "sensitivity.csv").exists()
-
-
-@pytest.mark.slow
-def test_sensitivity_cli_morris_and_sobol(tmp_path):
-    import subprocess
-    import sys
-
-    short = ["sim.t_end=0.3", "beam.n_elements=8", "workers=1"]
-    for task, extra, n in (("sensitivity", "task.n_trajectories=2", 2 * 7),
-                           ("sobol", "task.n_base=2", 2 * 8)):
-        out = subprocess.run([sys.executable, "-m", "cbh_exu", f"task={task}", extra, *short,
-                              f"hydra.run.dir={tmp_path / task}"], capture_output=True,
-                             text=True, timeout=900, cwd=tmp_path)
-        assert out.returncode == 0, out.stderr[-2000:]
-        assert f"{n} designs" in out.stderr  # said before the work starts
-        assert "speed:" in out.stdout and ("not resolved" in out.stdout
-                                           or "most influential" in out.stdout)
-        rows = (tmp_path / task / "sensitivity.csv").read_text().splitlines()
-        assert len(rows) == 1 + 4 * 6

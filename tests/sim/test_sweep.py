@@ -1,43 +1,24 @@
-"""Sweep runner: points, parallel = serial, resume, failures, Ctrl-C, outputs, optimize."""
+"""Sweep runner in process: points, parallel = serial, resume, failures, Ctrl-C, outputs, the
+best point at the range's edge, optimize. Checks without a sweep: tests/unit/test_sweep_checks.py;
+the CLI: tests/system/test_sweep_cli.py."""
 
 from __future__ import annotations
 
 import csv
-import os
-import subprocess
-import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
-from omegaconf import OmegaConf
 from support.stubs import stub
+from support.studies import BASE, make_cfg
 
 import cbh_exu.evaluate as sweep_impl  # where a sweep's evaluation looks up simulate
 import cbh_exu.studies.plots as plots
-from cbh_exu.app.runners import run_optimize as run_optimize_from_config
 from cbh_exu.app.runners import run_sweep as run_from_config
 from cbh_exu.app.task_files import load_task
-from cbh_exu.params import HopperParams
 from cbh_exu.studies.optimize import parse_stages, run_optimize
 from cbh_exu.studies.sweep import read_table, run_sweep, summary_line
 from cbh_exu.studies.sweep_points import TIMING_COLUMNS
-
-ROOT = Path(__file__).resolve().parents[2]
-QUICK = {"sim": {"t_end": 0.3}, "beam": {"n_elements": 8}}
-BASE = HopperParams().replace(**QUICK)
-
-
-def task_cfg(name: str) -> dict:
-    return yaml.safe_load((ROOT / "conf" / "task" / f"{name}.yaml").read_text())
-
-
-def make_cfg(task: str = "size", **top) -> OmegaConf:
-    data = {"task": task_cfg(task) if isinstance(task, str) else task, "eps": None, "n": None,
-            "workers": 1, "animate": False, **QUICK}
-    data.update(top)
-    return OmegaConf.create(data)
 
 
 def table(path: Path) -> list[dict]:
@@ -116,24 +97,6 @@ def test_ctrl_c_keeps_finished_points_and_resumes(tmp_path, monkeypatch):
     assert len(read_table(tmp_path / "results.csv")) == 3
 
 
-@pytest.mark.parametrize(("top", "task", "match"), [
-    ({"eps": "abc"}, "size", "eps must be a number"),
-    ({"eps": [1.2, 0.8]}, "size", "increasing"),
-    ({"n": 0}, "size", "n must be an integer >= 1"),
-    ({"workers": 0}, "size", "workers"),
-    ({}, {"name": "nope"}, "needs couplings"),
-])
-def test_bad_sweeps_raise_one_line_value_errors(tmp_path, top, task, match):
-    with pytest.raises(ValueError, match=match) as err:
-        run_from_config(make_cfg(task, **top), BASE, tmp_path)
-    assert "\n" not in str(err.value)
-
-
-def test_unknown_task_name():
-    with pytest.raises(ValueError, match="unknown task"):
-        load_task("nope")
-
-
 def test_optimize_chains_the_stages(tmp_path):
     stages, _, _ = parse_stages({"stages": ["frequency", {"task": "size",
                                                           "eps_range": [0.9, 1.1]}]}, load_task)
@@ -155,11 +118,6 @@ def test_optimize_chains_the_stages(tmp_path):
             res.sweeps[1].best_params.design.omega == freq.best_params.design.omega)
 
 
-def test_optimize_from_config_rejects_eps(tmp_path):
-    with pytest.raises(ValueError, match="takes no eps"):
-        run_optimize_from_config(make_cfg("optimize", eps=1.0), BASE, tmp_path)
-
-
 def test_collect_merges_job_folders(tmp_path):
     from cbh_exu.app.collect import collect
 
@@ -172,40 +130,8 @@ def test_collect_merges_job_folders(tmp_path):
     assert (tmp_path / "speed_vs_eps.png").exists() and (tmp_path / "best_design.yaml").exists()
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("args", [["task=size", "eps=abc"], ["task=size", "eps=1.2,0.8"],
-                                  ["task=size", "n=0"], ["task=nope"]])
-def test_cli_bad_sweeps_exit_nonzero_without_traceback(tmp_path, args):
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
-    out = subprocess.run([sys.executable, "-m", "cbh_exu", *args, "sim.t_end=0.2",
-                          f"hydra.run.dir={tmp_path}"], capture_output=True, text=True, env=env,
-                         cwd=tmp_path, timeout=120)
-    assert out.returncode != 0
-    assert "Traceback" not in out.stderr + out.stdout
-
-
-@pytest.mark.slow
-def test_cli_sweep_and_best_design_round_trip(tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "CBH_PROGRESS": "0"}
-    run = tmp_path / "run"
-    out = subprocess.run([sys.executable, "-m", "cbh_exu", "task=shape", "eps=0.8,1.2", "n=3",
-                          "sim.t_end=0.3", "beam.n_elements=8", "workers=1",
-                          f"hydra.run.dir={run}"], capture_output=True, text=True, env=env,
-                         cwd=tmp_path, timeout=180)
-    assert out.returncode == 0, out.stderr
-    assert len(read_table(run / "results.csv")) == 3
-    best = yaml.safe_load((run / "best_design.yaml").read_text())
-    out = subprocess.run([sys.executable, "-m", "cbh_exu", "--config-dir", str(run / "conf"),
-                          "design=best", "--cfg", "job"], capture_output=True, text=True,
-                         env=env, cwd=tmp_path, timeout=120)
-    assert out.returncode == 0, out.stderr
-    job = yaml.safe_load(out.stdout)
-    assert job["design"]["depth"] == pytest.approx(best["depth"])
-    assert job["design"]["thickness"] == pytest.approx(best["thickness"])
-
-
 # ------------------------------------------------------------------------------------------------
-# the best point at the edge of the range; labels of the plots
+# the best point at the edge of the range (the plots' labels: tests/unit/test_sweep_checks.py)
 
 
 def speed_is_depth(p):
@@ -239,54 +165,6 @@ def test_a_best_point_at_the_edge_of_the_range_is_flagged(tmp_path):
                        progress=False, plot=False, evaluate_fn=stub(speed_peaks_at_base))
     assert float(inside.best["eps"]) == 1.0 and inside.edge == ""
     assert "edge of the range" not in summary_line(inside)
-
-
-def test_plot_labels_name_the_swept_value_with_its_unit_and_what_eps_1_is():
-    from cbh_exu.app.outputs import figure
-
-    rows = [{"task": "frequency", "eps": e, "speed": s, "success": "1", "key": str(e)}
-            for e, s in [(18.5, 0.01), (19.0, 0.03), (20.0, 0.02)]]
-    ax = figure().subplots()
-    plots.plot_on(ax, load_task("frequency"), rows)
-    assert ax.get_xlabel().startswith("design.omega [rad/s]")
-    assert "best: design.omega=19 rad/s" in legend_texts(ax)
-    ax = figure().subplots()
-    plots.plot_on(ax, load_task("size"), [dict(r, eps=e) for r, e in zip(rows, [0.9, 1, 1.1],
-                                                                            strict=True)],
-                  base_label=plots.OPTIMIZE_BASE_LABEL)
-    assert ax.get_xlabel() == "ε (scale factor, 1 = previous stage's best)"
-    assert "best: eps=1" in legend_texts(ax)
-
-
-def test_failed_points_are_gaps_marked_at_the_axis_not_drawn_at_zero():
-    """A failed point (speed NaN) breaks the success line and is marked at the axis bottom."""
-    from cbh_exu.app.outputs import figure
-
-    rows = [{"task": "size", "eps": e, "speed": s, "success": c, "key": str(e)}
-            for e, s, c in [(0.8, "0.5", "1"), (0.9, "nan", "-1"), (1.0, "0.6", "1"),
-                            (1.1, "0.55", "1"), (1.2, "nan", "0")]]
-    ax = figure().subplots()
-    plots.plot_on(ax, load_task("size"), rows)
-    labels = legend_texts(ax)
-    assert "failed (-1), no speed (a gap)" in labels, labels
-    assert "fell, no speed (marked at the axis)" in labels, labels
-    lines = {ln.get_label(): ln for ln in ax.get_lines()}
-    # no point is drawn at a speed of 0 in data coordinates (the old plot put NaN speeds there)
-    for ln in ax.get_lines():
-        if ln.get_transform() == ax.transData and len(ln.get_xdata()) > 0:
-            ys = np.asarray(ln.get_ydata(), float)
-            assert not np.any(ys[np.isfinite(ys)] == 0.0), ln.get_label()
-    # the line of the successes breaks between 0.8 and 1.0 (the failed 0.9), not 1.0 to 1.1
-    succ = np.asarray(lines["success"].get_ydata(), float)
-    assert np.isnan(succ).tolist() == [False, True, False, False]
-    # the failed mark sits on the bottom spine (x in data, y in axes fraction)
-    failed = lines["failed (-1), no speed (a gap)"]
-    assert list(failed.get_xdata()) == [0.9]
-    assert failed.get_transform() == ax.get_xaxis_transform()
-    assert float(failed.get_ydata()[0]) == 0.0 and not failed.get_clip_on()
-    # the speed axis is not stretched to a made-up 0 by the marks: only the 0 reference line
-    lo, hi = ax.get_ylim()
-    assert lo < 0.5 and hi > 0.6
 
 
 def test_optimize_logs_a_line_per_stage_and_labels_its_panels(tmp_path, caplog):

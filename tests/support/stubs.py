@@ -47,3 +47,12 @@ def yielding_fast(p: HopperParams) -> dict:
         m.update(ok=False, success=False, yielded=False, speed=math.nan, stress_ratio=math.nan,
                  max_bending_stress=math.nan, reason="solver failed (stand-in)")
     return m
+
+
+def expected_constraints(p_values: dict) -> list[float]:
+    """The constraint values [ran, stress_ratio] of a trial of :func:`yielding_fast`, computed
+    here from its parameters."""
+    if p_values["design.omega"] > 36:
+        return [1.0, 0.0]
+    ratio = p_values["design.thickness"] / T_YIELD
+    return [0.0, max(ratio - 1.0, 1e-9) if ratio >= 1 else ratio - 1.0]

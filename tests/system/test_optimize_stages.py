@@ -9,10 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from cbh_exu.app.runners import optimize_stages as parse_stages
-from cbh_exu.app.task_files import compose_task, load_task
 from cbh_exu.studies.sweep import read_table
-from cbh_exu.studies.task_spec import TaskError
 
 REPO = Path(__file__).resolve().parents[2]
 QUICK = ("sim.t_end=0.05", "beam.n_elements=8", "workers=1", "n=2")
@@ -91,22 +88,6 @@ def test_without_the_config_dir_the_stage_is_an_unknown_task(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
     assert "unknown task 'my_omega'" in lines[0] and "frequency" in lines[0], lines[0]
     assert not (tmp_path / "run" / "00_initial").exists()
-
-
-def test_outside_a_hydra_app_stages_compose_from_the_package_conf():
-    (freq,), _, _ = parse_stages({"stages": [{"task": "frequency",
-                                               "overrides": ["task.n_points=5"]}]})
-    assert freq.task.name == "frequency" and freq.task.n_points == 5
-    assert load_task("frequency").n_points == 11  # the file itself is unchanged
-    assert compose_task("size")["couplings"] == {"design.depth": 1, "design.height": 1,
-                                                 "design.thickness": 1}
-    with pytest.raises(TaskError, match="unknown task 'nope'.*frequency"):
-        load_task("nope")
-    with pytest.raises(TaskError, match="overrides are a list"):
-        parse_stages({"stages": [{"task": "frequency", "overrides": "task.n_points=5"}]})
-    with pytest.raises(TaskError, match="by name"):
-        parse_stages({"stages": [{"task": {"name": "x", "couplings": {"design.width": 1}},
-                                  "overrides": ["task.n_points=5"]}]})
 
 
 @pytest.mark.slow  # a joblib multirun: two worker processes

@@ -1,16 +1,16 @@
 """Nothing lost, round two (issue 19): a crashed worker, a full or read-only disk, the size of a
-run, the resume command's quoting, summaries of failed runs, SIGHUP and Ctrl-C at exit.
+run, the resume command's quoting, the refused folders, SIGHUP and Ctrl-C at exit.
 
 Every check runs the CLI as a user does (a subprocess; a crash, a file-size limit and a signal
 come from outside the package: ``os.kill`` in a test hook, ``ulimit -f`` in bash, ``kill``), and
-reads the outcome from the files and the process table, not from the code under test.
+reads the outcome from the files and the process table, not from the code under test. In
+process: tests/unit/test_reliability_limits.py, tests/sim/test_reliability_summaries.py.
 """
 
 from __future__ import annotations
 
 import csv
 import os
-import re
 import shlex
 import shutil
 import signal
@@ -23,7 +23,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-from omegaconf import OmegaConf
 from support.processes import HAVE_PROC, kill_session, reap, session_members, start, wait_for
 
 from cbh_exu.app import cli
@@ -181,12 +180,6 @@ def test_the_resume_command_runs_in_bash_and_names_the_folder_exactly(tmp_path, 
     assert yaml.safe_load(res.stdout)["dir"] == str(folder.resolve())
 
 
-def test_hydra_quote_leaves_plain_values_plain():
-    assert cli.hydra_quote("/tmp/outputs/2026-12-19/10-00-00") == "/tmp/outputs/2026-12-19/10-00-00"
-    assert cli.hydra_quote("1.5") == "'1.5'" and cli.hydra_quote("null") == "'null'"
-    assert cli.hydra_quote("a b") == "'a b'" and cli.hydra_quote("it's") == '"it\'s"'
-
-
 # ------------------------------------------------------------------------------------------------
 # a full disk, a file-size limit, a read-only store (case 5)
 
@@ -320,28 +313,6 @@ def test_a_run_or_study_too_large_to_be_meant_is_refused_in_one_line(tmp_path, n
     assert not (tmp_path / "outputs").exists()  # refused before Hydra made a folder
 
 
-def test_the_size_limits_are_lifted_by_the_environment(monkeypatch):
-    from cbh_exu.checks import (
-        ALLOW_LARGE_ENV,
-        MAX_ELEMENTS,
-        MAX_RUNS,
-        problems,
-        runs_problem,
-        size_problems,
-    )
-    from cbh_exu.params import HopperParams
-
-    big = HopperParams().replace(beam={"n_elements": MAX_ELEMENTS + 2})
-    long = HopperParams().replace(sim={"dt": 1e-9, "t_end": 1.0})
-    monkeypatch.delenv(ALLOW_LARGE_ENV, raising=False)
-    assert len(problems(big)) == 1 and "beam.n_elements" in problems(big)[0]
-    assert len(problems(long)) == 1 and "1e+09 time steps" in problems(long)[0]
-    assert runs_problem(MAX_RUNS + 1, "n") and not runs_problem(MAX_RUNS, "n")
-    monkeypatch.setenv(ALLOW_LARGE_ENV, "1")
-    assert size_problems(big) == [] and problems(long) == []
-    assert not runs_problem(10 * MAX_RUNS, "n")
-
-
 @pytest.mark.slow
 def test_workers_beyond_the_cores_are_capped_with_one_note_on_the_console(tmp_path):
     # task=optimize maps a sweep per stage: the note is said once all the same
@@ -351,72 +322,6 @@ def test_workers_beyond_the_cores_are_capped_with_one_note_on_the_console(tmp_pa
     notes = [ln for ln in res.stderr.splitlines() if "workers=1000 capped at the" in ln]
     assert len(notes) == 1, res.stderr
     assert notes[0].startswith("[INFO] cbh_exu.studies.pool: ")
-
-
-# ------------------------------------------------------------------------------------------------
-# summaries of failed runs (case 9)
-
-
-def _every_run(monkeypatch, **metrics) -> None:
-    """Every simulation's metrics without physics (serial studies run in this process)."""
-    import cbh_exu.evaluate as ev
-
-    base = {"ok": True, "success": True, "fallen": False, "wall_time": 0.0, "speed": 0.05,
-            "stress_ratio": 0.1, "reason": ""}
-    monkeypatch.setattr(ev, "simulate", lambda p, **_kw: p)
-    monkeypatch.setattr(ev, "compute_metrics", lambda p, window=None: {**base, **metrics})
-
-
-def _cfg(task: str, **top) -> OmegaConf:
-    data = {"task": yaml.safe_load((ROOT / "conf" / "task" / f"{task}.yaml").read_text()),
-            "eps": None, "n": None, "workers": 1, "robust": None, "continuation": None,
-            "animate": False}
-    data.update(top)
-    return OmegaConf.create(data)
-
-
-def test_robustness_over_starts_that_all_fell_says_so_and_fails(tmp_path, monkeypatch, capsys):
-    from cbh_exu.app.runners import run_robustness
-    from cbh_exu.params import HopperParams
-
-    _every_run(monkeypatch, success=False, fallen=True, speed=0.01, reason="fell")
-    assert run_robustness(_cfg("robustness"), HopperParams(), tmp_path) == 1
-    err = capsys.readouterr()
-    assert "robustness: speed median" not in err.out
-    assert "error: robustness: none of the 8 starts succeeded (8 ran to the end, 8 fell" in err.err
-
-
-def test_robustness_of_some_good_starts_headlines_how_many(tmp_path, monkeypatch, capsys):
-    from cbh_exu.app.runners import run_robustness
-    from cbh_exu.params import HopperParams
-
-    _every_run(monkeypatch)
-    assert run_robustness(_cfg("robustness"), HopperParams(), tmp_path) == 0
-    assert "8 of 8 starts succeeded" in capsys.readouterr().out
-
-
-def test_sensitivity_of_failed_runs_reports_no_indices(tmp_path, monkeypatch, capsys):
-    from cbh_exu.app.runners import run_sensitivity
-    from cbh_exu.params import HopperParams
-
-    _every_run(monkeypatch, ok=False, success=False, speed=float("nan"), reason="solver")
-    cfg = _cfg("sobol")
-    cfg.task.n_base = 2
-    assert run_sensitivity(cfg, HopperParams(), tmp_path) == 1
-    out = capsys.readouterr()
-    assert "depends most on" not in out.out
-    assert re.search(r"error: sensitivity: every one of the \d+ runs failed \(solver\): no indices",
-                     out.err), out.err
-
-
-def test_a_sweep_whose_every_point_failed_exits_1(tmp_path, monkeypatch, capsys):
-    from cbh_exu.app.runners import run_sweep
-    from cbh_exu.params import HopperParams
-
-    _every_run(monkeypatch, ok=False, success=False, speed=float("nan"), reason="solver")
-    p = HopperParams().replace(sim={"t_end": 0.3}, beam={"n_elements": 8})
-    assert run_sweep(_cfg("size", eps=[0.9, 1.0, 1.1]), p, tmp_path) == 1
-    assert "every one of the 3 points failed (solver)" in capsys.readouterr().err
 
 
 # ------------------------------------------------------------------------------------------------

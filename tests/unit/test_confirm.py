@@ -1,6 +1,6 @@
 """Confirmation of a recommended design (issue 17.3): which model confirms, the agreement rule, the
-file and the summary sentence, with stubbed evaluations whose answer is known; and one real
-confirmation against an independent run of the same design in the confirming model."""
+file and the summary sentence, with stubbed evaluations whose answer is known. The real
+confirmation against an independent run: tests/sim/test_confirm_run.py."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from cbh_exu.evaluate import Evaluation, evaluate
+from cbh_exu.evaluate import Evaluation
 from cbh_exu.params import HopperParams, Sim
 from cbh_exu.params.models import MODELS, apply_model, model_of
 from cbh_exu.studies import confirm as cf
@@ -92,16 +92,3 @@ def test_rank_correlation_of_the_top(tmp_path):
     assert rec["rank_correlation"] == pytest.approx(-1.0)
     assert len(rec["top"]) == 4 and rec["speed"] == pytest.approx(0.18)
     assert "rank correlation of the top 4 -1" in cf.note(rec)
-
-
-@pytest.mark.slow
-def test_confirmation_is_an_independent_run(tmp_path):
-    """The confirmed speed is the speed of the design run on its own in the confirming model
-    (the converged model: Hencky-24, physical start, default numerics)."""
-    p = _report()
-    rec = cf.confirm(p, {"speed": 0.0, "gait": "shuffle"}, tmp_path)
-    own = evaluate(HopperParams().replace(
-        beam={"kind": "hencky_chain", "n_elements": 24},
-        start={"kind": "static", "spin_up_time": 0.5}))
-    assert rec["speed"] == pytest.approx(own["speed"], rel=1e-12, abs=1e-12)
-    assert rec["gait"] == own["gait"]

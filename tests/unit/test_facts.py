@@ -1,36 +1,25 @@
 """One source of parameter facts: the fields' metadata (unit, symbol, doc, bounds) and its views.
 
 The views are checked against the facts, not against copies: the Hydra schema, the validation's
-refusals at the bounds, ``--help``, the YAML files under ``conf/`` (their comments state the
-units), the design files written by ``write_design``, the FMU's variables, and the metric table.
+refusals at the bounds, the YAML files under ``conf/`` (their comments state the units), the
+design files written by ``write_design`` and the FMU's variables; ``--help`` in
+tests/system/test_facts_help.py, the metric table in tests/sim/test_facts_metrics.py.
 """
 
 from __future__ import annotations
 
 import math
-import os
 import re
-import subprocess
-import sys
 from dataclasses import MISSING, fields
 from pathlib import Path
 
 import pytest
 import yaml
 
-from cbh_exu.analysis.metrics import compute_metrics
 from cbh_exu.app.config import CONF_DIR, DESIGN_UNITS, GROUPS, SCHEMAS, group_to_yaml
 from cbh_exu.checks import problems
-from cbh_exu.params import (
-    FACT_KEY,
-    GROUP_CLASSES,
-    Fact,
-    HopperParams,
-    fmi_unit,
-    parameter_facts,
-)
+from cbh_exu.params import FACT_KEY, GROUP_CLASSES, Fact, HopperParams, fmi_unit, parameter_facts
 
-REPO = Path(__file__).resolve().parents[2]
 FACTS = parameter_facts()
 #: SI units a parameter may have (base units and the products the parameters use), "-" for a
 #: dimensionless number; written independently of the package
@@ -237,55 +226,6 @@ def test_design_units_come_from_the_facts():
 
 
 # ------------------------------------------------------------------------------------------------
-# --help
-
-
-def _help(*overrides: str) -> str:
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("HYDRA_FULL_ERROR", "CBH_EXU_FULL_ERROR")}
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
-    res = subprocess.run([sys.executable, "-m", "cbh_exu", "--help", *overrides],
-                         capture_output=True, text=True, timeout=300, cwd=REPO, env=env)
-    assert res.returncode == 0, res.stderr
-    return res.stdout
-
-
-def help_rows(text: str) -> dict[str, tuple[str, str]]:
-    """``group.field`` → (unit column, the rest, continuation lines joined) of the help table
-    (columns: the key from 2, the unit from 27, the meaning from 37)."""
-    rows: dict[str, list[str]] = {}
-    last = None
-    for line in text.splitlines():
-        m = re.match(rf"^  ((?:{'|'.join(GROUPS)})\.\w+) +", line)
-        if m:
-            last = m.group(1)
-            rows[last] = [line[27:37].strip(), line[37:].strip()]
-        elif last and line.startswith(" " * 37) and line.strip():
-            rows[last][1] += " " + line.strip()
-        else:
-            last = None
-    return {k: (u, rest) for k, (u, rest) in rows.items()}
-
-
-@pytest.mark.slow  # the CLI in a subprocess
-def test_help_lists_every_parameter_with_its_unit_and_value():
-    rows = help_rows(_help("design.omega=21.5", "contact.points=4"))
-    assert set(rows) == set(FACTS)
-    for key, (_, fact) in FACTS.items():
-        unit, rest = rows[key]
-        assert unit == (fact.unit or "--"), key
-        assert fact.doc.split(",")[0].split(":")[0] in rest, key
-        if fact.symbol:
-            assert rest.startswith(fact.symbol) or fact.choices, key
-        if fact.bounds:
-            assert f"({fact.range_text()})" in rest, key
-    assert rows["design.omega"][1].endswith("(now 21.5)")
-    assert rows["contact.points"][1].endswith("(now 4)")
-    assert rows["design.density"][1].endswith("(now null)")
-    assert rows["beam.kind"][1].startswith("rigid_chain|hencky_chain|ancf")
-
-
-# ------------------------------------------------------------------------------------------------
 # FMU variables (the model description's own check, on a built FMU, is in tests/test_fmu.py)
 
 
@@ -322,26 +262,3 @@ def test_fmu_parameter_info_is_the_facts():
     assert PARAMETER_BOUNDS["contact.points"] == (2, 4)
     assert PARAMETER_BOUNDS["head.direction"] == (-1, 1)
     assert PARAMETER_BOUNDS["sim.spectral_radius"] == (0.0, 1.0)
-
-
-# ------------------------------------------------------------------------------------------------
-# metrics
-
-
-def test_metric_table_covers_every_metric_and_feeds_the_units():
-    from cbh_exu.analysis.metrics import METRICS
-    from cbh_exu.app.outputs import METRIC_UNITS, format_metrics
-    from cbh_exu.simulation import simulate
-
-    p = HopperParams().replace(sim={"t_end": 0.2}, beam={"n_elements": 4})
-    res = simulate(p)
-    assert res.ok
-    assert set(compute_metrics(res)) <= set(METRICS), set(compute_metrics(res)) - set(METRICS)
-    failed = simulate(p.replace(sim={"newton_max_iter": 1, "dt": 0.05}))
-    assert set(compute_metrics(failed)) <= set(METRICS)
-    for key, (unit, meaning) in METRICS.items():
-        assert meaning, key
-        assert METRIC_UNITS.get(key, "") == unit
-    assert METRIC_UNITS["speed"] == "m/s" and METRIC_UNITS["hop_frequency"] == "Hz"
-    table = format_metrics(compute_metrics(res))
-    assert re.search(r"speed\s+\S+ m/s", table) and re.search(r"wall_time\s+\S+ s", table)

@@ -1,24 +1,18 @@
-"""Coexisting gaits: gait detection, the K-phase robustness of a design, continuation, robust=K."""
+"""Coexisting gaits: gait detection, phase starts and their validation, the summary and the rule
+of K starts, on synthetic data. Runs: tests/sim/test_robustness_runs.py; the tasks through the
+CLI: tests/system/test_robustness_cli.py."""
 
 from __future__ import annotations
 
-import csv
-import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cbh_exu.analysis.metrics import gait_metrics
-from cbh_exu.evaluate import combine, evaluate, median_index, summarize
+from cbh_exu.evaluate import combine, median_index, summarize
 from cbh_exu.evaluate import starts as phase_starts
 from cbh_exu.params import HopperParams
-from cbh_exu.params.models import DEFAULT_MODEL, apply_model
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def synthetic_gait(lifts_every_turns: int | None, turns: int = 10, per_turn: int = 100,
@@ -104,122 +98,3 @@ def test_the_rule_of_k_starts() -> None:
     broken = combine([*runs[:3], start(float("nan"), float("nan"), ok=False)])
     assert not broken["success"] and not broken["ok"] and broken["speed"] == 0.0
     assert broken["reason"].startswith("start 3 of 4: solver did not converge")
-
-
-def stub_starts(monkeypatch) -> None:
-    """Every start's metrics from its rotor phase (no physics): speeds and stress ratios
-    differ per start, the third start's stress is the worst."""
-    import cbh_exu.evaluate as ev
-
-    def fake_simulate(p, **_kw):
-        return p
-
-    def fake_metrics(p, window=None):
-        j = round(p.head.initial_angle / (math.pi / 2)) % 4
-        ratio = (0.3, 0.5, 0.9, 0.4)[j]
-        return {"ok": True, "success": True, "speed": (0.05, 0.02, 0.08, 0.01)[j],
-                "distance": 0.4, "stress_ratio": ratio, "max_bending_stress": ratio * 241e6,
-                "t_max_stress": 5.0, "max_stress_position": 0.2, "yielded": False,
-                "fallen": False, "gait": "hop_1to1", "hop_1to1": True, "wall_time": 0.1,
-                "reason": "", "lift_height_median": 0.02, "slide_share": 0.5}
-
-    monkeypatch.setattr(ev, "simulate", fake_simulate)
-    monkeypatch.setattr(ev, "compute_metrics", fake_metrics)
-
-
-def test_a_sweep_and_a_search_with_robust_k_agree_on_a_design(monkeypatch, tmp_path) -> None:
-    """Issue 18: the same design is the same success and stress in a sweep and a search."""
-    from cbh_exu.app.task_files import load_task
-    from cbh_exu.studies.search import SearchSettings, run_search
-    from cbh_exu.studies.space import parse_space
-    from cbh_exu.studies.sweep import run_sweep
-
-    stub_starts(monkeypatch)
-    base = HopperParams()
-    sw = run_sweep(load_task("frequency"), base, [base.design.omega], tmp_path / "sweep",
-                   workers=1, progress=False, plot=False, robust=4)
-    row = sw.rows[0]
-    space = parse_space({"design.omega": {"rel": 0.01}}, base)
-    s = SearchSettings(space=space, n_trials=1, robust=4, plots=False)
-    se = run_search(base, s, tmp_path / "search", workers=1, progress=False,
-                    write_outputs=False)
-    trial = se.rows[0]
-    assert row["success"] == trial["success"] == 1  # one encoding: the report's code
-    for key in ("stress_ratio", "max_bending_stress", "speed", "speed_min", "speed_max"):
-        assert row[key] == trial[key], key
-    assert row["stress_ratio"] == 0.9  # the worst start decides, in both
-
-
-#: what ``python -m cbh_exu`` computes without a model key (the converged model)
-CLI_DEFAULT = apply_model(HopperParams(), DEFAULT_MODEL)
-
-
-def run_cli(tmp: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "cbh_exu", *args, f"hydra.run.dir={tmp}"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
-
-
-@pytest.mark.slow
-def test_task_robustness_writes_one_row_per_start(tmp_path: Path) -> None:
-    r = run_cli(tmp_path, "task=robustness", "task.n_phases=2", "sim.t_end=1", "workers=2")
-    assert r.returncode == 0, r.stderr
-    rows = list(csv.DictReader((tmp_path / "robustness.csv").open()))
-    assert len(rows) == 2 and {row["start"] for row in rows} == {"0", "1"}
-    m = json.loads((tmp_path / "metrics.json").read_text())
-    for key in ("speed_median", "speed_min", "speed_max", "hop_fraction"):
-        assert key in m
-    # independent: the two starts simulated directly
-    p = CLI_DEFAULT.replace(sim={"t_end": 1.0})
-    v = [evaluate(p.replace(head={"initial_angle": a})).metrics["speed"] for a in (0, math.pi)]
-    assert m["speed_min"] == pytest.approx(min(v), rel=1e-9)
-    assert m["speed_max"] == pytest.approx(max(v), rel=1e-9)
-    assert (tmp_path / "robustness.png").stat().st_size > 0
-
-
-@pytest.mark.slow
-def test_continuation_both_branches(tmp_path: Path) -> None:
-    r = run_cli(tmp_path, "task=frequency", "continuation=both", "n=2", "sim.t_end=1",
-                "sim.speed_window=0.5")
-    assert r.returncode == 0, r.stderr
-    rows = list(csv.DictReader((tmp_path / "continuation.csv").open()))
-    assert [(row["branch"], float(row["omega"])) for row in rows] == [
-        ("up", 18.5), ("up", 20.0), ("down", 20.0), ("down", 18.5)]
-    # the first point of each branch starts from rest: it is the single run of 1 s
-    for row, omega in ((rows[0], 18.5), (rows[2], 20.0)):
-        p = CLI_DEFAULT.replace(design={"omega": omega},
-                                sim={"t_end": 1.0, "speed_window": 0.5})
-        assert float(row["speed"]) == pytest.approx(evaluate(p).metrics["speed"], rel=1e-6)
-    assert (tmp_path / "continuation.png").stat().st_size > 0
-
-
-@pytest.mark.slow
-def test_continuation_refuses_a_structural_task(tmp_path: Path) -> None:
-    r = run_cli(tmp_path, "task=size", "continuation=up", "n=2", "sim.t_end=1")
-    assert r.returncode == 2 and "design.omega alone" in r.stderr
-
-
-@pytest.mark.slow
-def test_sweep_robust_scores_by_the_median_over_phases(tmp_path: Path) -> None:
-    r = run_cli(tmp_path, "task=frequency", "eps=[19.45]", "robust=3", "sim.t_end=1",
-                "workers=1")
-    assert r.returncode == 0, r.stderr
-    row = next(csv.DictReader((tmp_path / "results.csv").open()))
-    p = CLI_DEFAULT.replace(sim={"t_end": 1.0})
-    v = sorted(evaluate(p.replace(head={"initial_angle": 2 * math.pi * j / 3})).metrics["speed"]
-               for j in range(3))
-    assert float(row["speed"]) == pytest.approx(v[1], rel=1e-9)
-    assert float(row["speed_min"]) == pytest.approx(v[0], rel=1e-9)
-    assert row["n_starts"] == "3"
-
-
-@pytest.mark.slow
-def test_continuation_reaches_every_point_after_halved_steps() -> None:
-    """The downward branch through 21 … 19.5 rad/s halves steps at contact kinks; every segment
-    must still end on its communication point (before the Stepper's fix the last one ended with
-    "the solver ended unexpectedly")."""
-    from cbh_exu.studies.continuation import branch
-
-    p = HopperParams().replace(sim={"t_end": 4.0, "speed_window": 3.0})
-    rows = branch(p, [21.0, 20.5, 20.0, 19.5])
-    assert [r["ok"] for r in rows] == [True] * 4, [r["reason"] for r in rows]
-    assert rows[-1]["hop_1to1"]  # the hop carried down to 19.5 rad/s (from rest it shuffles)
