@@ -1,7 +1,7 @@
 """Where the contact state machine advances: once per step after it (now) vs event-consistent steps.
 
 The event variant is now the product's ``sim.contact_update=event`` (cbh_exu/contact_update.py,
-tests/test_contact_update.py); this script keeps the variants side by side as the record of the
+tests/sim/test_contact_update.py); this script keeps the variants side by side as the record of the
 study that chose it. It runs the package's policies (``lag`` = :class:`StepUpdate`, ``event`` =
 :class:`EventUpdate`); ``refine`` is :class:`RefineUpdate` here, a subclass of the event policy.
 

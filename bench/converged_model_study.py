@@ -249,7 +249,7 @@ def timing(rounds: int, candidates: list[str], designs: Iterable[str] = TIMING_D
 
 def static_table() -> None:
     """The static start of Table 4.1 per model against the independent solution of
-    ``tests/test_start.py`` (elastica on the contact springs): head displacement in the foot's
+    ``tests/sim/test_start.py`` (elastica on the contact springs): head displacement in the foot's
     frame, head error, foot sinkage and pitch."""
     import numpy as np
 

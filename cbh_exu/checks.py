@@ -23,7 +23,7 @@ the key; [] when fine; :func:`validate` raises :class:`~cbh_exu.params.Parameter
    flight without ground in tests, the clamped structure without gravity).
 
 What is accepted on purpose (a value that is extreme but defines a robot and a run; the test
-``tests/test_input_surface.py`` lists each with its reason): a value whose run fails honestly (a
+``tests/sim/test_input_surface.py`` lists each with its reason): a value whose run fails honestly (a
 failed run with its reason, exit status 1: ``contact.d_z=1e12``, ``design.youngs_modulus=1e20``,
 ``head.gain_k_ctrl=1e9`` are beyond what Newton solves at the step), a robot that falls or does
 not hop (``design.thickness=1e-9``, ``head.rotor_mass_m=0``, ``design.omega=1e-9``), angles

@@ -1,6 +1,6 @@
 """The application edge: the command line, Hydra configs, run folders, exit statuses.
 
-Nothing below this package imports it (``tests/test_architecture.py``): the physics and the
+Nothing below this package imports it (``tests/unit/test_architecture.py``): the physics and the
 studies take typed parameters and plain values; here a Hydra config becomes them, and their
 results become files, log lines and exit codes.
 

@@ -5,7 +5,7 @@ config per parameter group, same field names, same defaults, the same field meta
 parameters' facts), so a key that params does not know is rejected by Hydra and a value of the
 wrong type ("abc" for a float) is rejected when it is merged. The YAML files under ``conf/``
 repeat the defaults with their units and report symbols as documentation;
-``tests/test_config.py`` checks their values against params, ``tests/test_facts.py`` their
+``tests/unit/test_config.py`` checks their values against params, ``tests/unit/test_facts.py`` their
 units against the facts. ``--help``'s parameter table is generated from the facts
 (:func:`help_table`, called by the help template through the resolver ``cbh_exu_parameters``).
 

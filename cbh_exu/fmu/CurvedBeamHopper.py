@@ -20,7 +20,7 @@ one reference to the module's globals too many per evaluation (it decrefs the bo
 nothing: it only binds the class of the first import to a local name for ``findClass`` to find,
 and gives the globals back the reference that ``findClass`` takes away. The locals of the
 evaluation are modules and that one class: what pythonfmu keeps of it per instance is one list of
-four entries (tests/test_fmu_reliability.py bounds 500 instances).
+four entries (tests/system/test_fmu_reliability.py bounds 500 instances).
 """
 
 from __future__ import annotations

@@ -12,8 +12,8 @@ the run's output directory (``task.dest`` overrides it). :func:`build_fmu` is th
   post-processed (:func:`finish_model_description`) to add ``UnitDefinitions``, each real
   variable's ``unit`` (:data:`PARAMETER_INFO`, :data:`OUTPUT_UNITS`), ``min``/``max``
   (:data:`PARAMETER_BOUNDS`: the bounds that :func:`cbh_exu.checks.problems` enforces;
-  tests/test_fmu_hosts.py checks them against it) and the ``TypeDefinitions`` of the parameters
-  that take one of a few values (:func:`enumeration_items`: the choices of their facts);
+  tests/system/test_fmu_hosts.py checks them against it) and the ``TypeDefinitions`` of the
+  parameters that take one of a few values (:func:`enumeration_items`: the choices of their facts);
 - FMI 2.0 on Linux: the status shim ``cbh_exu/fmu/shim/fmi2_status_shim.c`` is compiled (``cc``)
   and becomes ``binaries/linux64/CurvedBeamHopper.so`` in front of pythonfmu's wrapper, which
   moves to ``binaries/linux64/libpythonfmu-export.so``: it turns the slave's logged errors into

@@ -19,8 +19,8 @@ Jacobian lives inside the solver, and ``SolveSteps`` restarts every step-size re
 run that only copied the state would part from the original within the Newton tolerance, which
 the hopping dynamics amplifies (the stepper's module doc). Because the original run
 restarts from the same snapshot in the same way, the two are the same computation: a restored
-state continues **bit for bit** like the original (tests/test_fmu_reliability.py). The price: at
-each checkpoint the live run itself departs from an uninterrupted
+state continues **bit for bit** like the original (tests/system/test_fmu_reliability.py). The
+price: at each checkpoint the live run itself departs from an uninterrupted
 :func:`cbh_exu.simulation.simulate` run by a fresh Jacobian (within the Newton tolerance), as a
 change of ``omega_command`` does; up to the first checkpoint (5 s at the default ``sim.dt``) the
 FMU's run is ``simulate``'s to round-off.

@@ -15,7 +15,7 @@ metadata),
 Units are written as in the config files and messages: SI, a space between factors
 (``N m s/rad``), ``^`` for powers (``kg/m^3``); ``-`` is a dimensionless number, ``""`` a field
 that is not a number (a name such as ``design.shape``).
-``tests/test_facts.py`` checks that the YAML files under ``conf/`` state the same units.
+``tests/unit/test_facts.py`` checks that the YAML files under ``conf/`` state the same units.
 """
 
 from __future__ import annotations

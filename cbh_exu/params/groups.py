@@ -320,7 +320,7 @@ class BeamModel:
     # chain models' assembly: "bodies" (rigid bodies + revolute joints, redundant coordinates,
     # robots/chain_bodies.py; faster: analytic joint Jacobians, constant mass matrix) or
     # "tree" (one minimal-coordinate ObjectKinematicTree, robots/chain_tree.py); the same
-    # equations of motion (tests/test_robot_bodies.py). Ignored for ancf (always bodies).
+    # equations of motion (tests/sim/test_robot_bodies.py). Ignored for ancf (always bodies).
     # Timings: bench/RESULTS.md, section "Chain formulation: bodies vs tree".
     formulation: str = param("bodies", choices=FORMULATIONS,
                              doc="chain assembly: bodies (rigid bodies + joints) or tree"

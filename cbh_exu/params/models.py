@@ -3,7 +3,7 @@
 A model is a choice of beam model, element count and start — never of the robot: the design, the
 foot, the head and the contact are the same in every model (the brief's "one physical robot").
 The presets live here once; ``conf/model/<name>.yaml`` selects the same config-group options
-(``conf/beam/``, ``conf/start/``), which ``tests/test_config.py`` checks against these values.
+(``conf/beam/``, ``conf/start/``), which ``tests/unit/test_config.py`` checks against these values.
 
 - ``report``: the report's robot as the report computed it — its 16-element rigid chain, the
   stress-free start with the rotor commanded to full speed at t = 0 (chapter 4 reproduces

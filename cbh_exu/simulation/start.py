@@ -29,7 +29,7 @@ Two starts (``start.kind``, :class:`cbh_exu.params.Start`):
   (at most m_rot·g·c_rot, c_rot its centre of mass's radius) is then carried by the speed
   controller, which lets the rotor creep at ω_rel = moment/k_ctrl until the spin-up takes over;
   the head feels the same moment through the controller as through the hold, so the rest of
-  the robot stays at rest (``tests/test_start.py``; a rotor hanging below its axis does not
+  the robot stays at rest (``tests/sim/test_start.py``; a rotor hanging below its axis does not
   creep at all).
 
 The spin-up (``start.spin_up_time`` = T > 0, any kind): the rotor command ω_des(t) =

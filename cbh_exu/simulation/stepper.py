@@ -19,7 +19,7 @@ the Newton tolerance (~1e-12 in q), sometimes without the step-size halving the 
 needed at a contact kink; the hopping dynamics amplifies this to ~1e-4 in q within a second. With
 the paused thread, runs at communication steps that are multiples of the solver's step are
 identical to the continuous run (bit for bit where the continuous run's steps land on the
-communication points; measured in tests/test_stepper.py).
+communication points; measured in tests/sim/test_stepper.py).
 
 Float round-off of the end times
 --------------------------------
@@ -36,7 +36,7 @@ A communication step ``h`` that is a multiple of ``sim.dt`` is integrated with s
 ``h / n`` <= ``sim.dt`` that end exactly on the communication point: the solver's step
 (``it.maxStepSize`` and ``it.currentStepSize``) is set to ``h / n`` for that interval and back to
 ``sim.dt`` for the next multiple. A run at such steps is a run at the smaller step (measured:
-bit-identical to ``simulate`` with ``sim.dt = h / n`` in tests/test_stepper.py), so it is at
+bit-identical to ``simulate`` with ``sim.dt = h / n`` in tests/sim/test_stepper.py), so it is at
 least as accurate as one at ``sim.dt``; the cost is the larger number of solver steps.
 
 Other details

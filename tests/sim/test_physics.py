@@ -39,8 +39,8 @@ def run(p: HopperParams, metrics: bool = True, physical: bool = True) -> Result:
 
 # These tests read the minimal coordinates of the kinematic-tree formulation directly (q = foot
 # x, z, pitch, joint deviations, rotor angle) and compare with references computed from them
-# independently; tests/test_robot_bodies.py shows the default "bodies" formulation gives the same
-# trajectories (1e-7 m at dt = 1e-4).
+# independently; tests/sim/test_robot_bodies.py shows the default "bodies" formulation gives the
+# same trajectories (1e-7 m at dt = 1e-4).
 TREE = HopperParams().replace(beam={"formulation": "tree"})
 
 

@@ -9,7 +9,7 @@ closed forms and conservation laws.
 - free flight without damping and contact: energy, horizontal momentum and the angular momentum
   about the vertical are conserved (to the integrator's O(dt²));
 - mirror symmetry: ±rotor_offset_y turn and drift by the same amount the other way (slow).
-The contact law itself on a point mass: tests/test_spatial_contact.py.
+The contact law itself on a point mass: tests/unit/test_spatial_contact.py.
 """
 
 from __future__ import annotations

@@ -191,8 +191,8 @@ def layer_violations(root: Path = ROOT) -> list[str]:
         try:
             layer = layer_of(r)
         except KeyError:
-            found.append(f"{r}: not in LAYERS (place the new room in tests/test_architecture.py"
-                         " and ARCHITECTURE.md)")
+            found.append(f"{r}: not in LAYERS (place the new room in"
+                         " tests/unit/test_architecture.py and ARCHITECTURE.md)")
             continue
         found += [f"{r} -> {t}" for t in sorted(graph[r])
                   if t in {n for names in LAYERS for n in names} and layer_of(t) >= layer]
@@ -243,7 +243,7 @@ def test_layer_checker_finds_rooms_reaching_up(tmp_path):
     (pkg / "geometry.py").write_text("import numpy\nfrom . import params\n")
     (pkg / "attic.py").write_text("")
     assert layer_violations(pkg) == [
-        "attic: not in LAYERS (place the new room in tests/test_architecture.py and"
+        "attic: not in LAYERS (place the new room in tests/unit/test_architecture.py and"
         " ARCHITECTURE.md)",
         "evaluate -> app", "geometry -> params", "simulation -> studies",
         f"{PACKAGE}.analysis -> omegaconf"]

@@ -226,7 +226,7 @@ def test_design_units_come_from_the_facts():
 
 
 # ------------------------------------------------------------------------------------------------
-# FMU variables (the model description's own check, on a built FMU, is in tests/test_fmu.py)
+# FMU variables (the model description's own check, on a built FMU, is in tests/system/test_fmu.py)
 
 
 def test_fmu_parameter_info_is_the_facts():
