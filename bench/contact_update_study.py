@@ -37,6 +37,13 @@ Speed error against the Richardson reference of ``tests/data/convergence_results
 and 5e-5, tight Newton). Measured table and findings: bench/RESULTS.md, section "Contact update
 study: step (lag) vs event vs refine".
 
+How far the step update is off at sim=fast's step, a measured shortcoming that is no longer
+asserted by a test (issue 18.6 moved
+``tests/sim/test_contact_update.py::test_step_mode_is_not_within_one_percent_at_dt_2_5e_3``
+here)::
+
+    PYTHONPATH=. python bench/contact_update_study.py --dts 2.5e-3 --variants lag event --repeats 1
+
 The ``event`` variant is now the opt-in ``sim.contact_update = "event"`` of
 :class:`cbh_exu.simulation.run.Simulation` (``lag`` = the default ``"step"``), with one change: the
 force-jump threshold is per foot corner (contact.points 2 and 4 decide alike); same speeds here.

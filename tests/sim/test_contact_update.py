@@ -68,13 +68,6 @@ def test_sim_fast_preset_is_within_one_percent():
     assert abs(err) < 0.01, f"sim=fast: {100 * err:+.2f} %"  # measured -0.45 %
 
 
-def test_step_mode_is_not_within_one_percent_at_dt_2_5e_3():
-    res = simulate(hop("step"))
-    assert res.ok, res.reason
-    err = (compute_metrics(res)["speed"] - V_REF) / V_REF
-    assert abs(err) > 0.01, f"step: {100 * err:+.2f} %"  # measured -6.4 %
-
-
 def test_accepted_steps_are_fixed_points_of_update_state(event_run):
     sim, res = event_run
     assert sim.n_event_resolves > 50  # it does re-solve (~200 switches in 10 s)
