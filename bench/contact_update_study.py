@@ -1,7 +1,7 @@
 """Where the contact state machine advances: once per step after it (now) vs event-consistent steps.
 
 The event variant is now the product's ``sim.contact_update=event`` (cbh_exu/contact_update.py,
-tests/test_contact_update.py); this script keeps the variants side by side as the record of the
+tests/sim/test_contact_update.py); this script keeps the variants side by side as the record of the
 study that chose it. It runs the package's policies (``lag`` = :class:`StepUpdate`, ``event`` =
 :class:`EventUpdate`); ``refine`` is :class:`RefineUpdate` here, a subclass of the event policy.
 
@@ -36,6 +36,13 @@ the state is constant during every Newton solve):
 Speed error against the Richardson reference of ``tests/data/convergence_results.json`` (dt 1e-4
 and 5e-5, tight Newton). Measured table and findings: bench/RESULTS.md, section "Contact update
 study: step (lag) vs event vs refine".
+
+How far the step update is off at sim=fast's step, a measured shortcoming that is no longer
+asserted by a test (issue 18.6 moved
+``tests/sim/test_contact_update.py::test_step_mode_is_not_within_one_percent_at_dt_2_5e_3``
+here)::
+
+    PYTHONPATH=. python bench/contact_update_study.py --dts 2.5e-3 --variants lag event --repeats 1
 
 The ``event`` variant is now the opt-in ``sim.contact_update = "event"`` of
 :class:`cbh_exu.simulation.run.Simulation` (``lag`` = the default ``"step"``), with one change: the
