@@ -27,8 +27,7 @@ pytest.importorskip("pythonfmu")
 
 from fmpy import simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE  # noqa: E402
-from fmpy.simulation import apply_start_values  # noqa: E402
+from support.fmu_host import ERROR, Host, direct_q  # noqa: E402
 
 from cbh_exu.checks import problems  # noqa: E402
 from cbh_exu.fmu.build import (  # noqa: E402
@@ -41,12 +40,10 @@ from cbh_exu.fmu.build import (  # noqa: E402
 )
 from cbh_exu.params import HopperParams  # noqa: E402
 from cbh_exu.params.validation import LATERAL_KEYS  # noqa: E402
-from cbh_exu.simulation import simulate  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 P = HopperParams().replace(sim={"t_end": 0.06}, beam={"n_elements": 4})
 TOL = 1e-12  # [m]: the FMU reproduces the direct run to round-off (test_fmu.py)
-OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 # a solver that cannot converge: one Newton iteration for an unreachable tolerance
 NO_CONVERGENCE = {"sim.newton_max_iter": 1, "sim.newton_rel_tol": 1e-300,
                   "sim.newton_abs_tol": 1e-300}
@@ -58,56 +55,8 @@ def fmu(tmp_path_factory) -> str:
     return str(build_fmu(P, tmp_path_factory.mktemp("hosts"), status_shim=True if LINUX else None))
 
 
-def direct(p: HopperParams, times) -> np.ndarray:
-    """q of a direct run at the given times (t > 0)."""
-    res = simulate(p)
-    assert res.ok, res.reason
-    tr = res.trajectory
-    idx = [int(np.argmin(np.abs(tr.t - t))) for t in times]
-    assert np.max(np.abs(tr.t[idx] - np.asarray(times))) < 1e-9
-    return tr.q[idx]
 
 
-class Host:
-    """One FMU instance in FMPy with a logger that keeps (status, message) pairs."""
-
-    def __init__(self, path: str, name: str = "host", logging_on: bool = False):
-        self.md = fmpy.read_model_description(path)
-        self.unzip = fmpy.extract(path)
-        self.refs = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.messages: list[tuple[int, str]] = []
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(
-            lambda _e, _n, status, _c, msg: self.messages.append((status, msg.decode())))
-        self.s = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
-                           modelIdentifier=self.md.coSimulation.modelIdentifier,
-                           instanceName=name)
-        self.s.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
-
-    def init(self, **start_values) -> None:
-        self.s.setupExperiment(startTime=0.0)
-        self.s.enterInitializationMode()
-        apply_start_values(self.s, self.md, dict(start_values))
-        self.s.exitInitializationMode()
-
-    def status(self, call, *args) -> int:
-        """The FMI status of one call (0 OK … 4 Fatal)."""
-        try:
-            call(*args)
-        except FMICallException as exc:
-            return exc.status
-        return OK
-
-    def real(self, name: str) -> float:
-        return self.s.getReal([self.refs[name]])[0]
-
-    def errors(self) -> list[str]:
-        return [m for st, m in self.messages if st >= ERROR]
-
-    def free(self) -> None:
-        self.s.terminate()
-        self.s.freeInstance()
-        shutil.rmtree(self.unzip, ignore_errors=True)
 
 
 # --------------------------------------------------------------------- several instances
@@ -265,7 +214,7 @@ def test_default_experiment_and_defaults_run(fmu):
     res = simulate_fmu(fmu, stop_time=0.05)  # FMPy's defaults otherwise
     assert res["time"][-1] == pytest.approx(0.05)
     assert len(res) == 6
-    q = direct(P, res["time"][1:])
+    q = direct_q(P, res["time"][1:])
     assert np.max(np.abs(res["foot_z"][1:] - q[:, 1])) < TOL
     assert np.max(np.abs(res["foot_x"][1:] - q[:, 0])) < TOL
 
@@ -276,7 +225,7 @@ def test_step_that_is_not_a_multiple_of_dt_is_sub_stepped(fmu, h, sub):
     res = simulate_fmu(fmu, stop_time=0.03, step_size=h, output_interval=h,
                        output=["foot_x", "foot_z", "foot_pitch"])
     assert res["time"][-1] == pytest.approx(0.03)
-    q = direct(P.replace(sim={"dt": sub, "t_end": 0.03}), res["time"][1:])
+    q = direct_q(P.replace(sim={"dt": sub, "t_end": 0.03}), res["time"][1:])
     for j, name in enumerate(("foot_x", "foot_z", "foot_pitch")):
         assert np.max(np.abs(res[name][1:] - q[:, j])) < 1e-9, name
 
@@ -295,7 +244,7 @@ def test_solver_failure_is_an_error_with_its_reason_and_reset_recovers(fmu):
     h.init()
     for k in range(3):
         h.s.doStep(k * 0.01, 0.01)
-    assert h.real("foot_z") == pytest.approx(direct(P, [0.03])[0, 1], abs=TOL)
+    assert h.real("foot_z") == pytest.approx(direct_q(P, [0.03])[0, 1], abs=TOL)
     h.free()
 
 
@@ -323,7 +272,7 @@ def test_refused_step_is_an_error_and_changes_nothing(fmu):
     h.s.doStep(0.01, 0.01)  # the next valid step works (no stale failure)
     h.s.doStep(0.02, 0.01)
     assert h.errors() == []
-    assert h.real("foot_z") == pytest.approx(direct(P, [0.03])[0, 1], abs=TOL)
+    assert h.real("foot_z") == pytest.approx(direct_q(P, [0.03])[0, 1], abs=TOL)
     h.free()
 
 
@@ -337,7 +286,7 @@ def test_nan_input_is_an_error_and_the_previous_value_is_kept(fmu):
     assert h.s.getReal([ref])[0] == P.design.omega
     for k in range(3):
         h.s.doStep(k * 0.01, 0.01)
-    assert h.real("foot_z") == pytest.approx(direct(P, [0.03])[0, 1], abs=TOL)
+    assert h.real("foot_z") == pytest.approx(direct_q(P, [0.03])[0, 1], abs=TOL)
     h.free()
 
 
@@ -507,7 +456,7 @@ def test_libcosim_gets_an_error_for_a_nan_input_and_the_process_goes_on(fmu):
     assert out.returncode == 0, out.stderr[-2000:]
     assert "refused:" in out.stdout and "omega_command must be a finite number" in out.stdout
     z = float(out.stdout.strip().splitlines()[-1].split()[-1])
-    assert z == pytest.approx(direct(P, [0.03])[0, 1], abs=TOL)
+    assert z == pytest.approx(direct_q(P, [0.03])[0, 1], abs=TOL)
 
 
 # --------------------------------------------------------------------- ecospy (Python API)
@@ -542,6 +491,6 @@ def test_ecospy_python_api_runs_the_fmu(fmu, tmp_path):
                          text=True, timeout=300, cwd=tmp_path, env=env)
     assert out.returncode == 0, out.stderr[-2000:]
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    q = direct(P, got["time"])
+    q = direct_q(P, got["time"])
     assert np.max(np.abs(np.array(got["foot_x"]) - q[:, 0])) < TOL
     assert np.max(np.abs(np.array(got["foot_z"]) - q[:, 1])) < TOL

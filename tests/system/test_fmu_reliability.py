@@ -13,7 +13,6 @@ import ast
 import json
 import math
 import os
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -25,9 +24,7 @@ import pytest
 fmpy = pytest.importorskip("fmpy")
 pytest.importorskip("pythonfmu")
 
-from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE  # noqa: E402
-from fmpy.simulation import apply_start_values  # noqa: E402
+from support.fmu_host import ERROR, OK, Host, direct_q  # noqa: E402
 
 from cbh_exu.fmu.build import (  # noqa: E402
     ENUMERATIONS,
@@ -39,14 +36,12 @@ from cbh_exu.fmu.build import (  # noqa: E402
 from cbh_exu.fmu.checkpoint import CheckpointedRun, resume, take_snapshot  # noqa: E402
 from cbh_exu.fmu.slave import MAX_STEP_SOLVER_STEPS, solver_steps  # noqa: E402
 from cbh_exu.params import HopperParams, parameter_facts  # noqa: E402
-from cbh_exu.simulation import simulate  # noqa: E402
 from cbh_exu.simulation.stepper import Stepper  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 LINUX = sys.platform.startswith("linux")
 P = HopperParams().replace(sim={"t_end": 0.06}, beam={"n_elements": 4})
 TOL = 1e-12  # [m]: the FMU reproduces the direct run to round-off (test_fmu.py)
-OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 
 
 @pytest.fixture(scope="module")
@@ -54,56 +49,8 @@ def fmu(tmp_path_factory) -> str:
     return str(build_fmu(P, tmp_path_factory.mktemp("rel"), status_shim=True if LINUX else None))
 
 
-def direct_q(p: HopperParams, times) -> np.ndarray:
-    """q of a direct run at the given times (t > 0)."""
-    res = simulate(p)
-    assert res.ok, res.reason
-    tr = res.trajectory
-    idx = [int(np.argmin(np.abs(tr.t - t))) for t in times]
-    assert np.max(np.abs(tr.t[idx] - np.asarray(times))) < 1e-9
-    return tr.q[idx]
 
 
-class Host:
-    """One FMU instance in FMPy with a logger that keeps (status, message) pairs."""
-
-    def __init__(self, path: str, name: str = "host"):
-        self.md = fmpy.read_model_description(path)
-        self.unzip = fmpy.extract(path)
-        self.vars = {v.name: v for v in self.md.modelVariables}
-        self.refs = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.messages: list[tuple[int, str]] = []
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(
-            lambda _e, _n, status, _c, msg: self.messages.append((status, msg.decode())))
-        self.s = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
-                           modelIdentifier=self.md.coSimulation.modelIdentifier,
-                           instanceName=name)
-        self.s.instantiate(callbacks=self.callbacks)
-
-    def init(self, **start_values) -> None:
-        self.s.setupExperiment(startTime=0.0)
-        self.s.enterInitializationMode()
-        apply_start_values(self.s, self.md, dict(start_values))
-        self.s.exitInitializationMode()
-
-    def status(self, call, *args) -> int:
-        try:
-            call(*args)
-        except FMICallException as exc:
-            return exc.status
-        return OK
-
-    def real(self, name: str) -> float:
-        return self.s.getReal([self.refs[name]])[0]
-
-    def errors(self) -> list[str]:
-        return [m for st, m in self.messages if st >= ERROR]
-
-    def free(self) -> None:
-        self.s.terminate()
-        self.s.freeInstance()
-        shutil.rmtree(self.unzip, ignore_errors=True)
 
 
 def item_value(md, name: str, item: str) -> int:
