@@ -7,6 +7,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
 import yaml
 from omegaconf import OmegaConf
 
@@ -77,3 +78,24 @@ def test_a_sweep_whose_every_point_failed_exits_1(tmp_path, monkeypatch, capsys)
     p = HopperParams().replace(sim={"t_end": 0.3}, beam={"n_elements": 8})
     assert run_sweep(_cfg("size", eps=[0.9, 1.0, 1.1]), p, tmp_path) == 1
     assert "every one of the 3 points failed (solver)" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_optimize_files_have_the_mode_of_a_plain_open(tmp_path, monkeypatch):
+    """Issue 19 case 0: a sweep's and an optimize run's files honour the umask (0640 under
+    027), as a plain open() does, so that collaborators on a shared file system can read them."""
+    import os
+
+    from cbh_exu.app.runners import run_optimize
+    from cbh_exu.params import HopperParams
+
+    _every_run(monkeypatch)
+    old = os.umask(0o027)
+    try:
+        assert run_optimize(_cfg("optimize", n=2, confirm=False), HopperParams(), tmp_path) == 0
+    finally:
+        os.umask(old)
+    names = ["optimize_summary.csv", "optimize_stages.csv", "best_design.yaml",
+             "01_frequency/results.csv", "01_frequency/best_design.yaml"]
+    for name in names:
+        assert (tmp_path / name).stat().st_mode & 0o777 == 0o640, name
