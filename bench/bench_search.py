@@ -4,7 +4,9 @@
         [--t-end 10] [--storage journal sqlite] [--repeat 3] [--parent-only]
 
 For each storage and number of workers, ``--repeat`` times: the wall time of ``run_search`` (the
-target is <= 60 s for 200 trials on 2 cores with the default storage), the CPU time of this
+target is <= 60 s for 200 trials on 2 cores with the default storage: met at 59.7 s and missed
+at 77.2 s on the quiet machine, where the simulations' own CPU, 116-141 s, is the floor;
+bench/RESULTS.md), the CPU time of this
 process (Optuna, its storage, the sampler) and of the worker processes (the simulations), the
 sum of the trials' solver wall times, and the best feasible speed found; then the medians side
 by side. ``--parent-only`` replaces the simulation by an analytic stand-in (one process): what is
