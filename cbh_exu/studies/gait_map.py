@@ -22,7 +22,7 @@ import numpy as np
 from ..analysis.metrics import METRICS, metric_label
 from ..params import HopperParams
 from ..params.models import model_of
-from .sensitivity import evaluate_all
+from .runs import metrics_of
 from .store import write_csv
 from .task_spec import TaskError, TaskSpec
 
@@ -52,7 +52,7 @@ def run_gait_map(base: HopperParams, outdir: Path, *, omega_range: Sequence[floa
     l0 = element_length(base) if task.xi_couplings else None
     structures = [coupled_point(task, base, float(e), l_elem0=l0)[0] for e in epss]
     points = [p.replace(design={"omega": float(w)}) for p in structures for w in omegas]
-    runs = evaluate_all(points, robust, workers, "gait map", progress)
+    runs = metrics_of(points, robust, workers, "gait map" if progress else None)
     rows = [{"eps": float(e), "omega": float(w), **m} for (e, w), m in
             zip(((e, w) for e in epss for w in omegas), runs, strict=True)]
     write_csv(outdir / "gait_map.csv", rows, ["eps", "omega", *METRICS])

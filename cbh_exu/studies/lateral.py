@@ -11,7 +11,7 @@ phases, combined by evaluate's one rule) and reports the lateral metrics of
 :data:`cbh_exu.analysis.metrics.METRICS`: the heading drift per metre travelled
 ``heading_per_metre`` [rad/m], ``lateral_drift`` [m], ``max_roll`` [rad] and whether it stays
 upright (not ``fell_sideways``). The foot's path seen from above comes along from the workers
-(:func:`evaluate_with_path`: the median start's path, sampled every :data:`PATH_EVERY` s).
+(:func:`run_with_path`: the median start's path, sampled every :data:`PATH_EVERY` s).
 
 Outputs (:func:`write_outputs`): ``lateral.csv`` (a row per perturbation: its label, the
 perturbed parameters, every metric), ``lateral_path.png`` (the paths from above) and the
@@ -35,7 +35,7 @@ from ..evaluate import Evaluation, evaluate, median_index
 from ..params import HopperParams, parameter_facts
 from . import pool
 
-__all__ = ["CSV_HEAD", "LateralResult", "evaluate_with_path", "label", "parse_perturbations",
+__all__ = ["CSV_HEAD", "LateralResult", "run_with_path", "label", "parse_perturbations",
            "perturbed", "plot_paths", "run_lateral", "summary_line", "write_outputs"]
 
 #: the leading columns of lateral.csv (then the perturbed parameters and every metric)
@@ -102,7 +102,7 @@ def foot_path(res: Any) -> np.ndarray:
     return np.stack([kin["foot"][:, 0], y], axis=1)
 
 
-def evaluate_with_path(p: HopperParams, robust: int | None = None
+def run_with_path(p: HopperParams, robust: int | None = None
                        ) -> tuple[Evaluation, np.ndarray]:
     """:func:`cbh_exu.evaluate.evaluate` of ``p`` and the foot's path (x, y) [m] of its median
     start (the one whose metrics it reports; :func:`foot_path`): a pool worker's function."""
@@ -143,7 +143,7 @@ def run_lateral(p: HopperParams, perturbations: Sequence[Mapping[str, float]], *
     ``progress``: a bar of the perturbations on stderr."""
     designs = [perturbed(p, row) for row in perturbations]
     keys = list(dict.fromkeys(k for row in perturbations for k in row))
-    out = pool.map(functools.partial(evaluate_with_path, robust=robust), designs,
+    out = pool.map(functools.partial(run_with_path, robust=robust), designs,
                    workers=workers, progress="lateral" if progress else None)
     rows, paths = [], []
     for j, (row, q, (ev, path)) in enumerate(zip(perturbations, designs, out, strict=True)):

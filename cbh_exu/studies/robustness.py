@@ -18,9 +18,9 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..analysis.metrics import metric_label
-from ..evaluate import evaluate, failed_metrics, starts
+from ..evaluate import starts
 from ..params import HopperParams
-from . import pool
+from .runs import metrics_of
 
 __all__ = ["CSV_HEAD", "plot_starts", "run_starts"]
 
@@ -34,10 +34,9 @@ def run_starts(p: HopperParams, n_phases: int, omega_deltas: Sequence[float] = (
     start whose worker died twice: a failed row with the reason "lost: ..."); ``progress``: a bar
     of the starts on stderr."""
     qs = starts(p, n_phases, omega_deltas)
-    results = pool.map(evaluate, qs, workers=workers, progress="robustness" if progress else None)
-    return [{"start": j, "initial_angle": q.head.initial_angle, "omega": q.design.omega,
-             **(failed_metrics(f"lost: {ev.reason}") if isinstance(ev, pool.Lost)
-                else ev.metrics)} for j, (q, ev) in enumerate(zip(qs, results, strict=True))]
+    runs = metrics_of(qs, None, workers, "robustness" if progress else None)
+    return [{"start": j, "initial_angle": q.head.initial_angle, "omega": q.design.omega, **m}
+            for j, (q, m) in enumerate(zip(qs, runs, strict=True))]
 
 
 def plot_starts(rows: Sequence[Mapping[str, Any]], summary: Mapping[str, Any], title: str,

@@ -49,7 +49,6 @@ import logging
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -65,7 +64,7 @@ from .space import Dimension, SearchSpace
 from .store import ResultsStore, config_hash
 from .task_spec import TaskError
 
-__all__ = ["METHODS", "OUTPUTS", "SensitivityError", "evaluate_all", "hopper_outputs",
+__all__ = ["METHODS", "OUTPUTS", "SensitivityError", "hopper_outputs",
            "morris_indices", "morris_samples", "plot_indices", "resolution", "run_sensitivity",
            "saltelli_samples", "sobol_indices"]
 
@@ -256,22 +255,6 @@ def hopper_outputs(metrics: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray
 # ------------------------------------------------------------------------------------------------
 # the hopper
 
-
-def evaluate_all(designs: Sequence[HopperParams], robust: int | None, workers: int | None,
-                 desc: str, progress: bool = True) -> list[dict[str, Any]]:
-    """The metrics of every design (:func:`cbh_exu.evaluate.evaluate` on the one pool), in
-    order, with a progress bar of the designs (a design whose worker died twice: a failed run
-    that says so)."""
-    out: dict[int, dict[str, Any]] = {}
-    with pool.progress_bar(total=len(designs), desc=desc, unit="design", dynamic_ncols=True,
-                           disable=not progress) as bar:
-        def done(i: int, _p: HopperParams, ev: Any) -> None:
-            out[i] = (failed_metrics(f"lost: {ev.reason}") if isinstance(ev, pool.Lost)
-                      else ev.metrics)
-            bar.update(1)
-
-        pool.map(partial(evaluate, robust=robust), designs, workers=workers, on_result=done)
-    return [out[i] for i in range(len(designs))]
 
 
 def _key(values: Sequence[float]) -> str:

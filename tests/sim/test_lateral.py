@@ -86,7 +86,7 @@ def test_mirrored_offsets_turn_the_other_way_and_the_files(tmp_path) -> None:
 def test_robust_k_goes_through_evaluate_and_the_path_is_the_median_starts() -> None:
     res = lateral.run_lateral(P.replace(sim={"t_end": 0.3}), ROWS[:2], robust=2, workers=1)
     assert [r["n_starts"] for r in res.rows] == [2, 2]
-    ev, path = lateral.evaluate_with_path(P.replace(sim={"t_end": 0.3},
+    ev, path = lateral.run_with_path(P.replace(sim={"t_end": 0.3},
                                                     head={"rotor_offset_y": 0.01}), 2)
     assert ev.metrics["n_starts"] == 2 and path.shape[1] == 2
     assert np.array_equal(path, res.paths[1])
